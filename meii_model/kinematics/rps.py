@@ -1,0 +1,560 @@
+"""The 3-RPS wrist mechanism (Section 2.2 of the paper, with errata 1-7).
+
+The 12 variables of Eq. 4 are ``q' = [theta1, theta2, theta3, l1, l2, l3, alpha, beta,
+gamma, xc, yc, zc]`` (rad and m). The 9 constraints (Eq. 1, errata 1-3) are
+
+    phi_i = 5r_i + 5l_i - 5R13 13b_i - 5O13 = 0,    5R13 = R_Y(alpha) R_Z(beta) R_X(gamma).
+
+Three solvers, all vectorized over N poses:
+
+- :func:`solve_inverse` (given alpha, beta, xc): closed form. The ring's orientation is known
+  up to gamma and each bearing B_i must lie in its slider's plane n_i . B_i = a56; the n_i are
+  equally spaced, so summing the three plane equations eliminates (yc, zc) and leaves
+  ``P cos(gamma) + Q sin(gamma) = 3 a56``. No iteration at all.
+- :func:`solve_forward` (given l1, l2, l3): Newton-Raphson on the three slider angles with the
+  three side lengths of the bearing triangle (|B_i - B_j|^2 = 3 r^2) as equations.
+- :func:`solve_newton`: Eq. 13 itself, the full 12x12 Newton-Raphson, for any choice of
+  three independent variables.
+
+Every solution is checked against the full constraint vector phi (its ``residual``), the rail
+travel and the working assembly mode, and carries a per-pose :class:`Status`.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from meii_model.errors import InputError, SolverError
+from meii_model.kinematics.rotations import rot_x, rot_y, rot_z
+from meii_model.params import ACTUATED, DEFAULT, Params
+
+#: Eq. 4, the order of q'.
+VARIABLES: tuple[str, ...] = (
+    "theta1", "theta2", "theta3", "l1", "l2", "l3", "alpha", "beta", "gamma", "xc", "yc", "zc",
+)  # fmt: skip
+VARIABLE_INDEX = {name: i for i, name in enumerate(VARIABLES)}
+INVERSE = ("alpha", "beta", "xc")  # set the wrist (errata 5: indices 6, 7, 9)
+FORWARD = ("l1", "l2", "l3")  # the rails, what the encoders measure (indices 3, 4, 5)
+
+#: A solution closer than this (in q', m or rad) to the working-mode solution is that mode.
+MODE_TOLERANCE = 1e-6
+RESIDUAL_TOLERANCE = 1e-10
+
+
+class Status(enum.IntEnum):
+    """Per-pose outcome of a solve. Anything but OK means ``q`` is not to be used."""
+
+    OK = 0
+    INVALID_INPUT = 1  # NaN or infinite input
+    UNREACHABLE = 2  # no assembly exists for the given values
+    RAIL_OUT_OF_TRAVEL = 3  # a rail length outside the hardware travel
+    NO_CONVERGENCE = 4  # Newton-Raphson did not reach the tolerance
+    SINGULAR = 5  # the Jacobian is (numerically) singular
+    OTHER_MODE = 6  # a valid assembly, but not the working mode (continuous with neutral)
+
+    @property
+    def reason(self) -> str:
+        return _REASONS[self]
+
+
+_REASONS = {
+    Status.OK: "ok",
+    Status.INVALID_INPUT: "input is NaN or infinite",
+    Status.UNREACHABLE: "the wrist cannot reach this pose (no assembly exists)",
+    Status.RAIL_OUT_OF_TRAVEL: "a rail length is outside its travel",
+    Status.NO_CONVERGENCE: "Newton-Raphson did not converge",
+    Status.SINGULAR: "singular configuration (Jacobian not invertible)",
+    Status.OTHER_MODE: "the nearest solution is another assembly mode, not the working mode",
+}
+
+
+@dataclass(frozen=True, eq=False)
+class RPSSolution:
+    """Result of :func:`solve_rps`: ``q`` (N, 12) in the order of Eq. 4, and per pose the
+    Newton ``iterations``, the ``residual`` max|phi(q')| (m) and the :class:`Status`."""
+
+    q: np.ndarray
+    iterations: np.ndarray
+    residual: np.ndarray
+    status: np.ndarray
+
+    @property
+    def ok(self) -> np.ndarray:
+        return self.status == Status.OK
+
+    def __len__(self) -> int:
+        return self.q.shape[0]
+
+    def column(self, name: str) -> np.ndarray:
+        return self.q[:, VARIABLE_INDEX[name]]
+
+
+# --------------------------------------------------------------------------------------
+# Geometry of the mechanism (Eq. 1 with errata 1-3), precomputed once per parameter set.
+
+
+@dataclass(frozen=True, eq=False)
+class Geometry:
+    """Constant vectors of Eq. 1 for one parameter set."""
+
+    R: float
+    r: float
+    a56: float
+    slider_rot: np.ndarray  # (3, 3, 3): R_X(alpha5_i)
+    r_points: np.ndarray  # (3, 3): 5r_i = R_X(alpha5_i) [0, R, a56]
+    b_points: np.ndarray  # (3, 3): 13b_i
+    normals: np.ndarray  # (3, 3): n_i = R_X(alpha5_i) e_z, the slider plane normals
+    rail_limits: tuple[float, float]
+
+    @classmethod
+    def from_params(cls, params: Params = DEFAULT) -> Geometry:
+        kin = params.kin
+        a5 = np.asarray(kin.alpha5_i)
+        a13 = np.asarray(kin.alpha13_i)
+        rot = rot_x(a5)
+        rail = ACTUATED["rail1_translation"]
+        return cls(
+            R=kin.R,
+            r=kin.r,
+            a56=kin.a56,
+            slider_rot=rot,
+            r_points=rot @ np.array([0.0, kin.R, kin.a56]),
+            b_points=np.stack([np.zeros(3), kin.r * np.cos(a13), kin.r * np.sin(a13)], axis=-1),
+            normals=rot[:, :, 2],
+            rail_limits=(rail.lower, rail.upper),
+        )
+
+
+_GEOMETRY_CACHE: dict[int, Geometry] = {}
+
+
+def geometry(params: Params = DEFAULT) -> Geometry:
+    key = id(params)
+    if key not in _GEOMETRY_CACHE:
+        _GEOMETRY_CACHE[key] = Geometry.from_params(params)
+    return _GEOMETRY_CACHE[key]
+
+
+def ring_rotation(alpha, beta, gamma) -> np.ndarray:
+    """5R13 = R_Y(alpha) R_Z(beta) R_X(gamma) (Eq. 3), shape (N, 3, 3)."""
+    return rot_y(alpha) @ rot_z(beta) @ rot_x(gamma)
+
+
+def rail_vectors(theta, length, geo: Geometry) -> np.ndarray:
+    """5l_i (N, 3, 3), the vector from R_i to B_i (errata 2), for theta, l of shape (N, 3)."""
+    local = np.stack([length * np.sin(theta), -length * np.cos(theta), np.zeros_like(theta)], -1)
+    return np.einsum("ijk,nik->nij", geo.slider_rot, local)
+
+
+def constraints(qp, params: Params = DEFAULT) -> np.ndarray:
+    """phi(q') of Eq. 5: (N, 9), [phi_1; phi_2; phi_3] with errata 1-3 applied."""
+    qp = np.atleast_2d(np.asarray(qp, dtype=float))
+    geo = geometry(params)
+    theta, length = qp[:, 0:3], qp[:, 3:6]
+    rot = ring_rotation(qp[:, 6], qp[:, 7], qp[:, 8])
+    centre = qp[:, 9:12]
+    ring = np.einsum("nij,kj->nki", rot, geo.b_points)  # 5R13 13b_i
+    phi = geo.r_points[None] + rail_vectors(theta, length, geo) - ring - centre[:, None, :]
+    return phi.reshape(-1, 9)
+
+
+def constraint_jacobian(qp, params: Params = DEFAULT) -> np.ndarray:
+    """d phi / d q' (N, 9, 12), analytic."""
+    qp = np.atleast_2d(np.asarray(qp, dtype=float))
+    geo = geometry(params)
+    n = qp.shape[0]
+    theta, length = qp[:, 0:3], qp[:, 3:6]
+    alpha, beta, gamma = qp[:, 6], qp[:, 7], qp[:, 8]
+    jac = np.zeros((n, 3, 3, 12))
+    st, ct = np.sin(theta), np.cos(theta)
+    zero = np.zeros_like(theta)
+    d_theta = np.stack([length * ct, length * st, zero], -1)  # local, (N, 3, 3)
+    d_len = np.stack([st, -ct, zero], -1)
+    d_theta = np.einsum("ijk,nik->nij", geo.slider_rot, d_theta)
+    d_len = np.einsum("ijk,nik->nij", geo.slider_rot, d_len)
+    for i in range(3):
+        jac[:, i, :, i] = d_theta[:, i]
+        jac[:, i, :, 3 + i] = d_len[:, i]
+    ry, rz, rx = rot_y(alpha), rot_z(beta), rot_x(gamma)
+    d_ry = _drot(rot_y, alpha, 1)
+    d_rz = _drot(rot_z, beta, 2)
+    d_rx = _drot(rot_x, gamma, 0)
+    for col, rot in ((6, d_ry @ rz @ rx), (7, ry @ d_rz @ rx), (8, ry @ rz @ d_rx)):
+        jac[:, :, :, col] = -np.einsum("nij,kj->nki", rot, geo.b_points)
+    for axis in range(3):
+        jac[:, :, axis, 9 + axis] = -1.0
+    return jac.reshape(n, 9, 12)
+
+
+def _drot(rot, angle, axis: int):
+    """d/da of an elementary rotation about ``axis``: R(a + pi/2) - e e^T."""
+    out = rot(angle + np.pi / 2)
+    out[:, axis, axis] -= 1.0
+    return out
+
+
+def selection_indices(given) -> tuple[int, int, int]:
+    """The indexing function alpha(.) of Eq. 6 as indices into q'."""
+    if isinstance(given, str):
+        given = (given,)
+    names = tuple(given)
+    unknown = [g for g in names if g not in VARIABLE_INDEX]
+    if len(names) != 3 or unknown or len(set(names)) != 3:
+        raise InputError(
+            f"given={names!r}: choose three distinct variables among {', '.join(VARIABLES)}"
+        )
+    return tuple(VARIABLE_INDEX[g] for g in names)
+
+
+def psi_jacobian(qp, given=INVERSE, params: Params = DEFAULT) -> np.ndarray:
+    """psi_q' (N, 12, 12) of Eq. 8: the constraint Jacobian stacked on the selection rows."""
+    idx = selection_indices(given)
+    jac_phi = constraint_jacobian(qp, params)
+    n = jac_phi.shape[0]
+    sel = np.zeros((n, 3, 12))
+    for row, col in enumerate(idx):
+        sel[:, row, col] = 1.0
+    return np.concatenate([jac_phi, sel], axis=1)
+
+
+def velocity_map(qp, given=INVERSE, params: Params = DEFAULT) -> np.ndarray:
+    """rho*(q') (N, 12, 3) of Eq. 12/16: q'_dot = rho* q*_dot (12x3, errata 6)."""
+    psi = psi_jacobian(qp, given, params)
+    rhs = np.zeros((psi.shape[0], 12, 3))
+    rhs[:, 9:, :] = np.eye(3)
+    return np.linalg.solve(psi, rhs)
+
+
+def statics(qp, tau_bar, given=INVERSE, params: Params = DEFAULT) -> np.ndarray:
+    """tau* = rho(q')^T tau_bar (Section 3.1): (N, 3).
+
+    ``tau_bar`` (N, 9) or (9,) are the generalized forces on the dependent variables (q'
+    without ``given``, in Eq. 4 order); rho (9x3) is rho* without the independent rows. The
+    result does the same virtual work: tau* . dq* = tau_bar . dq_bar for every admissible
+    displacement (docs/kinematics.md on the sign of Eq. 18).
+    """
+    rho_star = velocity_map(qp, given, params)
+    dep = [i for i in range(12) if i not in selection_indices(given)]
+    tau_bar = np.broadcast_to(np.asarray(tau_bar, dtype=float), (rho_star.shape[0], 9))
+    return np.einsum("nij,ni->nj", rho_star[:, dep, :], tau_bar)
+
+
+# --------------------------------------------------------------------------------------
+# Inverse kinematics: closed form.
+
+
+def solve_inverse(alpha, beta, xc, params: Params = DEFAULT) -> np.ndarray:
+    """q' (N, 12) for wrist angles alpha, beta (rad) and ring position xc (m), closed form.
+
+    Working mode: gamma is the root of P cos(g) + Q sin(g) = 3 a56 nearest 0 (the other root
+    is about pi away: the ring flipped over). Poses with no root give NaN rows.
+    """
+    geo = geometry(params)
+    alpha, beta, xc = (np.atleast_1d(np.asarray(v, dtype=float)) for v in (alpha, beta, xc))
+    ca, sa, cb, sb = np.cos(alpha), np.sin(alpha), np.cos(beta), np.sin(beta)
+    # M = R_Y(alpha) R_Z(beta); m_i = M^T n_i with n_i = (0, ny_i, nz_i).
+    ny, nz = geo.normals[:, 1], geo.normals[:, 2]
+    # M = [[ca cb, -ca sb, sa], [sb, cb, 0], [-sa cb, sa sb, ca]]; n_i . M v = (M^T n_i) . v.
+    m_y = np.outer(cb, ny) + np.outer(sa * sb, nz)  # column 1 of M, (-ca sb, cb, sa sb)
+    m_z = np.outer(ca, nz)  # column 2 of M, (sa, 0, ca)
+    by, bz = geo.b_points[:, 1], geo.b_points[:, 2]
+    coef_c = m_y * by + m_z * bz  # A_i
+    coef_s = m_z * by - m_y * bz  # B_i
+    p, q = coef_c.sum(axis=1), coef_s.sum(axis=1)
+    amp = np.hypot(p, q)
+    ratio = 3.0 * geo.a56 / amp
+    with np.errstate(invalid="ignore"):
+        delta = np.arccos(ratio)
+    phase = np.arctan2(q, p)
+    g1 = _wrap(phase + delta)
+    g2 = _wrap(phase - delta)
+    gamma = np.where(np.abs(g1) <= np.abs(g2), g1, g2)
+    cg, sg = np.cos(gamma), np.sin(gamma)
+    rhs = geo.a56 - coef_c * cg[:, None] - coef_s * sg[:, None]  # n_i . O for each i
+    # The normals are equally spaced unit vectors in the y-z plane: N^T N = 3/2 I.
+    yc = (2.0 / 3.0) * (rhs @ ny)
+    zc = (2.0 / 3.0) * (rhs @ nz)
+    # Bearing centres B_i = O + M R_X(gamma) b_i, then each rail in its slider frame.
+    rot = _ring_rotation_fast(ca, sa, cb, sb, cg, sg)
+    bearings = np.einsum("nij,kj->nki", rot, geo.b_points)
+    bearings[:, :, 0] += xc[:, None]
+    bearings[:, :, 1] += yc[:, None]
+    bearings[:, :, 2] += zc[:, None]
+    local = np.einsum("kji,nkj->nki", geo.slider_rot, bearings)  # R_X(alpha5_i)^T B_i
+    along = geo.R - local[:, :, 1]
+    length = np.hypot(local[:, :, 0], along)
+    theta = np.arctan2(local[:, :, 0], along)
+    out = np.empty((alpha.shape[0], 12))
+    out[:, 0:3], out[:, 3:6] = theta, length
+    out[:, 6], out[:, 7], out[:, 8] = alpha, beta, gamma
+    out[:, 9], out[:, 10], out[:, 11] = xc, yc, zc
+    return out
+
+
+def _wrap(angle):
+    return (angle + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def _ring_rotation_fast(ca, sa, cb, sb, cg, sg) -> np.ndarray:
+    """R_Y(alpha) R_Z(beta) R_X(gamma) from cosines and sines (N, 3, 3)."""
+    rot = np.empty(ca.shape + (3, 3))
+    rot[:, 0, 0] = ca * cb
+    rot[:, 0, 1] = -ca * sb * cg + sa * sg
+    rot[:, 0, 2] = ca * sb * sg + sa * cg
+    rot[:, 1, 0] = sb
+    rot[:, 1, 1] = cb * cg
+    rot[:, 1, 2] = -cb * sg
+    rot[:, 2, 0] = -sa * cb
+    rot[:, 2, 1] = sa * sb * cg + ca * sg
+    rot[:, 2, 2] = -sa * sb * sg + ca * cg
+    return rot
+
+
+# --------------------------------------------------------------------------------------
+# Forward kinematics: Newton on the three slider angles.
+
+
+def _neutral_theta(length_mean: np.ndarray, params: Params) -> np.ndarray:
+    """Slider angles of the level wrist whose rails equal ``length_mean`` (a start guess)."""
+    table = _neutral_table(params)
+    return np.stack([np.interp(length_mean, table[:, 3], table[:, i]) for i in range(3)], -1)
+
+
+_NEUTRAL_TABLES: dict[int, np.ndarray] = {}
+
+
+def _neutral_table(params: Params) -> np.ndarray:
+    key = id(params)
+    if key not in _NEUTRAL_TABLES:
+        xc = np.linspace(0.0, 0.2, 2001)
+        zero = np.zeros_like(xc)
+        _NEUTRAL_TABLES[key] = solve_inverse(zero, zero, xc, params)  # l rises with xc
+    return _NEUTRAL_TABLES[key]
+
+
+def _bearings_from_theta(theta, length, geo: Geometry):
+    """B_i (N, 3, 3) and dB_i/dtheta_i (N, 3, 3) in frame 5."""
+    st, ct = np.sin(theta), np.cos(theta)
+    local = np.stack([length * st, geo.R - length * ct, np.full_like(theta, geo.a56)], -1)
+    d_local = np.stack([length * ct, length * st, np.zeros_like(theta)], -1)
+    points = np.einsum("ijk,nik->nij", geo.slider_rot, local)
+    d_points = np.einsum("ijk,nik->nij", geo.slider_rot, d_local)
+    return points, d_points
+
+
+def _pose_from_bearings(points: np.ndarray, geo: Geometry):
+    """Ring centre and 5R13 from the three bearing centres (the triangle's frames)."""
+    centre = points.mean(axis=1)  # the 13b_i are equally spaced: their centroid is O13
+    rot_b = _triangle_frame(geo.b_points[None])
+    rot_p = _triangle_frame(points)
+    return centre, rot_p @ np.swapaxes(rot_b, -1, -2)
+
+
+def _triangle_frame(points: np.ndarray) -> np.ndarray:
+    """An orthonormal frame (N, 3, 3) attached to a triangle (N, 3 points, 3)."""
+    e1 = points[:, 1] - points[:, 0]
+    e1 = e1 / np.linalg.norm(e1, axis=-1, keepdims=True)
+    e3 = np.cross(points[:, 1] - points[:, 0], points[:, 2] - points[:, 0])
+    e3 = e3 / np.linalg.norm(e3, axis=-1, keepdims=True)
+    e2 = np.cross(e3, e1)
+    return np.stack([e1, e2, e3], axis=-1)
+
+
+def angles_from_ring_rotation(rot: np.ndarray) -> np.ndarray:
+    """(alpha, beta, gamma) of 5R13 = R_Y(alpha) R_Z(beta) R_X(gamma), shape (N, 3)."""
+    beta = np.arctan2(rot[:, 1, 0], np.hypot(rot[:, 0, 0], rot[:, 2, 0]))
+    alpha = np.arctan2(-rot[:, 2, 0], rot[:, 0, 0])
+    gamma = np.arctan2(-rot[:, 1, 2], rot[:, 1, 1])
+    return np.stack([alpha, beta, gamma], axis=-1)
+
+
+def solve_forward(
+    lengths, params: Params = DEFAULT, guess=None, tol: float = 1e-13, max_iter: int = 30
+):
+    """q' (N, 12), iterations, and a converged flag for rail lengths (N, 3) in m.
+
+    Newton-Raphson on theta_1..3 with the triangle's squared sides as equations. The start is
+    ``guess`` (N, 12) if given, else the level wrist with the mean rail length.
+    """
+    geo = geometry(params)
+    lengths = np.atleast_2d(np.asarray(lengths, dtype=float))
+    n = lengths.shape[0]
+    if guess is None:
+        theta = _neutral_theta(lengths.mean(axis=1), params)
+    else:
+        theta = np.array(np.atleast_2d(guess)[:, 0:3], dtype=float)
+    side2 = 3.0 * geo.r * geo.r
+    pairs = ((0, 1), (1, 2), (2, 0))
+    iterations = np.zeros(n, dtype=int)
+    active = np.all(np.isfinite(theta), axis=1) & np.all(np.isfinite(lengths), axis=1)
+    singular = np.zeros(n, dtype=bool)
+    idx = np.nonzero(active)[0]
+    for _ in range(max_iter):
+        if idx.size == 0:
+            break
+        th, ln = theta[idx], lengths[idx]
+        pts, dpts = _bearings_from_theta(th, ln, geo)
+        res = np.empty((idx.size, 3))
+        jac = np.zeros((idx.size, 3, 3))
+        for row, (i, k) in enumerate(pairs):
+            diff = pts[:, i] - pts[:, k]
+            res[:, row] = np.einsum("nj,nj->n", diff, diff) - side2
+            jac[:, row, i] = 2.0 * np.einsum("nj,nj->n", diff, dpts[:, i])
+            jac[:, row, k] = -2.0 * np.einsum("nj,nj->n", diff, dpts[:, k])
+        done = np.max(np.abs(res), axis=1) < tol * side2
+        det = np.linalg.det(jac)
+        bad = ~done & (np.abs(det) < 1e-14)
+        singular[idx[bad]] = True
+        step_ok = ~done & ~bad
+        if np.any(step_ok):
+            step = np.linalg.solve(jac[step_ok], res[step_ok][..., None])[..., 0]
+            theta[idx[step_ok]] -= step
+            iterations[idx[step_ok]] += 1
+        idx = idx[step_ok]
+    converged = active & ~singular
+    converged[idx] = False  # still active after max_iter
+    pts, _ = _bearings_from_theta(theta, lengths, geo)
+    centre, rot = _pose_from_bearings(pts, geo)
+    out = np.empty((n, 12))
+    out[:, 0:3], out[:, 3:6] = theta, lengths
+    out[:, 6:9] = angles_from_ring_rotation(rot)
+    out[:, 9:12] = centre
+    return out, iterations, converged, singular
+
+
+# --------------------------------------------------------------------------------------
+# Eq. 13: the general Newton-Raphson.
+
+
+def solve_newton(
+    values, given, params: Params = DEFAULT, guess=None, tol: float = 1e-12, max_iter: int = 30
+):
+    """Eq. 13 for any three independent variables ``given`` (names of Eq. 4).
+
+    Returns q' (N, 12), iterations, converged, singular. The default start is the neutral
+    pose (rails 0.12 m, wrist level) with the given values substituted.
+    """
+    idx = list(selection_indices(given))
+    values = np.atleast_2d(np.asarray(values, dtype=float))
+    n = values.shape[0]
+    if guess is None:
+        qp = np.repeat(neutral_pose(params)[None], n, axis=0)
+    else:
+        qp = np.array(np.broadcast_to(np.atleast_2d(guess), (n, 12)), dtype=float)
+    qp[:, idx] = values
+    iterations = np.zeros(n, dtype=int)
+    singular = np.zeros(n, dtype=bool)
+    active = np.nonzero(np.all(np.isfinite(values), axis=1))[0]
+    for _ in range(max_iter):
+        if active.size == 0:
+            break
+        sub = qp[active]
+        psi = np.concatenate([constraints(sub, params), sub[:, idx] - values[active]], axis=1)
+        done = np.max(np.abs(psi), axis=1) < tol
+        jac = psi_jacobian(sub, given, params)
+        cond_bad = ~done & (np.linalg.cond(jac) > 1e12)
+        singular[active[cond_bad]] = True
+        go = ~done & ~cond_bad
+        if np.any(go):
+            step = np.linalg.solve(jac[go], psi[go][..., None])[..., 0]
+            qp[active[go]] -= step
+            iterations[active[go]] += 1
+        active = active[go]
+    converged = np.all(np.isfinite(values), axis=1) & ~singular
+    converged[active] = False
+    return qp, iterations, converged, singular
+
+
+def neutral_pose(params: Params = DEFAULT) -> np.ndarray:
+    """q' of the neutral pose: all rails at the lab's neutral 0.12 m, wrist level (12,)."""
+    lengths = np.full((1, 3), params.solver.neutral_rail)
+    qp, *_ = solve_forward(lengths, params)
+    return qp[0]
+
+
+# --------------------------------------------------------------------------------------
+# The public entry point.
+
+
+def solve_rps(values, given=INVERSE, guess=None, params: Params = DEFAULT) -> RPSSolution:
+    """Solve the RPS mechanism for three independent variables (SI units).
+
+    ``values`` (3,) or (N, 3) holds the ``given`` variables in that order (default alpha,
+    beta, xc: inverse kinematics; ``("l1", "l2", "l3")``: forward kinematics). ``guess``
+    (12,) or (N, 12) is an optional start for the iterative solvers (a warm start).
+
+    A single pose (shape (3,)) that cannot be solved raises :class:`SolverError`; a batch
+    returns a per-pose ``status`` instead, with NaN rows where nothing could be solved.
+    """
+    idx = selection_indices(given)
+    arr = np.asarray(values, dtype=float)
+    single = arr.ndim == 1
+    arr = np.atleast_2d(arr)
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        raise InputError(f"values: shape {np.shape(values)}; expected (3,) or (N, 3)")
+    n = arr.shape[0]
+    finite = np.all(np.isfinite(arr), axis=1)
+    status = np.full(n, Status.OK, dtype=np.int8)
+    iterations = np.zeros(n, dtype=int)
+    names = tuple(VARIABLES[i] for i in idx)
+    if set(names) == set(INVERSE) and guess is None:
+        ordered = arr[:, [names.index(v) for v in INVERSE]]
+        qp = solve_inverse(ordered[:, 0], ordered[:, 1], ordered[:, 2], params)
+        converged = np.all(np.isfinite(qp), axis=1)
+        singular = np.zeros(n, dtype=bool)
+        status[finite & ~converged] = Status.UNREACHABLE
+    elif set(names) == set(FORWARD):
+        lengths = arr[:, [names.index(v) for v in FORWARD]]
+        qp, iterations, converged, singular = solve_forward(lengths, params, guess)
+        status[finite & ~converged] = Status.NO_CONVERGENCE
+    else:
+        qp, iterations, converged, singular = solve_newton(arr, names, params, guess)
+        status[finite & ~converged] = Status.NO_CONVERGENCE
+    status[singular] = Status.SINGULAR
+    status[~finite] = Status.INVALID_INPUT
+    residual = np.max(np.abs(constraints(qp, params)), axis=1)
+    solved = status == Status.OK
+    status[solved & ~(residual < RESIDUAL_TOLERANCE)] = Status.NO_CONVERGENCE
+    solved = status == Status.OK
+    # The working mode: the closed-form inverse at the solution's (alpha, beta, xc) is, by
+    # construction, the assembly continuous with the neutral pose.
+    if np.any(solved):
+        sub = qp[solved]
+        ref = solve_inverse(sub[:, 6], sub[:, 7], sub[:, 9], params)
+        with np.errstate(invalid="ignore"):
+            other = ~(np.max(np.abs(ref - sub), axis=1) < MODE_TOLERANCE)
+        status[np.nonzero(solved)[0][other]] = Status.OTHER_MODE
+    lo, hi = geometry(params).rail_limits
+    rails = qp[:, 3:6]
+    with np.errstate(invalid="ignore"):
+        outside = np.any((rails < lo - 1e-12) | (rails > hi + 1e-12), axis=1)
+    status[(status == Status.OK) & outside] = Status.RAIL_OUT_OF_TRAVEL
+    if set(names) & set(FORWARD):  # a given rail outside travel is the input's fault
+        status[finite & outside & (status != Status.INVALID_INPUT)] = Status.RAIL_OUT_OF_TRAVEL
+    bad = status != Status.OK
+    qp = qp.copy()
+    qp[bad & (status != Status.OTHER_MODE) & (status != Status.RAIL_OUT_OF_TRAVEL)] = np.nan
+    result = RPSSolution(qp, iterations, residual, status)
+    if single and bad[0]:
+        raise SolverError(_describe_failure(names, arr[0], Status(int(status[0])), qp[0]))
+    return result
+
+
+def _describe_failure(names, values, status: Status, qp) -> str:
+    given = ", ".join(f"{k}={_fmt(k, v)}" for k, v in zip(names, values, strict=True))
+    extra = ""
+    if status == Status.RAIL_OUT_OF_TRAVEL:
+        lo, hi = geometry().rail_limits
+        rails = ", ".join(f"l{i + 1}={qp[3 + i]:.4f} m" for i in range(3))
+        extra = f" ({rails}; allowed {lo:.3f} .. {hi:.3f} m)"
+    return f"cannot solve the wrist for {given}: {status.reason}{extra}"
+
+
+def _fmt(name: str, value: float) -> str:
+    if name in ("alpha", "beta", "gamma") or name.startswith("theta"):
+        return f"{math.degrees(value):.6g} deg"
+    return f"{value:.6g} m"
