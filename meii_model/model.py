@@ -1,0 +1,307 @@
+"""The format-neutral robot model: what every writer translates, and nothing more.
+
+:func:`build_model` assembles it from the parameters (``params``), the kinematics
+(``kinematics.serial.joint_chain``, the RPS solver for the neutral pose), the subject's
+settings and the arm. Writers only translate it; no writer computes geometry of its own.
+
+- Bodies: one per Table 7 frame (its pose *is* that frame, so the paper's mass properties apply
+  unchanged), plus massless helper links where one paper transform carries several
+  coordinates (the cart; the spherical bearing q15-q17). Frame 12 is massless (errata 16).
+- Joints: one per coordinate of Table 6 (plus the fixed ring mount ``12_13T``).
+- Coordinates: type, range, default, role, effort/velocity limits, damping and friction.
+- Loop closures: the bearing centres of rails 2 and 3 that must coincide with the ring's.
+- The left arm is :func:`mirror_model` of the right one (docs/conventions.md).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from meii_model import __version__
+from meii_model.kinematics.rps import solve_rps
+from meii_model.kinematics.serial import (
+    ACTUATED,
+    COORDINATES,
+    DEPENDENT,
+    FIXED,
+    FRAMES,
+    HELPER_LINKS,
+    PASSIVE,
+    PRISMATIC,
+    REVOLUTE,
+    JointSpec,
+    chain_poses,
+    joint_chain,
+    ring_attachment_points,
+)
+from meii_model.kinematics.serial_map import serial_from_rps
+from meii_model.params import ACTUATED as ACTUATED_LIMITS
+from meii_model.params import DEFAULT, TABLE2, MassProperties, Params
+from meii_model.subject import FIELD_RANGES, SubjectSettings, neutral_xc
+
+ARMS = ("right", "left")
+#: World-frame normal of the sagittal plane through which the left arm mirrors the right:
+#: frame 0 has x forward, y up, z lateral (OpenSim's convention), docs/conventions.md.
+MIRROR_PLANE_NORMAL = (0.0, 0.0, 1.0)
+MIRROR = np.diag([1.0, 1.0, -1.0])  # the reflection M = I - 2 n n^T
+
+#: Ranges of the dependent coordinates (rad): wide enough for every working-mode assembly
+#: with the rails in travel (tests/test_model.py checks it over the rail box).
+DEPENDENT_RANGES = {
+    "slider1_rotation": (-math.pi / 2, 0.0),
+    "slider2_rotation": (-math.pi / 2, 0.0),
+    "slider3_rotation": (-math.pi / 2, 0.0),
+    "bearing1_roll": (-math.pi / 2, math.pi / 2),
+    "bearing1_yaw": (-math.pi / 2, math.pi / 2),
+    "bearing1_pitch": (-math.pi / 2, math.pi / 2),
+}
+
+
+@dataclass(frozen=True, eq=False)
+class Inertial:
+    """Mass (kg), centre of mass (m) and inertia about the COM (kg m^2), in the body frame."""
+
+    mass: float
+    com: np.ndarray  # (3,)
+    inertia: np.ndarray  # (3, 3), symmetric
+
+    @classmethod
+    def from_params(cls, props: MassProperties) -> Inertial:
+        return cls(props.mass, np.array(props.com, float), props.inertia_matrix)
+
+
+@dataclass(frozen=True, eq=False)
+class Body:
+    """A rigid body / URDF link. ``frame`` is its Table 7 label, None for a helper link."""
+
+    name: str
+    frame: str | None
+    description: str
+    inertial: Inertial | None  # None: massless
+    mesh: str | None  # visual mesh file name (in the build's meshes/ folder)
+    collision_mesh: str | None
+
+
+@dataclass(frozen=True)
+class CoordinateSpec:
+    """One coordinate of Table 6 with everything the formats need (SI units)."""
+
+    name: str
+    q: int
+    kind: str  # REVOLUTE or PRISMATIC
+    role: str  # PASSIVE, ACTUATED or DEPENDENT
+    lower: float
+    upper: float
+    default: float
+    effort: float  # N m or N; 0 where not actuated
+    velocity: float  # rad/s or m/s; 0 where not actuated
+    damping: float  # viscous, N m s/rad (Table 2); 0 where the paper gives none
+    friction: float  # static, N m (Table 2)
+    description: str
+
+    @property
+    def locked(self) -> bool:
+        """Passive coordinates are locked at the subject's setting in simulation."""
+        return self.role == PASSIVE
+
+
+@dataclass(frozen=True, eq=False)
+class LoopClosure:
+    """Point ``point_1`` of ``body_1`` must coincide with ``point_2`` of ``body_2``.
+
+    URDF carries it as two massless frame links, ``frame_1`` on the rail tip and ``frame_2``
+    on the ring; OpenSim as a PointConstraint.
+    """
+
+    name: str
+    body_1: str
+    point_1: np.ndarray
+    frame_1: str
+    body_2: str
+    point_2: np.ndarray
+    frame_2: str
+
+
+@dataclass(frozen=True, eq=False)
+class RobotModel:
+    """The whole robot for one arm and one subject."""
+
+    name: str
+    arm: str
+    bodies: tuple[Body, ...]
+    joints: tuple[JointSpec, ...]
+    coordinates: tuple[CoordinateSpec, ...]
+    closures: tuple[LoopClosure, ...]
+    subject: SubjectSettings
+    params: Params = field(default=DEFAULT)
+    version: str = __version__
+    mirror_plane_normal: tuple[float, float, float] = MIRROR_PLANE_NORMAL
+
+    @property
+    def robot_name(self) -> str:
+        """The robot's name inside the files: ``meii_exo_right`` or ``meii_exo_left``."""
+        return f"{self.name}_{self.arm}"
+
+    @property
+    def frame_bodies(self) -> dict[str, str]:
+        """Table 7 frame label -> body name (helper links excluded)."""
+        return {b.frame: b.name for b in self.bodies if b.frame is not None}
+
+    def body(self, name: str) -> Body:
+        return next(b for b in self.bodies if b.name == name)
+
+    def joint(self, name: str) -> JointSpec:
+        return next(j for j in self.joints if j.name == name)
+
+    def coordinate(self, name: str) -> CoordinateSpec:
+        return next(c for c in self.coordinates if c.name == name)
+
+    @property
+    def default_q(self) -> np.ndarray:
+        """(18,) default values of q1..q18: subject settings and the neutral pose."""
+        return np.array([c.default for c in self.coordinates])
+
+    def link_poses(self, q) -> dict[str, np.ndarray]:
+        """World pose (N, 4, 4) of every body at coordinates q (N, 18), from the joints."""
+        return chain_poses(q, list(self.joints))
+
+
+def _coordinate_specs(subject: SubjectSettings, dependent_defaults: dict[str, float]):
+    specs = []
+    damping = {"elbow_flexion": TABLE2["elbow"], "forearm_pronation": TABLE2["forearm"]}
+    for coord in COORDINATES:
+        effort = velocity = 0.0
+        if coord.role == PASSIVE:
+            lower, upper = FIELD_RANGES[coord.name]
+            default = getattr(subject, coord.name)
+        elif coord.role == ACTUATED:
+            lim = ACTUATED_LIMITS[coord.name]
+            lower, upper, effort, velocity = lim.lower, lim.upper, lim.effort, lim.velocity
+            default = dependent_defaults[coord.name]
+        else:
+            lower, upper = DEPENDENT_RANGES[coord.name]
+            default = dependent_defaults[coord.name]
+        dyn = damping.get(coord.name)
+        specs.append(
+            CoordinateSpec(
+                name=coord.name, q=coord.q, kind=coord.kind, role=coord.role,
+                lower=lower, upper=upper, default=float(default),
+                effort=effort, velocity=velocity,
+                damping=dyn.viscous if dyn else 0.0,
+                friction=dyn.static_friction if dyn else 0.0,
+                description=coord.description,
+            )
+        )  # fmt: skip
+    return tuple(specs)
+
+
+def neutral_coordinates(subject: SubjectSettings, params: Params = DEFAULT) -> dict[str, float]:
+    """q6, q8 and q9-q17 of the subject's neutral pose (wrist solved by the RPS solver)."""
+    pose = [subject.wrist_flexion, subject.wrist_deviation, neutral_xc(subject)]
+    qp = solve_rps(pose, params=params).q
+    q9_17 = serial_from_rps(qp, params)[0]
+    names = [c.name for c in COORDINATES[8:17]]
+    out = dict(zip(names, map(float, q9_17), strict=True))
+    out["elbow_flexion"] = subject.elbow_flexion
+    out["forearm_pronation"] = subject.forearm_pronation
+    return out
+
+
+def _bodies(params: Params) -> tuple[Body, ...]:
+    bodies = [Body("world", "0", FRAMES[0].description, None, None, None)]
+    for frame in FRAMES[1:]:
+        props = params.mass.get(frame.id)
+        inertial = Inertial.from_params(props) if props else None
+        mesh = f"{frame.link}.stl"
+        collision = f"{frame.link}_collision.stl"
+        bodies.append(Body(frame.link, frame.id, frame.description, inertial, mesh, collision))
+    for link in HELPER_LINKS:
+        bodies.append(Body(link, None, "massless helper link", None, None, None))
+    return tuple(bodies)
+
+
+def _closures(params: Params) -> tuple[LoopClosure, ...]:
+    ring_points = ring_attachment_points(params.kin)
+    return tuple(
+        LoopClosure(
+            name=f"rail{i}_ring_closure",
+            body_1=f"rail{i}", point_1=np.zeros(3), frame_1=f"rail{i}_tip",
+            body_2="wrist_ring", point_2=ring_points[i - 1], frame_2=f"wrist_ring_b{i}",
+        )
+        for i in (2, 3)
+    )  # fmt: skip
+
+
+def build_model(
+    arm: str = "right", subject: SubjectSettings | None = None, params: Params = DEFAULT
+) -> RobotModel:
+    """The robot model for ``arm`` ("right" or "left") and a subject's settings."""
+    if arm not in ARMS:
+        from meii_model.errors import InputError
+
+        raise InputError(f"--arm {arm!r}: allowed values are right, left")
+    subject = subject or SubjectSettings()
+    right = RobotModel(
+        name="meii_exo",
+        arm="right",
+        bodies=_bodies(params),
+        joints=tuple(joint_chain(params.kin)),
+        coordinates=_coordinate_specs(subject, neutral_coordinates(subject, params)),
+        closures=_closures(params),
+        subject=subject,
+        params=params,
+    )
+    return right if arm == "right" else mirror_model(right)
+
+
+# --------------------------------------------------------------------------------------
+# The left arm.
+
+
+def mirror_transform(t: np.ndarray) -> np.ndarray:
+    """M T M for a 4x4 transform: the mirror image, still a proper rigid transform."""
+    m4 = np.eye(4)
+    m4[:3, :3] = MIRROR
+    return m4 @ t @ m4
+
+
+def mirror_axis(kind: str, axis: np.ndarray) -> np.ndarray:
+    """Joint axes reflect as what they are: a rotation axis is a pseudovector (-M a, so that
+    the same angle gives the mirrored motion), a translation direction a vector (M a)."""
+    if kind == REVOLUTE:
+        return -MIRROR @ axis
+    if kind == PRISMATIC:
+        return MIRROR @ axis
+    return axis.copy()
+
+
+def _mirror_inertial(inertial: Inertial | None) -> Inertial | None:
+    if inertial is None:
+        return None
+    return Inertial(inertial.mass, MIRROR @ inertial.com, MIRROR @ inertial.inertia @ MIRROR)
+
+
+def mirror_model(model: RobotModel) -> RobotModel:
+    """The left arm: every frame pose becomes M T M for the same coordinate values."""
+    if model.arm != "right":
+        raise ValueError("mirror_model mirrors the right arm")
+    joints = tuple(
+        replace(j, origin=mirror_transform(j.origin), axis=mirror_axis(j.kind, j.axis))
+        for j in model.joints
+    )
+    bodies = tuple(replace(b, inertial=_mirror_inertial(b.inertial)) for b in model.bodies)
+    closures = tuple(
+        replace(c, point_1=MIRROR @ c.point_1, point_2=MIRROR @ c.point_2)
+        for c in model.closures
+    )
+    return replace(model, arm="left", joints=joints, bodies=bodies, closures=closures)
+
+
+__all__ = [
+    "ACTUATED", "ARMS", "DEPENDENT", "FIXED", "MIRROR", "MIRROR_PLANE_NORMAL", "PASSIVE",
+    "Body", "CoordinateSpec", "Inertial", "LoopClosure", "RobotModel", "build_model",
+    "mirror_model", "neutral_coordinates",
+]  # fmt: skip

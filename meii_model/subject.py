@@ -1,0 +1,157 @@
+"""Subject-specific settings: the passive joints and the neutral pose, from a TOML file.
+
+Keys carry their unit (``_deg`` or ``_m``); inside the library everything is SI (rad, m).
+Every key is checked against :data:`SCHEMA`: unknown keys, wrong types, NaN or infinite values
+and values outside the physical range are rejected with the key, the value and the range.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+
+from meii_model.errors import InputError
+
+
+@dataclass(frozen=True)
+class Range:
+    """Allowed interval of one setting, in the unit of its key."""
+
+    lower: float
+    upper: float
+    unit: str  # "deg" or "m"
+
+    def to_si(self, value: float) -> float:
+        return math.radians(value) if self.unit == "deg" else value
+
+
+@dataclass(frozen=True)
+class SubjectSettings:
+    """Passive coordinates (q1-q5, q7, q18) and the neutral pose, in SI units (rad, m)."""
+
+    cart_rotation: float = 0.0  # q1
+    cart_x: float = 0.0  # q2
+    cart_z: float = 0.0  # q3
+    slide_height: float = 0.0  # q4
+    shoulder_abduction: float = 0.0  # q5
+    counterweight: float = 0.0  # q7
+    handle_position: float = 0.0  # q18
+    # The neutral pose: elbow (q6), forearm (q8), and the wrist (alpha, beta, xc).
+    elbow_flexion: float = 0.0
+    forearm_pronation: float = 0.0
+    wrist_flexion: float = 0.0  # alpha
+    wrist_deviation: float = 0.0  # beta
+    xc: float | None = None  # None: the ring position with all rails at 0.12 m (neutral)
+
+    def as_dict(self) -> dict[str, float | None]:
+        return asdict(self)
+
+
+#: TOML table -> key -> (field of SubjectSettings, allowed range in the key's unit).
+#: The passive ranges are this project's choice (docs/conventions.md): the paper and the
+#: lab's code give none. The elbow and forearm ranges are the hardware limits.
+SCHEMA: dict[str, dict[str, tuple[str, Range]]] = {
+    "passive": {
+        "cart_rotation_deg": ("cart_rotation", Range(-180.0, 180.0, "deg")),
+        "cart_x_m": ("cart_x", Range(-2.0, 2.0, "m")),
+        "cart_z_m": ("cart_z", Range(-2.0, 2.0, "m")),
+        "slide_height_m": ("slide_height", Range(-0.3, 0.3, "m")),
+        "shoulder_abduction_deg": ("shoulder_abduction", Range(-90.0, 90.0, "deg")),
+        "counterweight_m": ("counterweight", Range(0.0, 0.15, "m")),
+        "handle_position_m": ("handle_position", Range(-0.05, 0.05, "m")),
+    },
+    "neutral": {
+        "elbow_flexion_deg": ("elbow_flexion", Range(-91.5, 3.0, "deg")),
+        "forearm_pronation_deg": ("forearm_pronation", Range(-99.0, 108.0, "deg")),
+        "wrist_flexion_deg": ("wrist_flexion", Range(-32.5, 32.5, "deg")),
+        "wrist_deviation_deg": ("wrist_deviation", Range(-31.5, 31.5, "deg")),
+        "xc_m": ("xc", Range(0.0, 0.13, "m")),
+    },
+}
+
+#: The allowed range of every SubjectSettings field, in SI units.
+FIELD_RANGES: dict[str, tuple[float, float]] = {
+    field: (rng.to_si(rng.lower), rng.to_si(rng.upper))
+    for table in SCHEMA.values()
+    for field, rng in table.values()
+}
+
+
+def _check_value(where: str, value, rng: Range) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise InputError(f"{where} = {value!r}: expected a number in {_span(rng)}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise InputError(f"{where} = {value}: must be finite, in {_span(rng)}")
+    if not rng.lower <= value <= rng.upper:
+        raise InputError(f"{where} = {value:g}: outside the allowed range {_span(rng)}")
+    return value
+
+
+def _span(rng: Range) -> str:
+    return f"{rng.lower:g} .. {rng.upper:g} {rng.unit}"
+
+
+def settings_from_mapping(data: dict, source: str = "subject") -> SubjectSettings:
+    """Check a parsed TOML document against :data:`SCHEMA` and convert it to SI."""
+    values: dict[str, float] = {}
+    for table, content in data.items():
+        if table not in SCHEMA:
+            raise InputError(
+                f"{source}: unknown table [{table}]; allowed: {', '.join(sorted(SCHEMA))}"
+            )
+        if not isinstance(content, dict):
+            raise InputError(f"{source}: '{table}' must be a table [{table}]")
+        for key, value in content.items():
+            if key not in SCHEMA[table]:
+                allowed = ", ".join(sorted(SCHEMA[table]))
+                raise InputError(f"{source}: unknown key {table}.{key}; allowed: {allowed}")
+            field, rng = SCHEMA[table][key]
+            values[field] = rng.to_si(_check_value(f"{table}.{key}", value, rng))
+    settings = SubjectSettings(**values)
+    check_neutral_reachable(settings, source)
+    return settings
+
+
+def check_neutral_reachable(settings: SubjectSettings, source: str = "subject") -> None:
+    """Reject a neutral wrist pose that the RPS mechanism cannot reach within rail travel."""
+    from meii_model.kinematics.rps import Status, solve_rps
+
+    pose = [settings.wrist_flexion, settings.wrist_deviation, neutral_xc(settings)]
+    sol = solve_rps([pose])
+    status = Status(int(sol.status[0]))
+    if status != Status.OK:
+        raise InputError(
+            f"{source}: neutral pose wrist_flexion_deg = {math.degrees(pose[0]):g}, "
+            f"wrist_deviation_deg = {math.degrees(pose[1]):g}, xc_m = {pose[2]:g}: "
+            f"{status.reason} (rails must stay within 0.050 .. 0.133 m)"
+        )
+
+
+def neutral_xc(settings: SubjectSettings) -> float:
+    """xc of the neutral pose: the setting, or the level wrist with all rails at 0.12 m."""
+    if settings.xc is not None:
+        return settings.xc
+    from meii_model.kinematics.rps import neutral_pose
+
+    return float(neutral_pose()[9])
+
+
+def load_subject(path: str | Path | None) -> SubjectSettings:
+    """Settings from a TOML file, or the defaults when ``path`` is None."""
+    if path is None:
+        return SubjectSettings()
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError(f"--config {path}: no such file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"--config {path}: not valid TOML ({exc})") from None
+    return settings_from_mapping(data, source=str(path))
+
+
+def settings_fields() -> tuple[str, ...]:
+    return tuple(f.name for f in fields(SubjectSettings))

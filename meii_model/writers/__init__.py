@@ -1,0 +1,13 @@
+"""Writers: each translates a :class:`meii_model.model.RobotModel` into one file format.
+
+Every writer module has the same entry point::
+
+    write(model: RobotModel, out_dir: Path, options: WriteOptions) -> list[Path]
+
+and builds its XML with lxml, formatting numbers with :func:`fmt` so that the same model
+always gives the same bytes.
+"""
+
+from meii_model.writers._format import WriteOptions, fmt, fmt_vec, write_xml
+
+__all__ = ["WriteOptions", "fmt", "fmt_vec", "write_xml"]
