@@ -1,0 +1,1 @@
+"""Benchmarks: each ``benchmarks/bench_<name>.py`` exposes ``run()``; ``make bench`` runs them."""

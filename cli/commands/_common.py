@@ -1,0 +1,45 @@
+"""Small parsing helpers shared by the subcommands. They raise InputError (exit code 2)."""
+
+from __future__ import annotations
+
+import math
+
+from meii_model.errors import InputError
+
+
+def _float(text: str, what: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise InputError(f"{what}: '{text}' is not a number") from None
+    if not math.isfinite(value):
+        raise InputError(f"{what}: '{text}' is not a finite number")
+    return value
+
+
+def parse_csv_floats(text: str, name: str, count: int | None = None) -> list[float]:
+    """``"1, 2.5,3"`` -> ``[1.0, 2.5, 3.0]``; ``name`` (e.g. ``--rails``) goes in the message."""
+    parts = [p.strip() for p in text.split(",")]
+    if parts == [""]:
+        parts = []
+    if count is not None and len(parts) != count:
+        raise InputError(f"{name}: expected {count} comma-separated numbers, got {len(parts)}")
+    return [_float(p, name) for p in parts]
+
+
+def parse_key_floats(text: str, name: str, allowed: tuple[str, ...]) -> dict[str, float]:
+    """``"elbow=-45,xc=0.095"`` -> ``{"elbow": -45.0, "xc": 0.095}``; keys must be in allowed."""
+    result: dict[str, float] = {}
+    for item in (p.strip() for p in text.split(",")):
+        if not item:
+            continue
+        key, sep, value = item.partition("=")
+        key = key.strip()
+        if not sep:
+            raise InputError(f"{name}: '{item}' is not KEY=VALUE")
+        if key not in allowed:
+            raise InputError(f"{name}: unknown key '{key}'; allowed: {', '.join(allowed)}")
+        if key in result:
+            raise InputError(f"{name}: key '{key}' given twice")
+        result[key] = _float(value.strip(), f"{name} {key}")
+    return result
