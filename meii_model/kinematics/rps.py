@@ -24,11 +24,13 @@ from __future__ import annotations
 
 import enum
 import math
+import os
 from dataclasses import dataclass
 
 import numpy as np
 
 from meii_model.errors import InputError, SolverError
+from meii_model.kinematics import rps_fast
 from meii_model.kinematics.rotations import rot_x, rot_y, rot_z
 from meii_model.params import ACTUATED, DEFAULT, Params
 
@@ -68,7 +70,10 @@ _REASONS = {
     Status.RAIL_OUT_OF_TRAVEL: "a rail length is outside its travel",
     Status.NO_CONVERGENCE: "Newton-Raphson did not converge",
     Status.SINGULAR: "singular configuration (Jacobian not invertible)",
-    Status.OTHER_MODE: "the nearest solution is another assembly mode, not the working mode",
+    Status.OTHER_MODE: (
+        "the nearest solution is another assembly mode, not the working mode (the one "
+        "continuous with the neutral pose without crossing a singularity)"
+    ),
 }
 
 
@@ -137,6 +142,16 @@ def geometry(params: Params = DEFAULT) -> Geometry:
     if key not in _GEOMETRY_CACHE:
         _GEOMETRY_CACHE[key] = Geometry.from_params(params)
     return _GEOMETRY_CACHE[key]
+
+
+_KERNEL_CACHE: dict[int, rps_fast.Kernel] = {}
+
+
+def kernel(params: Params = DEFAULT) -> rps_fast.Kernel:
+    key = id(params)
+    if key not in _KERNEL_CACHE:
+        _KERNEL_CACHE[key] = rps_fast.Kernel(geometry(params))
+    return _KERNEL_CACHE[key]
 
 
 def ring_rotation(alpha, beta, gamma) -> np.ndarray:
@@ -250,68 +265,14 @@ def statics(qp, tau_bar, given=INVERSE, params: Params = DEFAULT) -> np.ndarray:
 def solve_inverse(alpha, beta, xc, params: Params = DEFAULT) -> np.ndarray:
     """q' (N, 12) for wrist angles alpha, beta (rad) and ring position xc (m), closed form.
 
-    Working mode: gamma is the root of P cos(g) + Q sin(g) = 3 a56 nearest 0 (the other root
-    is about pi away: the ring flipped over). Poses with no root give NaN rows.
+    For fixed alpha, beta the ring's orientation is known up to gamma, and each bearing B_i
+    must lie in its slider's plane, n_i . B_i = a56. The n_i are equally spaced, so the sum
+    of the three plane equations loses yc, zc: P cos(gamma) + Q sin(gamma) = 3 a56. The
+    working mode is the root nearest 0 (the other, about pi away, is the ring flipped over);
+    then yc, zc follow linearly and each rail from its bearing. Unreachable poses give NaN.
     """
-    geo = geometry(params)
     alpha, beta, xc = (np.atleast_1d(np.asarray(v, dtype=float)) for v in (alpha, beta, xc))
-    ca, sa, cb, sb = np.cos(alpha), np.sin(alpha), np.cos(beta), np.sin(beta)
-    # M = R_Y(alpha) R_Z(beta); m_i = M^T n_i with n_i = (0, ny_i, nz_i).
-    ny, nz = geo.normals[:, 1], geo.normals[:, 2]
-    # M = [[ca cb, -ca sb, sa], [sb, cb, 0], [-sa cb, sa sb, ca]]; n_i . M v = (M^T n_i) . v.
-    m_y = np.outer(cb, ny) + np.outer(sa * sb, nz)  # column 1 of M, (-ca sb, cb, sa sb)
-    m_z = np.outer(ca, nz)  # column 2 of M, (sa, 0, ca)
-    by, bz = geo.b_points[:, 1], geo.b_points[:, 2]
-    coef_c = m_y * by + m_z * bz  # A_i
-    coef_s = m_z * by - m_y * bz  # B_i
-    p, q = coef_c.sum(axis=1), coef_s.sum(axis=1)
-    amp = np.hypot(p, q)
-    ratio = 3.0 * geo.a56 / amp
-    with np.errstate(invalid="ignore"):
-        delta = np.arccos(ratio)
-    phase = np.arctan2(q, p)
-    g1 = _wrap(phase + delta)
-    g2 = _wrap(phase - delta)
-    gamma = np.where(np.abs(g1) <= np.abs(g2), g1, g2)
-    cg, sg = np.cos(gamma), np.sin(gamma)
-    rhs = geo.a56 - coef_c * cg[:, None] - coef_s * sg[:, None]  # n_i . O for each i
-    # The normals are equally spaced unit vectors in the y-z plane: N^T N = 3/2 I.
-    yc = (2.0 / 3.0) * (rhs @ ny)
-    zc = (2.0 / 3.0) * (rhs @ nz)
-    # Bearing centres B_i = O + M R_X(gamma) b_i, then each rail in its slider frame.
-    rot = _ring_rotation_fast(ca, sa, cb, sb, cg, sg)
-    bearings = np.einsum("nij,kj->nki", rot, geo.b_points)
-    bearings[:, :, 0] += xc[:, None]
-    bearings[:, :, 1] += yc[:, None]
-    bearings[:, :, 2] += zc[:, None]
-    local = np.einsum("kji,nkj->nki", geo.slider_rot, bearings)  # R_X(alpha5_i)^T B_i
-    along = geo.R - local[:, :, 1]
-    length = np.hypot(local[:, :, 0], along)
-    theta = np.arctan2(local[:, :, 0], along)
-    out = np.empty((alpha.shape[0], 12))
-    out[:, 0:3], out[:, 3:6] = theta, length
-    out[:, 6], out[:, 7], out[:, 8] = alpha, beta, gamma
-    out[:, 9], out[:, 10], out[:, 11] = xc, yc, zc
-    return out
-
-
-def _wrap(angle):
-    return (angle + np.pi) % (2.0 * np.pi) - np.pi
-
-
-def _ring_rotation_fast(ca, sa, cb, sb, cg, sg) -> np.ndarray:
-    """R_Y(alpha) R_Z(beta) R_X(gamma) from cosines and sines (N, 3, 3)."""
-    rot = np.empty(ca.shape + (3, 3))
-    rot[:, 0, 0] = ca * cb
-    rot[:, 0, 1] = -ca * sb * cg + sa * sg
-    rot[:, 0, 2] = ca * sb * sg + sa * cg
-    rot[:, 1, 0] = sb
-    rot[:, 1, 1] = cb * cg
-    rot[:, 1, 2] = -cb * sg
-    rot[:, 2, 0] = -sa * cb
-    rot[:, 2, 1] = sa * sb * cg + ca * sg
-    rot[:, 2, 2] = -sa * sb * sg + ca * cg
-    return rot
+    return rps_fast.inverse(kernel(params), *np.broadcast_arrays(alpha, beta, xc))
 
 
 # --------------------------------------------------------------------------------------
@@ -336,34 +297,6 @@ def _neutral_table(params: Params) -> np.ndarray:
     return _NEUTRAL_TABLES[key]
 
 
-def _bearings_from_theta(theta, length, geo: Geometry):
-    """B_i (N, 3, 3) and dB_i/dtheta_i (N, 3, 3) in frame 5."""
-    st, ct = np.sin(theta), np.cos(theta)
-    local = np.stack([length * st, geo.R - length * ct, np.full_like(theta, geo.a56)], -1)
-    d_local = np.stack([length * ct, length * st, np.zeros_like(theta)], -1)
-    points = np.einsum("ijk,nik->nij", geo.slider_rot, local)
-    d_points = np.einsum("ijk,nik->nij", geo.slider_rot, d_local)
-    return points, d_points
-
-
-def _pose_from_bearings(points: np.ndarray, geo: Geometry):
-    """Ring centre and 5R13 from the three bearing centres (the triangle's frames)."""
-    centre = points.mean(axis=1)  # the 13b_i are equally spaced: their centroid is O13
-    rot_b = _triangle_frame(geo.b_points[None])
-    rot_p = _triangle_frame(points)
-    return centre, rot_p @ np.swapaxes(rot_b, -1, -2)
-
-
-def _triangle_frame(points: np.ndarray) -> np.ndarray:
-    """An orthonormal frame (N, 3, 3) attached to a triangle (N, 3 points, 3)."""
-    e1 = points[:, 1] - points[:, 0]
-    e1 = e1 / np.linalg.norm(e1, axis=-1, keepdims=True)
-    e3 = np.cross(points[:, 1] - points[:, 0], points[:, 2] - points[:, 0])
-    e3 = e3 / np.linalg.norm(e3, axis=-1, keepdims=True)
-    e2 = np.cross(e3, e1)
-    return np.stack([e1, e2, e3], axis=-1)
-
-
 def angles_from_ring_rotation(rot: np.ndarray) -> np.ndarray:
     """(alpha, beta, gamma) of 5R13 = R_Y(alpha) R_Z(beta) R_X(gamma), shape (N, 3)."""
     beta = np.arctan2(rot[:, 1, 0], np.hypot(rot[:, 0, 0], rot[:, 2, 0]))
@@ -375,55 +308,18 @@ def angles_from_ring_rotation(rot: np.ndarray) -> np.ndarray:
 def solve_forward(
     lengths, params: Params = DEFAULT, guess=None, tol: float = 1e-13, max_iter: int = 30
 ):
-    """q' (N, 12), iterations, and a converged flag for rail lengths (N, 3) in m.
+    """q' (N, 12), iterations, converged, singular for rail lengths (N, 3) in m.
 
-    Newton-Raphson on theta_1..3 with the triangle's squared sides as equations. The start is
-    ``guess`` (N, 12) if given, else the level wrist with the mean rail length.
+    Newton-Raphson on theta_1..3 with the bearing triangle's squared sides as equations
+    (:func:`meii_model.kinematics.rps_fast.forward`). The start is ``guess`` (N, 12) if
+    given, else the level wrist whose rails equal the mean rail length.
     """
-    geo = geometry(params)
     lengths = np.atleast_2d(np.asarray(lengths, dtype=float))
-    n = lengths.shape[0]
     if guess is None:
-        theta = _neutral_theta(lengths.mean(axis=1), params)
+        theta0 = _neutral_theta(lengths.mean(axis=1), params)
     else:
-        theta = np.array(np.atleast_2d(guess)[:, 0:3], dtype=float)
-    side2 = 3.0 * geo.r * geo.r
-    pairs = ((0, 1), (1, 2), (2, 0))
-    iterations = np.zeros(n, dtype=int)
-    active = np.all(np.isfinite(theta), axis=1) & np.all(np.isfinite(lengths), axis=1)
-    singular = np.zeros(n, dtype=bool)
-    idx = np.nonzero(active)[0]
-    for _ in range(max_iter):
-        if idx.size == 0:
-            break
-        th, ln = theta[idx], lengths[idx]
-        pts, dpts = _bearings_from_theta(th, ln, geo)
-        res = np.empty((idx.size, 3))
-        jac = np.zeros((idx.size, 3, 3))
-        for row, (i, k) in enumerate(pairs):
-            diff = pts[:, i] - pts[:, k]
-            res[:, row] = np.einsum("nj,nj->n", diff, diff) - side2
-            jac[:, row, i] = 2.0 * np.einsum("nj,nj->n", diff, dpts[:, i])
-            jac[:, row, k] = -2.0 * np.einsum("nj,nj->n", diff, dpts[:, k])
-        done = np.max(np.abs(res), axis=1) < tol * side2
-        det = np.linalg.det(jac)
-        bad = ~done & (np.abs(det) < 1e-14)
-        singular[idx[bad]] = True
-        step_ok = ~done & ~bad
-        if np.any(step_ok):
-            step = np.linalg.solve(jac[step_ok], res[step_ok][..., None])[..., 0]
-            theta[idx[step_ok]] -= step
-            iterations[idx[step_ok]] += 1
-        idx = idx[step_ok]
-    converged = active & ~singular
-    converged[idx] = False  # still active after max_iter
-    pts, _ = _bearings_from_theta(theta, lengths, geo)
-    centre, rot = _pose_from_bearings(pts, geo)
-    out = np.empty((n, 12))
-    out[:, 0:3], out[:, 3:6] = theta, lengths
-    out[:, 6:9] = angles_from_ring_rotation(rot)
-    out[:, 9:12] = centre
-    return out, iterations, converged, singular
+        theta0 = np.broadcast_to(np.atleast_2d(guess), (lengths.shape[0], 12))[:, 0:3]
+    return rps_fast.forward(kernel(params), lengths, theta0, tol, max_iter)
 
 
 # --------------------------------------------------------------------------------------
@@ -466,6 +362,12 @@ def solve_newton(
         active = active[go]
     converged = np.all(np.isfinite(values), axis=1) & ~singular
     converged[active] = False
+    # A solution where psi_q' is singular is no solution of Eq. 10: rho* is undefined there.
+    ok = np.nonzero(converged)[0]
+    if ok.size:
+        bad = np.linalg.cond(psi_jacobian(qp[ok], given, params)) > 1e12
+        singular[ok[bad]] = True
+        converged[ok[bad]] = False
     return qp, iterations, converged, singular
 
 
@@ -496,52 +398,146 @@ def solve_rps(values, given=INVERSE, guess=None, params: Params = DEFAULT) -> RP
     arr = np.atleast_2d(arr)
     if arr.ndim != 2 or arr.shape[1] != 3:
         raise InputError(f"values: shape {np.shape(values)}; expected (3,) or (N, 3)")
-    n = arr.shape[0]
-    finite = np.all(np.isfinite(arr), axis=1)
-    status = np.full(n, Status.OK, dtype=np.int8)
-    iterations = np.zeros(n, dtype=int)
     names = tuple(VARIABLES[i] for i in idx)
-    if set(names) == set(INVERSE) and guess is None:
-        ordered = arr[:, [names.index(v) for v in INVERSE]]
-        qp = solve_inverse(ordered[:, 0], ordered[:, 1], ordered[:, 2], params)
-        converged = np.all(np.isfinite(qp), axis=1)
-        singular = np.zeros(n, dtype=bool)
-        status[finite & ~converged] = Status.UNREACHABLE
-    elif set(names) == set(FORWARD):
-        lengths = arr[:, [names.index(v) for v in FORWARD]]
-        qp, iterations, converged, singular = solve_forward(lengths, params, guess)
-        status[finite & ~converged] = Status.NO_CONVERGENCE
+    if arr.shape[0] >= PARALLEL_MIN_POSES and guess is None:
+        result = _solve_in_threads(arr, names, params)
     else:
-        qp, iterations, converged, singular = solve_newton(arr, names, params, guess)
+        result = _solve_batch(arr, names, guess, params)
+    if single and result.status[0] != Status.OK:
+        raise SolverError(
+            _describe_failure(names, arr[0], Status(int(result.status[0])), result.q[0])
+        )
+    return result
+
+
+#: Batches at least this large are split over the machine's cores: numpy's ufuncs release
+#: the GIL, so threads run the kernels in parallel.
+PARALLEL_MIN_POSES = 20_000
+
+
+def _solve_in_threads(arr: np.ndarray, names, params: Params) -> RPSSolution:
+    from concurrent.futures import ThreadPoolExecutor
+
+    workers = min(os.cpu_count() or 1, 8)
+    if workers == 1:
+        return _solve_batch(arr, names, None, params)
+    chunks = np.array_split(arr, workers)
+    with ThreadPoolExecutor(workers) as pool:
+        parts = list(pool.map(lambda c: _solve_batch(c, names, None, params), chunks))
+    if set(names) == set(FORWARD) or set(names) != set(INVERSE):
+        parts = _rejoin_trajectory(chunks, parts, names, params)
+    return RPSSolution(
+        np.concatenate([p.q for p in parts]),
+        np.concatenate([p.iterations for p in parts]),
+        np.concatenate([p.residual for p in parts]),
+        np.concatenate([p.status for p in parts]),
+    )
+
+
+def _rejoin_trajectory(chunks, parts, names, params):
+    """A chunk that starts on a failed pose is re-solved warm from the previous chunk's end,
+    so that splitting a trajectory never breaks its warm-start continuation."""
+    for j in range(1, len(parts)):
+        if parts[j].status[0] != Status.OK and parts[j - 1].status[-1] == Status.OK:
+            parts[j] = _solve_batch(chunks[j], names, None, params, start=parts[j - 1].q[-1])
+    return parts
+
+
+def _rows_finite(x: np.ndarray) -> np.ndarray:
+    return np.isfinite(x.sum(axis=1))
+
+
+def _solve_batch(arr, names, guess, params: Params, start=None) -> RPSSolution:
+    """Solve every row of ``arr`` and classify it (see :class:`Status`)."""
+    n = arr.shape[0]
+    finite = _rows_finite(arr)
+    status = np.zeros(n, dtype=np.int8)  # Status.OK
+    iterations = np.zeros(n, dtype=np.int64)
+    if set(names) == set(INVERSE):  # closed form: the working mode by construction
+        cols = [arr[:, names.index(v)] for v in INVERSE]
+        qp = solve_inverse(*cols, params)
+        status[finite & ~_rows_finite(qp)] = Status.UNREACHABLE
+        status[_beyond_singularity(qp, params) & (status == Status.OK)] = Status.OTHER_MODE
+    else:
+        if set(names) == set(FORWARD):
+            lengths = arr[:, [names.index(v) for v in FORWARD]]
+            qp, iterations, converged, singular = solve_forward(lengths, params, guess)
+        else:
+            qp, iterations, converged, singular = solve_newton(arr, names, params, guess)
         status[finite & ~converged] = Status.NO_CONVERGENCE
-    status[singular] = Status.SINGULAR
+        status[singular] = Status.SINGULAR
+        status[_other_mode(qp, params) & (status == Status.OK)] = Status.OTHER_MODE
+        if guess is None and np.any(status[finite] != Status.OK):
+            _continue_along_trajectory(arr, names, qp, iterations, status, params, start)
     status[~finite] = Status.INVALID_INPUT
-    residual = np.max(np.abs(constraints(qp, params)), axis=1)
-    solved = status == Status.OK
-    status[solved & ~(residual < RESIDUAL_TOLERANCE)] = Status.NO_CONVERGENCE
-    solved = status == Status.OK
-    # The working mode: the closed-form inverse at the solution's (alpha, beta, xc) is, by
-    # construction, the assembly continuous with the neutral pose.
-    if np.any(solved):
-        sub = qp[solved]
-        ref = solve_inverse(sub[:, 6], sub[:, 7], sub[:, 9], params)
-        with np.errstate(invalid="ignore"):
-            other = ~(np.max(np.abs(ref - sub), axis=1) < MODE_TOLERANCE)
-        status[np.nonzero(solved)[0][other]] = Status.OTHER_MODE
+    residual = rps_fast.max_residual(kernel(params), qp)
+    with np.errstate(invalid="ignore"):
+        status[(status == Status.OK) & ~(residual < RESIDUAL_TOLERANCE)] = Status.NO_CONVERGENCE
     lo, hi = geometry(params).rail_limits
     rails = qp[:, 3:6]
     with np.errstate(invalid="ignore"):
-        outside = np.any((rails < lo - 1e-12) | (rails > hi + 1e-12), axis=1)
+        outside = (rails.min(axis=1) < lo - 1e-12) | (rails.max(axis=1) > hi + 1e-12)
     status[(status == Status.OK) & outside] = Status.RAIL_OUT_OF_TRAVEL
     if set(names) & set(FORWARD):  # a given rail outside travel is the input's fault
         status[finite & outside & (status != Status.INVALID_INPUT)] = Status.RAIL_OUT_OF_TRAVEL
-    bad = status != Status.OK
-    qp = qp.copy()
-    qp[bad & (status != Status.OTHER_MODE) & (status != Status.RAIL_OUT_OF_TRAVEL)] = np.nan
-    result = RPSSolution(qp, iterations, residual, status)
-    if single and bad[0]:
-        raise SolverError(_describe_failure(names, arr[0], Status(int(status[0])), qp[0]))
-    return result
+    unusable = (status != Status.OK) & (status != Status.OTHER_MODE)
+    unusable &= status != Status.RAIL_OUT_OF_TRAVEL
+    if np.any(unusable):
+        qp = np.array(qp)
+        qp[unusable] = np.nan
+    return RPSSolution(qp, iterations, residual, status)
+
+
+
+
+def _other_mode(qp: np.ndarray, params: Params) -> np.ndarray:
+    """True where a solution is not the working mode. The working mode is (1) the
+    closed-form branch at the solution's own (alpha, beta, xc): gamma nearest 0, ring in
+    front of the forearm ring; and (2) on the neutral pose's side of the forward-singularity
+    surface, where the forward solver's Jacobian keeps the neutral pose's sign."""
+    ref = solve_inverse(qp[:, 6], qp[:, 7], qp[:, 9], params)
+    with np.errstate(invalid="ignore"):
+        other = ~(np.abs(ref - qp).max(axis=1) < MODE_TOLERANCE)
+    return other | _beyond_singularity(qp, params)
+
+
+def _beyond_singularity(qp: np.ndarray, params: Params) -> np.ndarray:
+    det = rps_fast.side_jacobian_det(kernel(params), qp)
+    with np.errstate(invalid="ignore"):
+        return np.sign(det) != _neutral_det_sign(params)
+
+
+_NEUTRAL_SIGN: dict[int, float] = {}
+
+
+def _neutral_det_sign(params: Params) -> float:
+    key = id(params)
+    if key not in _NEUTRAL_SIGN:
+        _NEUTRAL_SIGN[key] = float(
+            np.sign(rps_fast.side_jacobian_det(kernel(params), neutral_pose(params)[None])[0])
+        )
+    return _NEUTRAL_SIGN[key]
+
+
+def _continue_along_trajectory(arr, names, qp, iterations, status, params, start=None):
+    """Re-solve each failed pose from the solution of the pose before it (a warm start
+    along the trajectory), in order, so a run of hard poses is followed continuously.
+    ``start`` is the solution just before the first row (when a batch was split)."""
+    for i in np.nonzero((status != Status.OK) & _rows_finite(arr))[0]:
+        if i == 0 and start is not None:
+            previous = np.asarray(start)[None]
+        elif i == 0 or status[i - 1] != Status.OK:
+            continue
+        else:
+            previous = qp[i - 1 : i]
+        row = arr[i : i + 1]
+        if set(names) == set(FORWARD):
+            lengths = row[:, [names.index(v) for v in FORWARD]]
+            q1, it1, conv1, _ = solve_forward(lengths, params, previous)
+        else:
+            q1, it1, conv1, _ = solve_newton(row, names, params, previous)
+        if conv1[0] and not _other_mode(q1, params)[0]:
+            qp[i], iterations[i], status[i] = q1[0], iterations[i] + it1[0], Status.OK
 
 
 def _describe_failure(names, values, status: Status, qp) -> str:

@@ -1,0 +1,100 @@
+"""The parameters are the paper's, digit for digit (Table 5, Section 4, Tables 1-2)."""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+import pytest
+
+from meii_model.params import ANATOMICAL, DEFAULT, MASS_PROPERTIES, TABLE2
+
+KIN = DEFAULT.kin
+
+
+def _table5(paper: str) -> dict[str, str]:
+    """Rows "| a_0 | 0.5 | m |" of Table 5 as printed."""
+    block = paper[paper.index("Table 5: Kinematic Parameter Values") :]
+    block = block[: block.index("$$q' =")]
+    rows = {}
+    for line in block.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) == 3 and re.fullmatch(r"-?[0-9.]+", cells[1]):
+            rows[cells[0]] = cells[1]
+    return rows
+
+
+def _symbol_to_field(symbol: str) -> str:
+    # "a_0" -> a0, "a_{41}" -> a41, "α_5" -> alpha5
+    name = symbol.replace("α", "alpha").replace("{", "").replace("}", "").replace("_", "")
+    return name
+
+
+def test_table5_numeric_values_exactly_as_printed(paper_text):
+    rows = _table5(paper_text)
+    assert len(rows) == 16, rows  # every numeric row; a56, alpha12, ... are symbolic
+    for symbol, printed in rows.items():
+        field = _symbol_to_field(symbol)
+        assert getattr(KIN, field) == float(printed), (symbol, printed)
+
+
+def test_table5_symbolic_values():
+    assert KIN.alpha12 == 20 * math.pi / 180
+    assert KIN.alpha13 == 5 * math.pi / 180
+    assert KIN.a56 == KIN.a5 - KIN.a6
+    assert KIN.a56 == pytest.approx(-0.0003834, abs=1e-16)  # errata 7: negative
+    assert KIN.alpha5_i[1] == KIN.alpha5 - 2 * math.pi / 3
+    assert KIN.alpha13_i[2] == KIN.alpha13 + 2 * math.pi / 3
+
+
+_FRAME_HEADINGS = {
+    "3": "Frame 3, Exo Upper Arm", "4": "Frame 4, Exo Forearm", "4'": "Frame 4', Exo Counterweight",
+    "5": "Frame 5, Exo Wrist Base", "6": "Frame 6, Exo Wrist Slider 1",
+    "7": "Frame 7, Exo Wrist Slider 2", "8": "Frame 8, Exo Wrist Slider 3",
+    "9": "Frame 9, Exo Wrist Rail 1", "10": "Frame 10, Exo Wrist Rail 2",
+    "11": "Frame 11, Exo Wrist Rail 3", "13": "Frame 13, Exo Wrist Ring",
+    "14": "Frame 14, Exo Handle",
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("frame", sorted(_FRAME_HEADINGS))
+def test_section4_mass_properties_exactly_as_printed(paper_text, frame):
+    start = paper_text.index(_FRAME_HEADINGS[frame])
+    nxt = [paper_text.find(h, start + 1) for h in _FRAME_HEADINGS.values()]
+    nxt = [i for i in nxt if i > start] + [paper_text.index("Modified DH Parameters")]
+    block = paper_text[start : min(nxt)]
+    mass = float(re.search(r"m_\{?\d+'?\}?\s*&?=\s*([0-9.]+)", block).group(1))
+    props = MASS_PROPERTIES[frame]
+    assert props.mass == mass
+    com = re.search(r"P\}?_\{[^}]*COM\}\s*&?=\s*\\begin\{bmatrix\}(.*?)\\end", block, re.S)
+    com_values = [float(x) for x in re.findall(r"-?\d+(?:\.\d+)?", com.group(1))]
+    assert list(props.com) == com_values
+    inertia = re.search(r"I_\{?\d+'?\}?\s*&?=\s*\\begin\{bmatrix\}(.*?)\\end", block, re.S)
+    values = [float(x) for x in re.findall(r"-?\d+(?:\.\d+)?", inertia.group(1))]
+    assert np.array_equal(props.inertia_matrix, np.array(values).reshape(3, 3))
+
+
+def test_mass_properties_are_physical():
+    for frame, props in MASS_PROPERTIES.items():
+        inertia = props.inertia_matrix
+        assert np.array_equal(inertia, inertia.T), frame
+        eig = np.linalg.eigvalsh(inertia)
+        assert eig.min() > 0, frame
+        a, b, c = eig
+        assert a + b >= c and a + c >= b and b + c >= a, frame
+        assert props.mass > 0
+
+
+def test_tables_1_and_2():
+    assert TABLE2["elbow"].viscous == 0.1215
+    assert TABLE2["forearm"].static_friction == 0.139
+    assert TABLE2["wrist_deviation"].inertia == 0.0033
+    assert ANATOMICAL["elbow"].torque == 7.35
+    assert ANATOMICAL["wrist_flexion"].rom_deg == 65
+    assert ANATOMICAL["forearm"].plus_extreme_deg == 90
+
+
+def test_frames_without_mass_properties():
+    # errata 16: frame 12 has none; frames 0-2 are the world, the base and the base block
+    assert set(MASS_PROPERTIES) == {"3", "4", "4'", "5", "6", "7", "8", "9", "10", "11", "13", "14"}
