@@ -453,11 +453,11 @@ def _solve_batch(arr, names, guess, params: Params, start=None) -> RPSSolution:
     finite = _rows_finite(arr)
     status = np.zeros(n, dtype=np.int8)  # Status.OK
     iterations = np.zeros(n, dtype=np.int64)
-    if set(names) == set(INVERSE):  # closed form: the working mode by construction
+    if set(names) == set(INVERSE):  # closed form: the working branch by construction
         cols = [arr[:, names.index(v)] for v in INVERSE]
         qp = solve_inverse(*cols, params)
         status[finite & ~_rows_finite(qp)] = Status.UNREACHABLE
-        status[_beyond_singularity(qp, params) & (status == Status.OK)] = Status.OTHER_MODE
+        residual, det = rps_fast.check(kernel(params), qp)
     else:
         if set(names) == set(FORWARD):
             lengths = arr[:, [names.index(v) for v in FORWARD]]
@@ -466,11 +466,14 @@ def _solve_batch(arr, names, guess, params: Params, start=None) -> RPSSolution:
             qp, iterations, converged, singular = solve_newton(arr, names, params, guess)
         status[finite & ~converged] = Status.NO_CONVERGENCE
         status[singular] = Status.SINGULAR
-        status[_other_mode(qp, params) & (status == Status.OK)] = Status.OTHER_MODE
+        status[_other_branch(qp, params) & (status == Status.OK)] = Status.OTHER_MODE
         if guess is None and np.any(status[finite] != Status.OK):
             _continue_along_trajectory(arr, names, qp, iterations, status, params, start)
+        residual, det = rps_fast.check(kernel(params), qp)
+    with np.errstate(invalid="ignore"):
+        beyond = np.sign(det) != _neutral_det_sign(params)
+    status[beyond & (status == Status.OK)] = Status.OTHER_MODE
     status[~finite] = Status.INVALID_INPUT
-    residual = rps_fast.max_residual(kernel(params), qp)
     with np.errstate(invalid="ignore"):
         status[(status == Status.OK) & ~(residual < RESIDUAL_TOLERANCE)] = Status.NO_CONVERGENCE
     lo, hi = geometry(params).rail_limits
@@ -495,10 +498,13 @@ def _other_mode(qp: np.ndarray, params: Params) -> np.ndarray:
     closed-form branch at the solution's own (alpha, beta, xc): gamma nearest 0, ring in
     front of the forearm ring; and (2) on the neutral pose's side of the forward-singularity
     surface, where the forward solver's Jacobian keeps the neutral pose's sign."""
+    return _other_branch(qp, params) | _beyond_singularity(qp, params)
+
+
+def _other_branch(qp: np.ndarray, params: Params) -> np.ndarray:
     ref = solve_inverse(qp[:, 6], qp[:, 7], qp[:, 9], params)
     with np.errstate(invalid="ignore"):
-        other = ~(np.abs(ref - qp).max(axis=1) < MODE_TOLERANCE)
-    return other | _beyond_singularity(qp, params)
+        return ~(np.abs(ref - qp).max(axis=1) < MODE_TOLERANCE)
 
 
 def _beyond_singularity(qp: np.ndarray, params: Params) -> np.ndarray:

@@ -97,15 +97,36 @@ def _bearings_from_rails(k: Kernel, st, ct, length):
 
 def max_residual(k: Kernel, qp: np.ndarray) -> np.ndarray:
     """max |phi_i| (N,) over the 9 constraints of Eq. 1, from both sides of the loop."""
+    return check(k, qp)[0]
+
+
+def check(k: Kernel, qp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(max |phi| (N,), det of the forward solver's Jacobian (N,)) at solutions q'.
+
+    The residual is recomputed from q' as returned (both sides of Eq. 1). The determinant
+    of d(sides)/d(theta) vanishes where the rails stop determining the ring (a forward
+    singularity); its sign tells on which side of that surface a solution lies.
+    """
     theta, length = qp[:, 0:3].T, qp[:, 3:6].T
     a, b, g = qp[:, 6], qp[:, 7], qp[:, 8]
     ring = _bearings_from_pose(k, np.cos(a), np.sin(a), np.cos(b), np.sin(b), np.cos(g),
                                np.sin(g), qp[:, 9], qp[:, 10], qp[:, 11])  # fmt: skip
-    rail = _bearings_from_rails(k, np.sin(theta), np.cos(theta), length)
+    st, ct = np.sin(theta), np.cos(theta)
+    rail = _bearings_from_rails(k, st, ct, length)
     worst = np.zeros(qp.shape[0])
     for p_ring, p_rail in zip(ring, rail, strict=True):
         worst = np.maximum(worst, np.abs(p_rail - p_ring).max(axis=0))
-    return worst
+    return worst, _side_det(k, rail, st, ct, length)
+
+
+def _side_det(k: Kernel, rail, st, ct, length) -> np.ndarray:
+    bx, by, bz = rail
+    lst = length * st
+    dbx, dby, dbz = length * ct, k.c * lst, k.s * lst
+    ex, ey, ez = bx - np.roll(bx, -1, 0), by - np.roll(by, -1, 0), bz - np.roll(bz, -1, 0)
+    a = 2.0 * (ex * dbx + ey * dby + ez * dbz)
+    b = -2.0 * (ex * np.roll(dbx, -1, 0) + ey * np.roll(dby, -1, 0) + ez * np.roll(dbz, -1, 0))
+    return a[0] * a[1] * a[2] + b[0] * b[1] * b[2]
 
 
 def forward(k: Kernel, lengths: np.ndarray, theta0: np.ndarray, tol: float, max_iter: int):
@@ -156,20 +177,10 @@ def forward(k: Kernel, lengths: np.ndarray, theta0: np.ndarray, tol: float, max_
 
 
 def side_jacobian_det(k: Kernel, qp: np.ndarray) -> np.ndarray:
-    """det of d(sides)/d(theta) (N,), the Jacobian of the forward solver at solutions q'.
-
-    It vanishes exactly where the rails stop determining the ring (a forward singularity);
-    its sign tells on which side of that surface a solution lies.
-    """
+    """det of d(sides)/d(theta) (N,) at solutions q' (see :func:`check`)."""
     theta, length = qp[:, 0:3].T, qp[:, 3:6].T
     st, ct = np.sin(theta), np.cos(theta)
-    bx, by, bz = _bearings_from_rails(k, st, ct, length)
-    lst = length * st
-    dbx, dby, dbz = length * ct, k.c * lst, k.s * lst
-    ex, ey, ez = bx - np.roll(bx, -1, 0), by - np.roll(by, -1, 0), bz - np.roll(bz, -1, 0)
-    a = 2.0 * (ex * dbx + ey * dby + ez * dbz)
-    b = -2.0 * (ex * np.roll(dbx, -1, 0) + ey * np.roll(dby, -1, 0) + ez * np.roll(dbz, -1, 0))
-    return a[0] * a[1] * a[2] + b[0] * b[1] * b[2]
+    return _side_det(k, _bearings_from_rails(k, st, ct, length), st, ct, length)
 
 
 def _triangle_frame_3(p0, p1, p2):
