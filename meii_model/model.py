@@ -48,15 +48,17 @@ ARMS = ("right", "left")
 MIRROR_PLANE_NORMAL = (0.0, 0.0, 1.0)
 MIRROR = np.diag([1.0, 1.0, -1.0])  # the reflection M = I - 2 n n^T
 
-#: Ranges of the dependent coordinates (rad): wide enough for every working-mode assembly
-#: with the rails in travel (tests/test_model.py checks it over the rail box).
+#: Ranges of the dependent coordinates (rad), this project's choice: they hold every
+#: working-mode assembly of the wrist with |alpha|, |beta| <= 45 deg and xc in (0, 0.13) m
+#: with a margin (measured: q9-q11 -114..-23 deg, q15 -44..41, q16 -38..38, q17 -31..118;
+#: tests/test_model.py checks it). They are not hard stops of the robot.
 DEPENDENT_RANGES = {
-    "slider1_rotation": (-math.pi / 2, 0.0),
-    "slider2_rotation": (-math.pi / 2, 0.0),
-    "slider3_rotation": (-math.pi / 2, 0.0),
-    "bearing1_roll": (-math.pi / 2, math.pi / 2),
-    "bearing1_yaw": (-math.pi / 2, math.pi / 2),
-    "bearing1_pitch": (-math.pi / 2, math.pi / 2),
+    "slider1_rotation": (math.radians(-125.0), math.radians(-10.0)),
+    "slider2_rotation": (math.radians(-125.0), math.radians(-10.0)),
+    "slider3_rotation": (math.radians(-125.0), math.radians(-10.0)),
+    "bearing1_roll": (math.radians(-60.0), math.radians(60.0)),
+    "bearing1_yaw": (math.radians(-60.0), math.radians(60.0)),
+    "bearing1_pitch": (math.radians(-50.0), math.radians(135.0)),
 }
 
 
