@@ -454,10 +454,9 @@ def _solve_batch(arr, names, guess, params: Params, start=None) -> RPSSolution:
     status = np.zeros(n, dtype=np.int8)  # Status.OK
     iterations = np.zeros(n, dtype=np.int64)
     if set(names) == set(INVERSE):  # closed form: the working branch by construction
-        cols = [arr[:, names.index(v)] for v in INVERSE]
-        qp = solve_inverse(*cols, params)
+        cols = [np.ascontiguousarray(arr[:, names.index(v)]) for v in INVERSE]
+        qp, residual, det = rps_fast.inverse(kernel(params), *cols, checked=True)
         status[finite & ~_rows_finite(qp)] = Status.UNREACHABLE
-        residual, det = rps_fast.check(kernel(params), qp)
     else:
         if set(names) == set(FORWARD):
             lengths = arr[:, [names.index(v) for v in FORWARD]]

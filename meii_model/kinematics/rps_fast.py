@@ -37,11 +37,13 @@ class Kernel:
         self.frame_b = np.array([[float(c[0]) for c in axis] for axis in frame_b])  # [axis, xyz]
 
 
-def inverse(k: Kernel, alpha, beta, xc) -> np.ndarray:
+def inverse(k: Kernel, alpha, beta, xc, checked: bool = False):
     """q' (N, 12) in closed form for alpha, beta, xc (N,); NaN rows where unreachable.
 
     Summing the three slider-plane equations n_i . B_i = a56 (sum n_i = 0) leaves
     P cos(g) + Q sin(g) = 3 a56: gamma is the root nearest 0 (the working mode).
+    With ``checked``, also returns max|phi| (N,) and the forward Jacobian's determinant
+    (N,) of the returned q' (see :func:`check`).
     """
     ca, sa, cb, sb = np.cos(alpha), np.sin(alpha), np.cos(beta), np.sin(beta)
     sasb = sa * sb
@@ -65,11 +67,22 @@ def inverse(k: Kernel, alpha, beta, xc) -> np.ndarray:
     local_y = k.c * by + k.s * bz  # y of R_X(alpha5_i)^T B_i
     along = k.R - local_y
     out = np.empty((12, np.shape(alpha)[0]))
-    out[0:3] = np.arctan2(bx, along)
-    out[3:6] = np.sqrt(bx * bx + along * along)
+    theta = out[0:3]
+    length = out[3:6]
+    np.arctan2(bx, along, out=theta)
+    np.sqrt(bx * bx + along * along, out=length)
     out[6], out[7], out[8] = alpha, beta, gamma
     out[9], out[10], out[11] = xc, yc, zc
-    return out.T
+    if not checked:
+        return out.T
+    # The check of the returned q': the ring side B_i above is a function of exactly the
+    # returned alpha, beta, gamma, xc, yc, zc (the same cos/sin, bit for bit); the rail side
+    # is recomputed from the returned theta and l.
+    st, ct = np.sin(theta), np.cos(theta)
+    rail = _bearings_from_rails(k, st, ct, length)
+    worst = np.maximum(np.abs(rail[0] - bx), np.abs(rail[1] - by))
+    worst = np.maximum(worst, np.abs(rail[2] - bz)).max(axis=0)
+    return out.T, worst, _side_det(k, rail, st, ct, length)
 
 
 def _bearings_from_pose(k: Kernel, ca, sa, cb, sb, cg, sg, xc, yc, zc):

@@ -224,3 +224,13 @@ def test_neutral_pose_is_level_with_equal_rails():
 
 def test_frame_link_table_covers_the_wrist():
     assert FRAME_LINK["13"] == "wrist_ring" and FRAME_LINK["9"] == "rail1"
+
+
+def test_reported_residual_is_the_constraint_vector_of_the_returned_solution():
+    rng = np.random.default_rng(5)
+    poses = np.stack([rng.uniform(-0.5, 0.5, 300), rng.uniform(-0.5, 0.5, 300),
+                      rng.uniform(0.06, 0.12, 300)], axis=1)  # fmt: skip
+    for sol in (solve_rps(poses), solve_rps(solve_rps(poses).q[:, 3:6], given=FORWARD)):
+        finite = np.isfinite(sol.q).all(axis=1)
+        expected = np.abs(rps.constraints(sol.q[finite])).max(axis=1)
+        np.testing.assert_allclose(sol.residual[finite], expected, rtol=1e-9, atol=1e-20)
