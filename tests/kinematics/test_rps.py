@@ -233,4 +233,9 @@ def test_reported_residual_is_the_constraint_vector_of_the_returned_solution():
     for sol in (solve_rps(poses), solve_rps(solve_rps(poses).q[:, 3:6], given=FORWARD)):
         finite = np.isfinite(sol.q).all(axis=1)
         expected = np.abs(rps.constraints(sol.q[finite])).max(axis=1)
-        np.testing.assert_allclose(sol.residual[finite], expected, rtol=1e-9, atol=1e-20)
+        # both at round-off: they agree to the last few ulps of a metre
+        np.testing.assert_allclose(sol.residual[finite], expected, rtol=0, atol=2e-16)
+    bent = solve_rps(poses).q.copy()
+    bent[:, 10] += rng.normal(0, 1e-6, 300)  # move the ring off its solution
+    np.testing.assert_allclose(rps_fast.check(rps.kernel(), bent)[0],
+                               np.abs(rps.constraints(bent)).max(axis=1), rtol=1e-9)
