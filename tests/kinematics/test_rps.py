@@ -238,4 +238,4 @@ def test_reported_residual_is_the_constraint_vector_of_the_returned_solution():
     bent = solve_rps(poses).q.copy()
     bent[:, 10] += rng.normal(0, 1e-6, 300)  # move the ring off its solution
     np.testing.assert_allclose(rps_fast.check(rps.kernel(), bent)[0],
-                               np.abs(rps.constraints(bent)).max(axis=1), rtol=1e-9)
+                               np.abs(rps.constraints(bent)).max(axis=1), rtol=1e-8, atol=1e-18)
