@@ -86,12 +86,18 @@ def _check_value(where: str, value, rng: Range) -> float:
     if not math.isfinite(value):
         raise InputError(f"{where} = {value}: must be finite, in {_span(rng)}")
     if not rng.lower <= value <= rng.upper:
-        raise InputError(f"{where} = {value:g}: outside the allowed range {_span(rng)}")
+        raise InputError(f"{where} = {_num(value)}: outside the allowed range {_span(rng)}")
     return value
 
 
+def _num(value: float) -> str:
+    """The shortest text that reads back as ``value`` (2.0000001 must not print as 2)."""
+    text = repr(float(value))
+    return text[:-2] if text.endswith(".0") else text
+
+
 def _span(rng: Range) -> str:
-    return f"{rng.lower:g} .. {rng.upper:g} {rng.unit}"
+    return f"{_num(rng.lower)} .. {_num(rng.upper)} {rng.unit}"
 
 
 def settings_from_mapping(data: dict, source: str = "subject") -> SubjectSettings:
@@ -109,7 +115,7 @@ def settings_from_mapping(data: dict, source: str = "subject") -> SubjectSetting
                 allowed = ", ".join(sorted(SCHEMA[table]))
                 raise InputError(f"{source}: unknown key {table}.{key}; allowed: {allowed}")
             field, rng = SCHEMA[table][key]
-            values[field] = rng.to_si(_check_value(f"{table}.{key}", value, rng))
+            values[field] = rng.to_si(_check_value(f"{source}: {table}.{key}", value, rng))
     settings = SubjectSettings(**values)
     check_neutral_reachable(settings, source)
     return settings
@@ -124,8 +130,8 @@ def check_neutral_reachable(settings: SubjectSettings, source: str = "subject") 
     status = Status(int(sol.status[0]))
     if status != Status.OK:
         raise InputError(
-            f"{source}: neutral pose wrist_flexion_deg = {math.degrees(pose[0]):g}, "
-            f"wrist_deviation_deg = {math.degrees(pose[1]):g}, xc_m = {pose[2]:g}: "
+            f"{source}: neutral pose wrist_flexion_deg = {math.degrees(pose[0]):.10g}, "
+            f"wrist_deviation_deg = {math.degrees(pose[1]):.10g}, xc_m = {_num(pose[2])}: "
             f"{status.reason} (rails must stay within 0.050 .. 0.133 m)"
         )
 

@@ -1,0 +1,112 @@
+"""``meii-model build``: write one arm's model files into a folder (meii_model.build.build)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from meii_model.build import ALL_FORMATS, MESH_URIS, build, run_validation
+from meii_model.writers._format import WriteOptions
+
+_DEFAULTS = WriteOptions()
+
+
+@click.command(name="build")
+@click.option(
+    "--arm",
+    default="right",
+    show_default=True,
+    metavar="right|left",
+    help="Which arm the exoskeleton is set up for; the left is the mirror image of the right "
+    "through the sagittal plane z = 0 of frame 0.",
+)
+@click.option(
+    "--config",
+    "config",
+    type=click.Path(path_type=Path, dir_okay=False),
+    default=None,
+    metavar="SUBJECT.toml",
+    help="Subject settings: passive joints and neutral pose, keys with their unit in the name "
+    "(_deg, _m); see examples/subject.toml. Default: all passive joints at 0, the neutral pose.",
+)
+@click.option(
+    "--out",
+    type=click.Path(path_type=Path),
+    default=None,
+    metavar="DIR",
+    help="Output folder. Default: build/<arm>. It must not exist unless --force is given.",
+)
+@click.option(
+    "--formats",
+    default=",".join(ALL_FORMATS),
+    show_default=True,
+    metavar="LIST",
+    help="Comma-separated formats to write, from urdf, xacro, srdf, osim. meshes/ and "
+    "manifest.json are always written (meshes only when a format uses them).",
+)
+@click.option(
+    "--mesh-uri",
+    default=_DEFAULTS.mesh_uri,
+    show_default=True,
+    metavar="|".join(MESH_URIS),
+    help="How the files refer to meshes: 'relative' (meshes/<file>, beside the file) or "
+    "'package' (package://NAME/meshes/<file>, for ROS).",
+)
+@click.option(
+    "--package-name",
+    default=_DEFAULTS.package_name,
+    show_default=True,
+    metavar="NAME",
+    help="ROS package name used by --mesh-uri package.",
+)
+@click.option(
+    "--mesh-dir",
+    type=click.Path(path_type=Path, file_okay=False),
+    default=None,
+    metavar="DIR",
+    help="Use your own meshes from DIR (<link>.stl and <link>_collision.stl, in metres, in "
+    "each body's frame) instead of the ones generated from the paper's dimensions.",
+)
+@click.option("--force", is_flag=True, help="Replace an existing output folder (a previous build).")
+@click.option(
+    "--validate",
+    "do_validate",
+    is_flag=True,
+    help="Validate the built folder afterwards (as meii-model validate); exit code 1 on failure.",
+)
+@click.option(
+    "--samples",
+    type=click.IntRange(min=1),
+    default=100,
+    show_default=True,
+    metavar="N",
+    help="Number of random configurations --validate checks (seed 0).",
+)
+def command(
+    arm: str, config: Path | None, out: Path | None, formats: str, mesh_uri: str,
+    package_name: str, mesh_dir: Path | None, force: bool, do_validate: bool, samples: int,
+) -> None:  # fmt: skip
+    """Write the model of one arm: URDF, xacro, SRDF, OpenSim .osim, meshes and a manifest.
+
+    Lengths are in metres and angles in radians inside the files; the subject file gives
+    angles in degrees where a key ends in _deg. The build is atomic (a failed build leaves
+    nothing behind) and reproducible (the same inputs give byte-identical files).
+
+    Example: meii-model build --arm left --config subject.toml --out build/left --force
+    """
+    options = WriteOptions(mesh_uri=mesh_uri, package_name=package_name)
+    result = build(
+        arm, subject_path=config, out=out,
+        formats=formats, options=options, mesh_dir=mesh_dir, force=force,
+    )  # fmt: skip
+    meshes = [f for f in result.files if f.parent.name == options.mesh_dir]
+    click.echo(f"built the {arm} arm into {result.out_dir}:")
+    for path in result.files:
+        if path not in meshes:
+            click.echo(f"  {path.relative_to(result.out_dir)}")
+    if meshes:
+        click.echo(f"  {options.mesh_dir}/ ({len(meshes)} meshes)")
+    if do_validate:
+        run_validation(result.out_dir, samples=samples, seed=0)
+        click.echo(f"validation passed ({samples} samples): {result.out_dir}")

@@ -1,0 +1,273 @@
+"""Build one arm's model files into a folder, atomically and reproducibly.
+
+:func:`build` loads the subject's settings, builds the :class:`~meii_model.model.RobotModel`
+for the arm, runs the writers of the requested formats and the mesh writer into a temporary
+folder beside the target, writes ``manifest.json`` last (it hashes every other file) and only
+then moves the folder into place. Any failure removes the temporary folder: a failed build
+leaves neither an output folder nor stray files, and with ``force`` the previous build stays
+untouched until the new one is complete.
+
+Nothing in the output depends on the time, the output path or the machine: the same inputs
+give byte-identical files (tests/test_build.py).
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import re
+import shutil
+import tempfile
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+
+from meii_model.errors import InputError, MeiiError, ValidationFailed
+from meii_model.model import ARMS, RobotModel, build_model
+from meii_model.subject import load_subject
+from meii_model.writers import manifest as manifest_writer
+from meii_model.writers._format import WriteOptions
+
+#: Format name -> writer module, each exposing ``write(model, out_dir, options) -> list[Path]``.
+FORMATS: dict[str, str] = {
+    "urdf": "meii_model.writers.urdf",
+    "xacro": "meii_model.writers.xacro",
+    "srdf": "meii_model.writers.srdf",
+    "osim": "meii_model.writers.osim",
+}
+ALL_FORMATS: tuple[str, ...] = tuple(FORMATS)
+#: Formats whose files refer to meshes: the build writes ``meshes/`` when one is requested.
+MESH_FORMATS = frozenset({"urdf", "xacro", "osim"})
+MESH_URIS = ("relative", "package")
+MESHES_MODULE = "meii_model.meshes"
+VALIDATE_MODULE = "meii_model.validate"
+DEFAULT_OPTIONS = WriteOptions()
+#: A ROS package name (REP 144): lower case letters, digits and underscores, a letter first.
+_PACKAGE_NAME = re.compile(r"^[a-z][a-z0-9_]*$")
+#: One path component of the mesh folder.
+_FOLDER_NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$")
+
+
+@dataclass(frozen=True)
+class BuildResult:
+    """A finished build: its folder, every file in it (sorted) and the manifest written."""
+
+    out_dir: Path
+    files: tuple[Path, ...]
+    manifest: dict
+
+
+def default_out(arm: str) -> Path:
+    """``build/<arm>`` (relative to the working directory)."""
+    return Path("build") / arm
+
+
+def parse_formats(formats: str | Iterable[str]) -> tuple[str, ...]:
+    """``"urdf,osim"`` or ``["urdf", "osim"]`` -> the formats in their canonical order."""
+    items = formats.split(",") if isinstance(formats, str) else list(formats)
+    names = [item.strip() for item in items if item.strip()]
+    if not names:
+        raise InputError(f"--formats {formats!r}: empty; allowed: {', '.join(ALL_FORMATS)}")
+    unknown = [name for name in names if name not in FORMATS]
+    if unknown:
+        raise InputError(
+            f"--formats: unknown format {unknown[0]!r}; allowed: {', '.join(ALL_FORMATS)}"
+        )
+    return tuple(name for name in ALL_FORMATS if name in names)
+
+
+def check_options(options: WriteOptions) -> None:
+    """Reject mesh URI settings that no file could use."""
+    if options.mesh_uri not in MESH_URIS:
+        raise InputError(
+            f"--mesh-uri {options.mesh_uri!r}: allowed values are {', '.join(MESH_URIS)}"
+        )
+    if not _PACKAGE_NAME.match(options.package_name):
+        raise InputError(
+            f"--package-name {options.package_name!r}: a ROS package name is lower case "
+            "letters, digits and underscores, starting with a letter"
+        )
+    if not _FOLDER_NAME.match(options.mesh_dir) or options.mesh_dir in (".", ".."):
+        raise InputError(f"mesh folder {options.mesh_dir!r}: must be a single folder name")
+
+
+def check_arm(arm: str) -> None:
+    if arm not in ARMS:
+        raise InputError(f"--arm {arm!r}: allowed values are {', '.join(ARMS)}")
+
+
+def _check_target(target: Path, force: bool) -> None:
+    """An existing target may be replaced (with ``force``) only when it is an empty folder or
+    a previous build: ``--out ~ --force`` must not delete a home folder."""
+    if not target.name:
+        raise InputError(f"--out {target}: not a folder that a build can be moved into")
+    if target.is_symlink() or (target.exists() and not target.is_dir()):
+        raise InputError(f"--out {target}: exists and is not a folder; choose another path")
+    if not target.exists():
+        return
+    if not force:
+        raise InputError(f"--out {target}: already exists; pass --force to replace it")
+    is_build = (target / manifest_writer.MANIFEST_NAME).is_file()
+    if not is_build and any(target.iterdir()):
+        raise InputError(
+            f"--out {target}: exists and is not a meii-model build (no "
+            f"{manifest_writer.MANIFEST_NAME}); not replacing it, even with --force"
+        )
+
+
+def _make_parents(parent: Path) -> list[Path]:
+    """Create the missing ancestors of the target; return them, deepest first."""
+    missing = []
+    for folder in (parent, *parent.parents):
+        if folder.exists():
+            break
+        missing.append(folder)
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"--out: cannot create the folder {parent} ({exc.strerror})") from None
+    if not parent.is_dir():
+        raise InputError(f"--out: {parent} is not a folder")
+    return missing
+
+
+def _remove_empty(folders: list[Path]) -> None:
+    for folder in folders:
+        try:
+            folder.rmdir()
+        except OSError:
+            break
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def _import(module: str, what: str):
+    """Import a writer lazily; a module missing from the installation is named clearly."""
+    try:
+        return importlib.import_module(module)
+    except ModuleNotFoundError as exc:
+        if exc.name != module:
+            raise
+        raise MeiiError(f"{what}: {module} is not part of this installation") from None
+
+
+def _write_formats(
+    model: RobotModel, work: Path, formats: tuple[str, ...], options: WriteOptions,
+    mesh_dir: Path | None,
+) -> list[Path]:  # fmt: skip
+    written: list[Path] = []
+    for name in formats:
+        writer = _import(FORMATS[name], f"--formats {name}")
+        written += writer.write(model, work, options)
+    if MESH_FORMATS.intersection(formats):
+        meshes = _import(MESHES_MODULE, "meshes")
+        mesh_out = work / options.mesh_dir
+        mesh_out.mkdir()
+        written += meshes.write_meshes(model, mesh_out, mesh_dir)
+    return written
+
+
+def _relative_files(work: Path, written: list[Path]) -> list[Path]:
+    """The written files relative to ``work``; each must exist inside it."""
+    relative = set()
+    for path in written:
+        full = Path(path) if Path(path).is_absolute() else work / path
+        if not full.is_file():
+            raise RuntimeError(f"a writer reported {path} but did not write it")
+        relative.add(full.resolve().relative_to(work.resolve()))
+    return sorted(relative)
+
+
+def _move_into_place(work: Path, target: Path) -> None:
+    """Replace ``target`` by ``work`` with renames only: the old build is moved aside first
+    and deleted last, and put back if the new one cannot be moved in."""
+    if not target.exists():
+        os.rename(work, target)
+        return
+    aside = Path(tempfile.mkdtemp(dir=target.parent, prefix=f".{target.name}.old-"))
+    os.replace(target, aside)  # rename(2) may replace an empty folder
+    try:
+        os.rename(work, target)
+    except BaseException:
+        os.replace(aside, target)
+        raise
+    shutil.rmtree(aside, ignore_errors=True)
+
+
+def build(
+    arm: str = "right",
+    subject_path: str | Path | None = None,
+    out: str | Path | None = None,
+    formats: str | Iterable[str] = ALL_FORMATS,
+    options: WriteOptions = DEFAULT_OPTIONS,
+    mesh_dir: str | Path | None = None,
+    force: bool = False,
+) -> BuildResult:
+    """Write ``arm``'s model (subject settings from the TOML file ``subject_path``) in the
+    chosen ``formats`` with ``meshes/`` and ``manifest.json`` into ``out`` (default
+    ``build/<arm>``). An existing ``out`` is replaced only with ``force``. ``mesh_dir``: a
+    folder of the user's own meshes (``<link>.stl``, ``<link>_collision.stl``) to use instead
+    of the generated ones."""
+    check_arm(arm)
+    chosen = parse_formats(formats)
+    check_options(options)
+    mesh_dir = None if mesh_dir is None else Path(mesh_dir)
+    if mesh_dir is not None and not mesh_dir.is_dir():
+        raise InputError(f"--mesh-dir {mesh_dir}: not found or not a folder")
+    model = build_model(arm, load_subject(subject_path))
+    # abspath, not resolve: "build/../x" is "x", and a symlinked parent stays as named.
+    target = Path(os.path.abspath(default_out(arm) if out is None else out))
+    _check_target(target, force)
+    created = _make_parents(target.parent)
+    try:
+        work = Path(tempfile.mkdtemp(dir=target.parent, prefix=f".{target.name}.tmp-"))
+    except OSError as exc:
+        _remove_empty(created)
+        raise InputError(
+            f"--out {target}: cannot write into {target.parent} ({exc.strerror})"
+        ) from None
+    try:
+        work.chmod(0o777 & ~_umask())  # mkdtemp makes it private; a build is an ordinary folder
+        written = _write_formats(model, work, chosen, options, mesh_dir)
+        relative = _relative_files(work, written)
+        manifest_writer.write(model, work, options, files=relative)
+        data = manifest_writer.read_manifest(work)
+        _move_into_place(work, target)
+    except BaseException:
+        shutil.rmtree(work, ignore_errors=True)
+        _remove_empty(created)
+        raise
+    files = tuple(sorted(target / rel for rel in [*relative, Path(manifest_writer.MANIFEST_NAME)]))
+    return BuildResult(out_dir=target, files=files, manifest=data)
+
+
+def run_validation(out_dir: str | Path, samples: int = 100, seed: int = 0):
+    """Run ``meii_model.validate.validate_build`` on a built folder; return its report.
+
+    Raises :class:`ValidationFailed` (exit code 1) when the report has not passed.
+    """
+    module = _import(VALIDATE_MODULE, "--validate")
+    report = module.validate_build(Path(out_dir), samples=samples, seed=seed)
+    if not report.passed:
+        raise ValidationFailed(f"validation of {out_dir} failed: {_summary(report)}")
+    return report
+
+
+def _summary(report) -> str:
+    for attribute in ("summary", "message"):
+        value = getattr(report, attribute, None)
+        if callable(value):
+            value = value()
+        if isinstance(value, str) and value:
+            return " ".join(value.split())
+    return "see the report above"
+
+
+__all__ = [
+    "ALL_FORMATS", "FORMATS", "BuildResult", "build", "default_out", "parse_formats",
+    "run_validation",
+]  # fmt: skip

@@ -1,0 +1,313 @@
+"""``manifest.json``: what a build folder holds and how its names map between formats.
+
+Written last by ``meii-model build`` so that it can carry the SHA-256 of every other file. It
+records, in SI units:
+
+- ``arm``, ``tool``, ``version``, ``mirror_plane_normal`` (docs/conventions.md);
+- ``parameters``: every Table 5 value and the Section 4 mass properties of this build's bodies,
+  each with its source;
+- ``subject``: the subject's settings (the fields of ``SubjectSettings``, rad and m);
+- ``coordinates``: q1..q18 with their type, unit, range, default, role and dynamics, and the
+  names of the URDF joint and the OpenSim coordinate that carry them;
+- ``frames``: every Table 7 frame ("4p" for 4') -> its URDF link and OpenSim body;
+- ``closures``: the loop closures of the wrist, their points and their names in each format;
+- ``files``: role -> relative path and SHA-256;
+- ``xacro_args``: the xacro arguments that expand the build's xacro file into its URDF.
+
+The same model and files give the same bytes: keys sorted, indent 2, numbers as JSON floats
+(the exact shortest repr, with round-off below ``ZERO_SNAP`` written as 0), no timestamps.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from meii_model import __version__
+from meii_model.errors import InputError
+from meii_model.kinematics.serial import PASSIVE, PRISMATIC
+from meii_model.model import RobotModel
+from meii_model.subject import neutral_xc
+from meii_model.writers._format import ZERO_SNAP, WriteOptions, fmt
+
+MANIFEST_NAME = "manifest.json"
+DEFAULT_OPTIONS = WriteOptions()
+TOOL = "meii-model"
+
+#: File name -> role in ``files``, for the format files a build can hold.
+FORMAT_FILES: dict[str, str] = {
+    "meii_exo.urdf": "urdf",
+    "meii_exo.urdf.xacro": "xacro",
+    "meii_exo.srdf": "srdf",
+    "meii_exo.osim": "osim",
+}
+MESH_ROLE_PREFIX = "mesh:"
+
+#: Keys every manifest holds; :func:`read_manifest` rejects a file that lacks one.
+REQUIRED_KEYS = (
+    "arm", "closures", "coordinates", "files", "frames", "mirror_plane_normal", "parameters",
+    "subject", "tool", "version", "xacro_args",
+)  # fmt: skip
+
+#: Table 5 (m, rad): name in the manifest -> (attribute of KinematicParams, source).
+_TABLE5: dict[str, tuple[str, str]] = {
+    **{name: (name, "paper Table 5") for name in (
+        "a0", "a2", "a3", "a4", "a5", "a6", "R", "r", "alpha5", "a7", "a8", "a9", "a10",
+        "a41", "a42",
+    )},
+    "a1": ("a1", "paper Table 5 (the d1 of 2_3T, errata 14)"),
+    "alpha12": ("alpha12", "paper Table 5 (20 pi / 180)"),
+    "alpha13": ("alpha13", "paper Table 5 (5 pi / 180)"),
+    "a56": ("a56", "paper Table 5 (a5 - a6, errata 7)"),
+}  # fmt: skip
+_ANGLES = {"alpha5", "alpha12", "alpha13"}
+
+
+def frame_key(frame: str) -> str:
+    """The manifest's key of a Table 7 frame label: "4'" -> "4p" (JSON-friendly)."""
+    return frame.replace("'", "p")
+
+
+def number(value) -> float:
+    """A JSON float: exact, with -0 and round-off below ``ZERO_SNAP`` written as 0.0."""
+    x = float(value)
+    if not math.isfinite(x):
+        raise ValueError(f"manifest: non-finite number {x}")
+    return 0.0 if abs(x) < ZERO_SNAP else x
+
+
+def _vector(values) -> list:
+    return [number(v) for v in np.ravel(values)]
+
+
+def _matrix(values) -> list:
+    return [_vector(row) for row in np.asarray(values)]
+
+
+def _parameters(model: RobotModel) -> dict:
+    kin = model.params.kin
+    table5 = {
+        key: {"value": number(getattr(kin, attr)), "unit": "rad" if key in _ANGLES else "m",
+              "source": source}
+        for key, (attr, source) in _TABLE5.items()
+    }  # fmt: skip
+    for suffix, index in (("prime", 1), ("double_prime", 2)):
+        sign = "-" if index == 1 else "+"
+        for name, values in (("alpha5", kin.alpha5_i), ("alpha13", kin.alpha13_i)):
+            table5[f"{name}_{suffix}"] = {
+                "value": number(values[index]), "unit": "rad",
+                "source": f"paper Table 5 ({name} {sign} 2 pi / 3)",
+            }  # fmt: skip
+    mirrored = " mirrored through z = 0 (docs/conventions.md)" if model.arm == "left" else ""
+    mass = {}
+    for body in model.bodies:
+        if body.inertial is None or body.frame is None:
+            continue
+        mass[frame_key(body.frame)] = {
+            "body": body.name,
+            "mass": number(body.inertial.mass),
+            "com": _vector(body.inertial.com),
+            "inertia": _matrix(body.inertial.inertia),
+            "units": {"mass": "kg", "com": "m", "inertia": "kg m^2"},
+            "source": f"paper Section 4, frame {body.frame}, in the body frame{mirrored}",
+        }
+    return {"table5": table5, "mass_properties": mass}
+
+
+def _coordinates(model: RobotModel) -> list[dict]:
+    return [
+        {
+            "q": c.q, "name": c.name, "type": c.kind,
+            "unit": "m" if c.kind == PRISMATIC else "rad",
+            "range": [number(c.lower), number(c.upper)], "default": number(c.default),
+            "role": c.role, "locked": c.locked,
+            "effort": number(c.effort), "velocity": number(c.velocity),
+            "damping": number(c.damping), "friction": number(c.friction),
+            "description": c.description,
+            "urdf_joint": c.name, "osim_coordinate": c.name,
+        }
+        for c in model.coordinates
+    ]  # fmt: skip
+
+
+def _frames(model: RobotModel) -> dict[str, dict]:
+    out = {}
+    for body in model.bodies:
+        if body.frame is None:
+            continue
+        ground = body.frame == "0"
+        out[frame_key(body.frame)] = {
+            "table7": body.frame,
+            "description": body.description,
+            "urdf_link": "world" if ground else body.name,
+            "osim_body": "ground" if ground else body.name,
+        }
+    return out
+
+
+def _closures(model: RobotModel) -> list[dict]:
+    return [
+        {
+            "name": c.name,
+            "urdf_links": [c.frame_1, c.frame_2],
+            "bodies": [c.body_1, c.body_2],
+            "points": [_vector(c.point_1), _vector(c.point_2)],
+            "osim_constraint": c.name,
+        }
+        for c in model.closures
+    ]
+
+
+def _subject(model: RobotModel) -> dict[str, float]:
+    """The settings in SI (rad, m); xc resolved to the neutral pose's value when unset."""
+    settings = model.subject.as_dict()
+    settings["xc"] = neutral_xc(model.subject)
+    return {key: number(value) for key, value in settings.items()}
+
+
+def mesh_prefix(options: WriteOptions) -> str:
+    """Where the files look for meshes: ``meshes`` or ``package://<name>/meshes``."""
+    if options.mesh_uri == "package":
+        return f"package://{options.package_name}/{options.mesh_dir}"
+    return options.mesh_dir
+
+
+def xacro_args(model: RobotModel, options: WriteOptions) -> dict[str, str]:
+    """The xacro arguments of this build, from the xacro writer when it provides them."""
+    try:
+        writer = importlib.import_module("meii_model.writers.xacro")
+    except ImportError:
+        writer = None
+    provided = getattr(writer, "xacro_args", None)
+    if provided is not None:
+        return {str(k): str(v) for k, v in provided(model, options).items()}
+    # The template's arguments (docs/urdf.md): the arm, the mesh prefix and the passive
+    # settings by coordinate name, numbers written exactly.
+    args = {"arm": model.arm, "mesh_prefix": mesh_prefix(options)}
+    args.update({c.name: fmt(c.default) for c in model.coordinates if c.role == PASSIVE})
+    return args
+
+
+def file_sha256(path: str | Path) -> str:
+    """Hex SHA-256 of a file's bytes."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def file_role(relative: str, options: WriteOptions = DEFAULT_OPTIONS) -> str:
+    """The role of a file in ``files``: ``urdf`` ... ``osim``, ``mesh:<file>``, or its path."""
+    if relative in FORMAT_FILES:
+        return FORMAT_FILES[relative]
+    folder, _, name = relative.rpartition("/")
+    if folder == options.mesh_dir:
+        return f"{MESH_ROLE_PREFIX}{name}"
+    return relative
+
+
+def files_entry(out_dir: Path, files, options: WriteOptions = DEFAULT_OPTIONS) -> dict:
+    """role -> {"path", "sha256"} for ``files`` (paths inside ``out_dir``, or None: every
+    file in ``out_dir`` except the manifest)."""
+    out_dir = Path(out_dir)
+    if files is None:
+        files = [p for p in out_dir.rglob("*") if p.is_file() and p.name != MANIFEST_NAME]
+    entry = {}
+    for path in sorted(Path(p) for p in files):
+        full = path if path.is_absolute() else out_dir / path
+        relative = full.relative_to(out_dir).as_posix()
+        if relative == MANIFEST_NAME:
+            continue
+        role = file_role(relative, options)
+        if role in entry:
+            raise ValueError(f"manifest: two files for role {role!r}")
+        entry[role] = {"path": relative, "sha256": file_sha256(full)}
+    return entry
+
+
+def manifest_dict(
+    model: RobotModel, out_dir: Path, options: WriteOptions = DEFAULT_OPTIONS, files=None
+) -> dict:
+    """The manifest of ``model`` built into ``out_dir`` (see the module docstring)."""
+    return {
+        "arm": model.arm,
+        "tool": TOOL,
+        "version": __version__,
+        "robot_name": model.robot_name,
+        "units": {"length": "m", "angle": "rad", "mass": "kg", "inertia": "kg m^2",
+                  "effort": "N m (revolute), N (prismatic)",
+                  "velocity": "rad/s (revolute), m/s (prismatic)",
+                  "damping": "N m s/rad", "friction": "N m"},
+        "parameters": _parameters(model),
+        "subject": _subject(model),
+        "mirror_plane_normal": _vector(model.mirror_plane_normal),
+        "coordinates": _coordinates(model),
+        "frames": _frames(model),
+        "closures": _closures(model),
+        "files": files_entry(out_dir, files, options),
+        "xacro_args": xacro_args(model, options),
+    }  # fmt: skip
+
+
+def to_bytes(manifest: dict) -> bytes:
+    """Sorted keys, indent 2, UTF-8, final newline; NaN and infinity refused."""
+    text = json.dumps(manifest, sort_keys=True, indent=2, allow_nan=False, ensure_ascii=False)
+    return (text + "\n").encode("utf-8")
+
+
+def write(
+    model: RobotModel, out_dir: Path, options: WriteOptions = DEFAULT_OPTIONS, files=None
+) -> list[Path]:
+    """Write ``out_dir/manifest.json`` over ``files`` (None: every other file in out_dir)."""
+    out_dir = Path(out_dir)
+    path = out_dir / MANIFEST_NAME
+    path.write_bytes(to_bytes(manifest_dict(model, out_dir, options, files)))
+    return [path]
+
+
+def read_manifest(directory: str | Path) -> dict:
+    """The manifest of a build folder; InputError when it is absent or not a manifest."""
+    directory = Path(directory)
+    path = directory / MANIFEST_NAME
+    if not directory.is_dir():
+        raise InputError(f"build folder {directory}: not found or not a folder")
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError(
+            f"{path}: no manifest; is {directory} a folder made by meii-model build?"
+        ) from None
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise InputError(f"{path}: not valid JSON ({exc})") from None
+    if not isinstance(data, dict):
+        raise InputError(f"{path}: expected a JSON object, got {type(data).__name__}")
+    missing = [key for key in REQUIRED_KEYS if key not in data]
+    if missing:
+        raise InputError(f"{path}: missing keys {', '.join(missing)}")
+    if data["tool"] != TOOL:
+        raise InputError(f"{path}: tool = {data['tool']!r}; expected {TOOL!r}")
+    return data
+
+
+def verify_files(directory: str | Path, manifest: dict | None = None) -> list[str]:
+    """Roles whose file is missing or whose SHA-256 differs from the manifest (empty: intact)."""
+    directory = Path(directory)
+    manifest = read_manifest(directory) if manifest is None else manifest
+    bad = []
+    for role, entry in sorted(manifest["files"].items()):
+        path = directory / entry["path"]
+        if not path.is_file() or file_sha256(path) != entry["sha256"]:
+            bad.append(role)
+    return bad
+
+
+__all__ = [
+    "MANIFEST_NAME", "file_role", "file_sha256", "frame_key", "manifest_dict", "read_manifest",
+    "to_bytes", "verify_files", "write", "xacro_args",
+]  # fmt: skip

@@ -1,0 +1,215 @@
+"""``meii-model build``: exit codes, one-line errors, defaults, --force and --validate.
+
+Exit codes: 0 success, 1 validation failed, 2 bad usage or bad input. Every rejected subject
+file (unknown key, wrong type, NaN, infinity, out of range, unreachable neutral wrist) exits
+with 2, names the key, the value and what is allowed on one stderr line, and leaves no output
+folder behind.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import types
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from meii_model.build import FORMATS, MESHES_MODULE
+from meii_model_cli.main import cli
+
+for _module in [*FORMATS.values(), MESHES_MODULE]:
+    pytest.importorskip(_module)
+
+EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "subject.toml"
+
+
+def run(*args: str):
+    return CliRunner().invoke(cli, list(args))
+
+
+def one_line_error(result, exit_code: int = 2) -> str:
+    assert result.exit_code == exit_code, (result.exit_code, result.output, result.stderr)
+    lines = result.stderr.splitlines()
+    assert len(lines) == 1, result.stderr
+    assert lines[0].startswith("meii-model: error: ")
+    return lines[0]
+
+
+def listing(folder: Path) -> list[str]:
+    return sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*"))
+
+
+# --------------------------------------------------------------------------------------
+# Success.
+
+
+def test_default_output_is_build_arm_in_the_working_directory(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    result = run("build")
+    assert result.exit_code == 0, result.stderr
+    manifest = json.loads((tmp_path / "build" / "right" / "manifest.json").read_text())
+    assert manifest["arm"] == "right"
+    assert set(manifest["files"]) >= set(FORMATS)
+    assert "built the right arm into" in result.output and "meshes/ (" in result.output
+    assert listing(tmp_path)[:2] == ["build", "build/right"]
+
+
+def test_example_subject_file_builds(tmp_path):
+    out = tmp_path / "left"
+    result = run(
+        "build", "--arm", "left", "--config", str(EXAMPLE), "--out", str(out),
+        "--formats", "srdf,osim", "--mesh-uri", "package", "--package-name", "exo",
+    )  # fmt: skip
+    assert result.exit_code == 0, result.stderr
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["arm"] == "left" and set(manifest["files"]) >= {"srdf", "osim"}
+    assert "urdf" not in manifest["files"]
+    assert manifest["xacro_args"]["mesh_prefix"] == "package://exo/meshes"
+
+
+def test_existing_output_needs_force(tmp_path):
+    out = tmp_path / "right"
+    assert run("build", "--out", str(out), "--formats", "srdf").exit_code == 0
+    before = (out / "manifest.json").read_bytes()
+    line = one_line_error(run("build", "--out", str(out), "--formats", "srdf"))
+    assert str(out) in line and "--force" in line
+    assert (out / "manifest.json").read_bytes() == before
+    result = run("build", "--out", str(out), "--formats", "urdf", "--force")
+    assert result.exit_code == 0, result.stderr
+    assert (out / "meii_exo.urdf").is_file() and not (out / "meii_exo.srdf").exists()
+
+
+def test_help_documents_every_option_with_units():
+    result = run("build", "--help")
+    assert result.exit_code == 0
+    for option in ("--arm", "--config", "--out", "--formats", "--mesh-uri", "--package-name",
+                   "--mesh-dir", "--force", "--validate", "--samples"):  # fmt: skip
+        assert option in result.output, option
+    assert "_deg" in result.output and "metres" in result.output
+
+
+# --------------------------------------------------------------------------------------
+# Bad subject files: exit 2, key + value + allowed range, no output folder.
+
+BAD_SUBJECTS = {
+    "unknown key": ("[passive]\ncart_y_m = 0.1\n", ["passive.cart_y_m", "allowed:", "cart_x_m"]),
+    "unknown table": ("[wrist]\nalpha_deg = 1\n", ["[wrist]", "neutral, passive"]),
+    "wrong type": ('[passive]\ncart_x_m = "0.1"\n', ["passive.cart_x_m = '0.1'", "-2 .. 2 m"]),
+    "bool": ("[neutral]\nelbow_flexion_deg = true\n",
+             ["neutral.elbow_flexion_deg = True", "-91.5 .. 3 deg"]),
+    "nan": ("[neutral]\nwrist_flexion_deg = nan\n",
+            ["neutral.wrist_flexion_deg = nan", "finite", "-32.5 .. 32.5 deg"]),
+    "inf": ("[passive]\nslide_height_m = inf\n",
+            ["passive.slide_height_m = inf", "finite", "-0.3 .. 0.3 m"]),
+    "-inf": ("[neutral]\nxc_m = -inf\n", ["neutral.xc_m = -inf", "0 .. 0.13 m"]),
+    "above range": ("[neutral]\nforearm_pronation_deg = 108.5\n",
+                    ["neutral.forearm_pronation_deg = 108.5", "-99 .. 108 deg"]),
+    "below range": ("[passive]\ncounterweight_m = -0.01\n",
+                    ["passive.counterweight_m = -0.01", "0 .. 0.15 m"]),
+    "unreachable neutral": ("[neutral]\nxc_m = 0.13\nwrist_flexion_deg = 30\n",
+                            ["wrist_flexion_deg = 30", "xc_m = 0.13", "0.050 .. 0.133 m"]),
+    "not toml": ("[passive\n", ["not valid TOML"]),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("case", list(BAD_SUBJECTS))
+@pytest.mark.parametrize("arm", ["right", "left"])
+def test_bad_subject_files_exit_2_and_leave_nothing(tmp_path, case, arm):
+    text, expected = BAD_SUBJECTS[case]
+    config = tmp_path / "subject.toml"
+    config.write_text(text, encoding="utf-8")
+    out_parent = tmp_path / "out"
+    out_parent.mkdir()
+    line = one_line_error(run("build", "--arm", arm, "--config", str(config),
+                              "--out", str(out_parent / arm)))  # fmt: skip
+    assert str(config) in line
+    for fragment in expected:
+        assert fragment in line, (fragment, line)
+    assert listing(out_parent) == []
+
+
+def test_missing_subject_file(tmp_path):
+    line = one_line_error(run("build", "--config", str(tmp_path / "nope.toml"),
+                              "--out", str(tmp_path / "right")))  # fmt: skip
+    assert "nope.toml: no such file" in line
+    assert listing(tmp_path) == []
+
+
+@pytest.mark.parametrize(
+    "args, fragment",
+    [
+        (["--arm", "middle"], "--arm 'middle': allowed values are right, left"),
+        (["--formats", "urdf,sdf"], "unknown format 'sdf'; allowed: urdf, xacro, srdf, osim"),
+        (["--mesh-uri", "file"], "--mesh-uri 'file': allowed values are relative, package"),
+        (["--mesh-uri", "package", "--package-name", "Bad-Name"], "--package-name 'Bad-Name'"),
+    ],
+)
+def test_bad_options_exit_2_with_one_line(tmp_path, args, fragment):
+    line = one_line_error(run("build", "--out", str(tmp_path / "x"), *args))
+    assert fragment in line
+    assert listing(tmp_path) == []
+
+
+def test_debug_shows_the_traceback(tmp_path):
+    result = run("--debug", "build", "--arm", "middle", "--out", str(tmp_path / "x"))
+    assert result.exit_code == 2
+    assert "Traceback" in result.stderr and "InputError" in result.stderr
+
+
+# --------------------------------------------------------------------------------------
+# --validate.
+
+
+def _fake_validation(monkeypatch, passed: bool) -> list:
+    calls = []
+
+    def validate_build(out_dir, samples, seed):
+        calls.append((Path(out_dir), samples, seed))
+        return types.SimpleNamespace(passed=passed, summary=lambda: "closure residual 2e-3 m")
+
+    module = types.ModuleType("meii_model.validate")
+    module.validate_build = validate_build
+    monkeypatch.setitem(sys.modules, "meii_model.validate", module)
+    return calls
+
+
+def test_validate_passing_exits_0(tmp_path, monkeypatch):
+    calls = _fake_validation(monkeypatch, passed=True)
+    out = tmp_path / "right"
+    result = run("build", "--out", str(out), "--formats", "srdf", "--validate", "--samples", "7")
+    assert result.exit_code == 0, result.stderr
+    assert calls == [(out, 7, 0)]
+    assert "validation passed" in result.output
+
+
+def test_validate_failing_exits_1_and_keeps_the_build(tmp_path, monkeypatch):
+    _fake_validation(monkeypatch, passed=False)
+    out = tmp_path / "right"
+    result = run("build", "--out", str(out), "--formats", "srdf", "--validate")
+    line = one_line_error(result, exit_code=1)
+    assert "validation of" in line and "closure residual 2e-3 m" in line
+    assert (out / "manifest.json").is_file()  # kept, to be inspected
+
+
+def test_validate_without_the_module_is_a_clear_error(tmp_path, monkeypatch):
+    # None in sys.modules: importing it raises ModuleNotFoundError, as if it were not installed.
+    monkeypatch.setitem(sys.modules, "meii_model.validate", None)
+    result = run("build", "--out", str(tmp_path / "right"), "--formats", "srdf", "--validate")
+    line = one_line_error(result, exit_code=2)
+    assert "--validate: meii_model.validate is not part of this installation" in line
+
+
+def test_samples_must_be_positive(tmp_path):
+    result = run("build", "--out", str(tmp_path / "r"), "--validate", "--samples", "0")
+    assert result.exit_code == 2
+    assert listing(tmp_path) == []
+
+
+def test_validate_with_the_real_validation(tmp_path):
+    pytest.importorskip("meii_model.validate")
+    out = tmp_path / "left"
+    result = run("build", "--arm", "left", "--out", str(out), "--validate", "--samples", "5")
+    assert result.exit_code == 0, result.stderr
+    assert "validation passed (5 samples)" in result.output
