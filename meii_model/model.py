@@ -226,12 +226,23 @@ def _bodies(params: Params) -> tuple[Body, ...]:
 
 
 def _closures(params: Params) -> tuple[LoopClosure, ...]:
+    """Bearings B_2, B_3: the rail tip (frame 10/11 origin) and its point on the ring.
+
+    The ring point is placed from bearing 1 along the triangle of Eq. 1,
+    ``B_1 + 13b_i - 13b_1`` in frame 13, with ``B_1`` where the serial chain puts frame 12
+    (through ``12_13T``). The printed a7, a8 (9 digits) put frame 13 4.5e-10 m from where
+    ``13b_1`` would; placing the points from B_1 keeps that residue in the ring's centre only,
+    so the closed loops are exactly the RPS mechanism's (docs/kinematics.md, Precision).
+    """
     ring_points = ring_attachment_points(params.kin)
+    mount = next(j for j in joint_chain(params.kin) if j.name == "wrist_ring_mount").origin
+    bearing1 = np.linalg.inv(mount)[:3, 3]  # origin of frame 12 in frame 13
     return tuple(
         LoopClosure(
             name=f"rail{i}_ring_closure",
             body_1=f"rail{i}", point_1=np.zeros(3), frame_1=f"rail{i}_tip",
-            body_2="wrist_ring", point_2=ring_points[i - 1], frame_2=f"wrist_ring_b{i}",
+            body_2="wrist_ring", point_2=bearing1 + ring_points[i - 1] - ring_points[0],
+            frame_2=f"wrist_ring_b{i}",
         )
         for i in (2, 3)
     )  # fmt: skip

@@ -47,7 +47,7 @@ def test_closures_coincide_at_solved_configurations(q):
     for closure in RIGHT.closures:
         p1 = poses[closure.body_1][0] @ np.append(closure.point_1, 1.0)
         p2 = poses[closure.body_2][0] @ np.append(closure.point_2, 1.0)
-        assert np.abs(p1 - p2).max() < 1e-9, closure.name
+        assert np.abs(p1 - p2).max() < 1e-14, closure.name  # exact: placed from B_1
 
 
 def test_coordinates_roles_limits_and_dynamics():

@@ -1,0 +1,278 @@
+"""OpenSim 4.6 as a judge of the ``.osim`` file: load it, pose it, assemble it.
+
+``load(path)`` reads the model with OpenSim's own parser and ``initSystem`` (which assembles
+the default pose), capturing every warning and error OpenSim logs meanwhile in
+``Engine.log``. The engine then answers:
+
+- :meth:`OpenSimEngine.link_poses`: the pose in ground of every body for coordinates ``q``
+  (N, 18), set with ``Coordinate.setValue(state, v, False)`` (no assembly) and read with
+  ``Frame.getTransformInGround``; ground is reported as ``"world"``.
+- :meth:`OpenSimEngine.constraint_errors`: ``State.getQErr()`` at ``q``: the loop-closure
+  errors, 3 per PointConstraint (m).
+- :meth:`OpenSimEngine.assemble_with_rails_locked`: OpenSim's own assembler with the rails
+  locked at given lengths: OpenSim's forward kinematics of the wrist.
+
+:func:`reprint_differences` loads a file, prints it back with ``printToXML`` and lists every
+value of the file that did not survive: OpenSim drops unknown or misspelled elements
+silently, even at debug level, so this is the only way to see them.
+
+The engine's working state has every coordinate unlocked (OpenSim refuses ``setValue`` on a
+locked coordinate, and a pose for validation may move the passive ones); the file's locks
+apply in :meth:`assemble_with_rails_locked` and in ``default_constraint_errors``.
+
+OpenSim is imported lazily. Importing it through this module removes OpenSim's file sink
+(no ``opensim.log`` in the working directory) and sets its log level to "warn" (a quiet
+console).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import tempfile
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from lxml import etree
+
+from meii_model.errors import InputError, SolverError, ValidationFailed, require
+from meii_model.kinematics.serial import (
+    COORDINATE_INDEX,
+    COORDINATE_NAMES,
+    COORDINATES,
+    DEPENDENT,
+    as_q,
+)
+
+#: The coordinates the rails set (q12-q14, l1-l3).
+RAIL_COORDINATES = ("rail1_translation", "rail2_translation", "rail3_translation")
+RAIL_INDEX = [COORDINATE_INDEX[name] for name in RAIL_COORDINATES]
+#: Accuracy asked of OpenSim's AssemblySolver (its default is 1e-9).
+ASSEMBLY_ACCURACY = 1e-10
+#: Indices (q_k - 1) of the coordinates the RPS loop sets: what the assembler may move.
+DEPENDENT_INDEX = frozenset(c.q - 1 for c in COORDINATES if c.role == DEPENDENT)
+GROUND_NAME = "world"  # the model's name for frame 0, OpenSim's Ground
+
+_OPENSIM: Any = None
+
+
+def opensim_module():
+    """``opensim``, imported once, with its file sink removed and its console quiet."""
+    global _OPENSIM
+    if _OPENSIM is None:
+        osim = require("opensim", "opensim")
+        osim.Logger.removeFileSink()  # before anything is logged: no opensim.log in cwd
+        osim.Logger.setLevelString("warn")
+        _OPENSIM = osim
+    return _OPENSIM
+
+
+@contextlib.contextmanager
+def captured_log() -> Iterator[Any]:
+    """Collect what OpenSim logs (at "warn" level: warnings and errors only) in a
+    ``StringLogSink``; read it with ``sink.getString()``."""
+    osim = opensim_module()
+    sink = osim.StringLogSink()
+    osim.Logger.addSink(sink)
+    try:
+        yield sink
+    finally:
+        osim.Logger.removeSink(sink)
+
+
+@dataclass(eq=False)
+class OpenSimEngine:
+    """A loaded ``.osim`` model with cached Coordinate and Body handles."""
+
+    path: Path
+    model: Any  # opensim.Model
+    state: Any  # working state, every coordinate unlocked
+    coordinates: tuple[Any, ...]  # opensim.Coordinate for q1..q18
+    locked: tuple[bool, ...]  # the file's <locked>, q1..q18
+    bodies: dict[str, Any]  # body name -> opensim.Body (ground excluded)
+    log: str  # warnings and errors logged while loading and assembling the default pose
+    default_q: np.ndarray  # (18,) after initSystem's assembly
+    default_constraint_errors: np.ndarray  # getQErr() of that state, the file's locks on
+    name: str = "opensim"
+
+    def _set(self, state, row: np.ndarray) -> None:
+        for coordinate, value in zip(self.coordinates, row, strict=True):
+            coordinate.setValue(state, float(value), False)
+        self.model.realizePosition(state)
+
+    def link_poses(self, q) -> dict[str, np.ndarray]:
+        """World pose (N, 4, 4) of every body (and ``"world"``) at coordinates ``q`` (N, 18)."""
+        q = as_q(q)
+        n = q.shape[0]
+        poses = {name: np.zeros((n, 4, 4)) for name in self.bodies}
+        for i, row in enumerate(q):
+            self._set(self.state, row)
+            for name, body in self.bodies.items():
+                transform = body.getTransformInGround(self.state)
+                rotation = transform.R()
+                out = poses[name][i]
+                out[:3, 3] = transform.p().to_numpy()
+                for r in range(3):
+                    for c in range(3):
+                        out[r, c] = rotation.get(r, c)
+                out[3, 3] = 1.0
+        poses[GROUND_NAME] = np.broadcast_to(np.eye(4), (n, 4, 4)).copy()
+        return poses
+
+    def constraint_errors(self, q) -> np.ndarray:
+        """``State.getQErr()`` (N, k) at coordinates ``q`` (N, 18): k = 3 per PointConstraint,
+        the position error of each loop closure (m) in ground."""
+        q = as_q(q)
+        rows = []
+        for row in q:
+            self._set(self.state, row)
+            rows.append(self.state.getQErr().to_numpy().copy())
+        return np.array(rows).reshape(q.shape[0], -1)
+
+    def assemble_with_rails_locked(self, rails, guess_q) -> np.ndarray:
+        """q (18,) that OpenSim's AssemblySolver finds with the rails (l1, l2, l3) locked at
+        ``rails`` (m), starting from ``guess_q`` (18,): OpenSim's forward kinematics of the
+        wrist. Raises SolverError when the assembly fails.
+
+        Only the dependent coordinates (q9-q11, q15-q17) move, within their clamped ranges.
+        Every other one is locked at its guessed value *and* given a CoordinateReference:
+        OpenSim turns a locked coordinate with a reference into a fixed q of the Simbody
+        Assembler (``lockQ``), while a locked one without is an extra constraint equation,
+        with which the assembler stalls above 1e-10 for a few per cent of the wrist range.
+        """
+        rails = np.asarray(rails, dtype=float).reshape(-1)
+        guess = as_q(guess_q)[0].copy()
+        if rails.shape != (3,) or not np.all(np.isfinite(rails)):
+            raise InputError(f"rails = {rails.tolist()}: expected three finite lengths (m)")
+        for k, value in zip(RAIL_INDEX, rails, strict=True):
+            low, high = self.coordinates[k].getRangeMin(), self.coordinates[k].getRangeMax()
+            if not low <= value <= high:
+                raise InputError(
+                    f"{COORDINATE_NAMES[k]} = {value!r} m: outside its range {low!r} .. {high!r} m"
+                )
+        guess[RAIL_INDEX] = rails
+        osim = opensim_module()
+        state = osim.State(self.state)
+        self._set(state, guess)  # values first: a locked coordinate refuses setValue
+        references = osim.SimTKArrayCoordinateReference()
+        for k, coordinate in enumerate(self.coordinates):
+            fixed = k not in DEPENDENT_INDEX
+            coordinate.setLocked(state, fixed)
+            if fixed:
+                constant = osim.Constant(float(guess[k]))
+                references.push_back(osim.CoordinateReference(COORDINATE_NAMES[k], constant))
+        solver = osim.AssemblySolver(self.model, references)
+        solver.setAccuracy(ASSEMBLY_ACCURACY)
+        try:
+            solver.assemble(state)
+        except RuntimeError as exc:
+            given = ", ".join(f"l{i + 1}={v:.6g} m" for i, v in enumerate(rails))
+            raise SolverError(f"OpenSim cannot assemble the wrist for {given}") from exc
+        return np.array([c.getValue(state) for c in self.coordinates])
+
+
+def load(path) -> OpenSimEngine:
+    """Load ``path`` with OpenSim and assemble its default pose (``initSystem``)."""
+    osim = opensim_module()
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{path}: no such .osim file")
+    with captured_log() as sink:
+        try:
+            model = osim.Model(str(path))
+            state = model.initSystem()
+        except RuntimeError as exc:
+            raise ValidationFailed(f"{path}: OpenSim cannot load it: {_reason(exc)}") from exc
+        log = sink.getString()
+    coordinate_set = model.getCoordinateSet()
+    missing = [name for name in COORDINATE_NAMES if not coordinate_set.contains(name)]
+    if missing:
+        raise ValidationFailed(f"{path}: no coordinate {', '.join(missing)} in the model")
+    coordinates = tuple(coordinate_set.get(name) for name in COORDINATE_NAMES)
+    locked = tuple(bool(c.getLocked(state)) for c in coordinates)
+    default_q = np.array([c.getValue(state) for c in coordinates])
+    default_errors = state.getQErr().to_numpy().copy()
+    for coordinate in coordinates:
+        coordinate.setLocked(state, False)
+    model.realizePosition(state)
+    body_set = model.getBodySet()
+    bodies = {body_set.get(i).getName(): body_set.get(i) for i in range(body_set.getSize())}
+    return OpenSimEngine(
+        path=path, model=model, state=state, coordinates=coordinates, locked=locked,
+        bodies=bodies, log=log, default_q=default_q, default_constraint_errors=default_errors,
+    )  # fmt: skip
+
+
+def _reason(exc: Exception) -> str:
+    """The informative line of an OpenSim exception: the first after "thrown at ...:"."""
+    lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
+    return (lines[1] if len(lines) > 1 else lines[0]) if lines else type(exc).__name__
+
+
+# --------------------------------------------------------------------------------------
+# What OpenSim keeps of a file.
+
+
+def reprint_differences(path) -> list[str]:
+    """Every value of the ``.osim`` file at ``path`` that OpenSim drops or changes.
+
+    OpenSim reads the file and prints it back (``printToXML``); every element of the file
+    is looked up in the reprint by its path (tags and ``name`` attributes) and its text
+    compared: numbers as floats, exactly (OpenSim prints 17 digits), the rest as words.
+    Returns one line per difference; empty when everything survived.
+    """
+    osim = opensim_module()
+    path = Path(path)
+    original = etree.parse(str(path)).getroot()
+    with tempfile.TemporaryDirectory(prefix="meii-osim-") as tmp:
+        reprinted = Path(tmp) / path.name
+        with captured_log():
+            try:
+                osim.Model(str(path)).printToXML(str(reprinted))
+            except RuntimeError as exc:
+                raise ValidationFailed(f"{path}: OpenSim cannot load it: {_reason(exc)}") from exc
+        reprint = _elements_by_path(etree.parse(str(reprinted)).getroot())
+    differences = []
+    for key, element in _elements_by_path(original).items():
+        where = "/".join(f"{tag}[{name}]" if name else tag for tag, name, _ in key)
+        if key not in reprint:
+            differences.append(f"{where}: dropped by OpenSim")
+        elif not _same_text(element.text, reprint[key].text) and len(element) == 0:
+            differences.append(
+                f"{where}: wrote {element.text!r}, OpenSim kept {reprint[key].text!r}"
+            )
+    return differences
+
+
+def _elements_by_path(root: etree._Element) -> dict[tuple, etree._Element]:
+    """Every element keyed by its path: (tag, name, index among same-named siblings)."""
+    out: dict[tuple, etree._Element] = {}
+
+    def visit(element: etree._Element, prefix: tuple) -> None:
+        seen: dict[tuple, int] = {}
+        for child in element:
+            if not isinstance(child.tag, str):  # comments
+                continue
+            ident = (child.tag, child.get("name"))
+            seen[ident] = seen.get(ident, -1) + 1
+            key = prefix + ((*ident, seen[ident]),)
+            out[key] = child
+            visit(child, key)
+
+    visit(root, ())
+    return out
+
+
+def _same_text(ours: str | None, theirs: str | None) -> bool:
+    a, b = (ours or "").split(), (theirs or "").split()
+    if len(a) != len(b):
+        return False
+    try:
+        return bool(np.array_equal(np.array(a, dtype=float), np.array(b, dtype=float)))
+    except ValueError:
+        return a == b
+
+
+__all__ = ["OpenSimEngine", "captured_log", "load", "opensim_module", "reprint_differences"]
