@@ -69,8 +69,8 @@ lint: $(STAMP) ## Lint with ruff
 render-readme: build ## Render the README pictures docs/img/right.png and docs/img/left.png
 	@if $(call has_cmd,render); then \
 		set -e; mkdir -p docs/img; for arm in $(ARMS); do \
-			echo "$(BIN)/meii-model render build/$$arm -o docs/img/$$arm.png"; \
-			MPLBACKEND=Agg $(BIN)/meii-model render build/$$arm -o docs/img/$$arm.png; \
+			cmd="$(BIN)/meii-model render build/$$arm --pose elbow=-45,forearm=30,alpha=10,beta=0,xc=0.095 --size 560x700 -o docs/img/$$arm.png"; \
+			echo "$$cmd"; MPLBACKEND=Agg $$cmd; \
 		done; \
 	else echo "render command not available yet"; fi
 

@@ -1,0 +1,27 @@
+"""``meii-model meshes``: regenerate the link meshes of both arms from the paper's dimensions."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from meii_model.meshes import committed_mesh_dir, write_meshes
+from meii_model.model import ARMS, build_model
+
+
+@click.command(name="meshes")
+@click.option(
+    "--out",
+    "out",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=None,
+    help="Folder to write into, one subfolder per arm (right/, left/); "
+    "default: the repository's meshes/ (the committed meshes). Lengths in the STL are metres.",
+)
+def command(out: Path | None) -> None:
+    """Write every body's visual and collision mesh (binary STL) for the right and left arm."""
+    root = out if out is not None else committed_mesh_dir("right").parent
+    for arm in ARMS:
+        written = write_meshes(build_model(arm), root / arm)
+        click.echo(f"{len(written)} meshes -> {root / arm}")

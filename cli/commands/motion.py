@@ -1,0 +1,84 @@
+"""``meii-model motion``: a recorded session (CSV) to an OpenSim motion file (.mot)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import click
+
+#: Recordings at least this long get a progress bar (when stderr is a terminal).
+PROGRESS_MIN_ROWS = 50_000
+
+
+class _ProgressBars:
+    """One click progress bar per stage ("solving", "writing"), on stderr."""
+
+    def __init__(self) -> None:
+        self.stage: str | None = None
+        self.bar = None
+        self.done = 0
+
+    def __call__(self, stage: str, done: int, total: int) -> None:
+        if total < PROGRESS_MIN_ROWS:
+            return
+        if stage != self.stage:
+            self.close()
+            self.stage, self.done = stage, 0
+            self.bar = click.progressbar(length=total, label=f"{stage:8s}", file=sys.stderr)
+            self.bar.__enter__()
+        self.bar.update(done - self.done)
+        self.done = done
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.__exit__(None, None, None)
+            self.bar = None
+
+
+@click.command("motion")
+@click.argument("input_csv", metavar="INPUT.csv", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--model", "model_dir", required=True, metavar="DIR",
+              type=click.Path(path_type=Path),
+              help="Build folder of the model (made by meii-model build; holds manifest.json).")
+@click.option("-o", "--output", "output", metavar="FILE.mot", type=click.Path(
+              dir_okay=False, path_type=Path),
+              help="Motion file to write; default: INPUT with the suffix .mot.")
+@click.option("--from", "source", type=click.Choice(["encoders", "anatomical"]), default=None,
+              help="What the CSV holds: encoders (elbow, forearm in rad or deg; rails "
+                   "l1_m, l2_m, l3_m in m) or anatomical (elbow, forearm, alpha, beta in rad "
+                   "or deg; xc_m in m). Default: detected from the header.")
+@click.option("--skip-bad", is_flag=True,
+              help="Leave out bad rows (NaN, time not increasing, pose out of reach, rail "
+                   "outside its travel) and report them, instead of stopping at the first.")
+def command(input_csv: Path, model_dir: Path, output: Path | None, source: str | None,
+            skip_bad: bool) -> None:  # fmt: skip
+    """Convert a recorded session into an OpenSim motion file of the model's coordinates.
+
+    INPUT.csv has a time column (s) and the joints the robot measures or the anatomical
+    coordinates, each column name ending in its unit (_rad, _deg, _m). The .mot file has
+    a column per coordinate q1..q18 in SI units (rad, m; inDegrees=no): passive ones at the
+    model's settings, the wrist solved for every frame.
+    """
+    from meii_model.motion import convert
+
+    output = output or input_csv.with_suffix(".mot")
+    bars = _ProgressBars() if sys.stderr.isatty() else None
+    try:
+        result = convert(input_csv, model_dir, output, source=source, skip_bad=skip_bad,
+                         progress=bars)  # fmt: skip
+    finally:
+        if bars is not None:
+            bars.close()
+    motion = result.motion
+    recording = motion.recording
+    if recording.ignored:
+        click.echo(f"ignored columns: {', '.join(recording.ignored)}", err=True)
+    if result.skipped:
+        click.echo(f"skipped {result.skipped} bad rows of {len(recording)}:", err=True)
+        for bad in motion.bad_rows():
+            click.echo(f"  {bad}", err=True)
+        if result.skipped > len(motion.bad_rows()):
+            click.echo(f"  ... and {result.skipped - len(motion.bad_rows())} more", err=True)
+    click.echo(f"wrote {result.path}: {result.frames} frames of {len(motion.info.names)} "
+               f"coordinates from {recording.source} ({motion.info.robot_name})")

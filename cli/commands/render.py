@@ -1,0 +1,69 @@
+"""``meii-model render``: a PNG picture of a built model at a pose."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import click
+
+from meii_model.errors import InputError
+from meii_model_cli.commands._common import parse_key_floats
+
+_SIZE = re.compile(r"^\s*(\d+)\s*[xX]\s*(\d+)\s*$")
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """``"800x600"`` -> (800, 600)."""
+    match = _SIZE.match(text)
+    if not match:
+        raise InputError(f"--size {text!r}: expected WIDTHxHEIGHT in pixels, e.g. 800x600")
+    return int(match.group(1)), int(match.group(2))
+
+
+@click.command(name="render")
+@click.argument("directory", metavar="DIR", type=click.Path(path_type=Path))
+@click.option(
+    "--arm",
+    type=click.Choice(["right", "left"]),
+    default=None,
+    help="Arm to draw when DIR has no manifest.json (default right); with a manifest it must "
+    "agree with the build's arm.",
+)
+@click.option(
+    "--pose",
+    default="",
+    metavar="KEY=VALUE,...",
+    help="elbow, forearm, alpha, beta in degrees and xc in m, e.g. "
+    "elbow=-45,forearm=30,alpha=10,beta=0,xc=0.095; missing keys: the build's neutral pose.",
+)
+@click.option(
+    "--size",
+    "size_text",
+    default="800x600",
+    show_default=True,
+    metavar="WxH",
+    help="Picture size in pixels.",
+)
+@click.option("--frames", is_flag=True, help="Draw the Table 7 frames (x red, y green, z blue).")
+@click.option(
+    "-o",
+    "--output",
+    "output",
+    required=True,
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="PNG file to write.",
+)
+def command(directory, arm, pose, size_text, frames, output):
+    """Draw the model built in DIR at a pose into a PNG file (headless, orthographic).
+
+    The wrist is solved for alpha, beta and xc; passive coordinates stay at the build's
+    settings. The view is from the front and above, so the left arm's picture is the right's
+    mirror image."""
+    from meii_model.render import POSE_KEYS, model_for_folder, render_pose
+
+    values = parse_key_floats(pose, "--pose", POSE_KEYS)
+    size = parse_size(size_text)
+    model, mesh_dir = model_for_folder(directory, arm)
+    render_pose(model, values, output, size=size, show_frames=frames, mesh_dir=mesh_dir)
+    click.echo(f"{model.robot_name} -> {output}")

@@ -1,0 +1,153 @@
+"""``meii-model validate``: proof that the files of a build agree (issue 7).
+
+:func:`validate_build` samples N seeded configurations across the range of motion
+(:mod:`.sampling`), loads every file in every engine once (:mod:`.loading`) and runs the
+checks (:mod:`.checks`): file hashes; loading; every Table 7 frame's pose in every pair of
+sources (reference kinematics, URDF in yourdfpy / Pinocchio / MuJoCo, expanded xacro,
+.osim in OpenSim); the loop closures; OpenSim's assembler with the rails locked; mass
+properties against the paper and their physical validity; coordinate names, limits,
+defaults and roles; and, for a left build, the mirror relation to the right arm.
+
+Every tolerance and its reason: :mod:`.tolerances` and docs/validation.md.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import sys
+import traceback
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+from meii_model.errors import InputError
+from meii_model.validate import loading
+from meii_model.validate.checks import (
+    assembly,
+    closures,
+    coordinates,
+    hashes,
+    inertia,
+    load,
+    mirror,
+    poses,
+)
+from meii_model.validate.context import (
+    FORMAT_ROLES,
+    REFERENCE,
+    Context,
+    expected_model,
+    first_line,
+)
+from meii_model.validate.report import (
+    VALIDATION_NAME,
+    CheckResult,
+    Failure,
+    ValidationReport,
+)
+from meii_model.validate.sampling import sample_configurations
+from meii_model.writers.manifest import read_manifest
+
+DEFAULT_SAMPLES = 200
+CHECKS = {
+    "load": load.run, "poses": poses.run, "closures": closures.run, "assembly": assembly.run,
+    "inertia": inertia.run, "coordinates": coordinates.run, "mirror": mirror.run,
+}  # fmt: skip
+
+
+class _NoBar:
+    def update(self, n: int, current_item: str | None = None) -> None:
+        del n, current_item
+
+
+@contextlib.contextmanager
+def _progress(length: int, enabled: bool) -> Iterator:
+    if not enabled:
+        yield _NoBar()
+        return
+    import click
+
+    with click.progressbar(
+        length=length, label="validating", file=sys.stderr, show_eta=False,
+        item_show_func=lambda item: item,
+    ) as bar:  # fmt: skip
+        yield bar
+
+
+def _crashed(name: str, exc: BaseException) -> CheckResult:
+    """A check that raised: a failure of the validation, not a crash of the command."""
+    where = traceback.extract_tb(exc.__traceback__)[-1]
+    message = (f"check {name} could not run: {type(exc).__name__}: {first_line(exc)} "
+               f"({Path(where.filename).name}:{where.lineno})")  # fmt: skip
+    return CheckResult(f"{name}: could not run", name, float("inf"), 0.0, "",
+                       (Failure("(validator)", name, message),))  # fmt: skip
+
+
+def _steps(ctx: Context, results: list[CheckResult]) -> list[tuple[str, Callable[[], None]]]:
+    """The work, in order: hashes, parsing, engines, poses, then the checks."""
+
+    def check(name: str, run: Callable[[Context], list[CheckResult]]):
+        def step() -> None:
+            try:
+                results.extend(run(ctx))
+            except Exception as exc:  # noqa: BLE001 - reported as a failed check
+                results.append(_crashed(name, exc))
+
+        return (f"check {name}", step)
+
+    steps = [check("hashes", hashes.run), ("parse files", lambda: loading.parse_files(ctx))]
+    specs = loading.engines_for(ctx)
+    steps += [(f"load {s.key}", lambda s=s: loading.load_engine(ctx, s)) for s in specs]
+    keys = [REFERENCE] + [s.key for s in specs]
+    steps += [(f"poses {k}", lambda k=k: loading.compute_poses(ctx, k)) for k in keys]
+    steps += [check(name, run) for name, run in CHECKS.items()]
+    return steps
+
+
+def validate_build(
+    build_dir: str | Path,
+    samples: int = DEFAULT_SAMPLES,
+    seed: int = 0,
+    progress: bool = False,
+    json_path: str | Path | None = None,
+) -> ValidationReport:
+    """Validate the build folder ``build_dir`` at ``samples`` seeded configurations.
+
+    Writes ``validation.json`` (or ``json_path``) and returns the report; ``report.passed``
+    says whether every check passed. ``progress`` shows a progress bar on stderr. Raises
+    InputError only when ``build_dir`` is not a build or the arguments are invalid: a file
+    that fails to load is a failure in the report.
+    """
+    build_dir = Path(build_dir)
+    manifest = read_manifest(build_dir)
+    q = sample_configurations(manifest, int(samples), int(seed))
+    files = {role: str(entry["path"]) for role, entry in manifest["files"].items()
+             if role in FORMAT_ROLES}  # fmt: skip
+    ctx = Context(build_dir, manifest, q, files=files)
+    try:
+        ctx.expected = expected_model(manifest)
+    except Exception as exc:  # noqa: BLE001 - a manifest the model cannot be rebuilt from
+        ctx.fail_load("manifest.json", f"manifest.json: cannot rebuild the model from its arm "
+                      f"and subject: {first_line(exc)}")  # fmt: skip
+    results: list[CheckResult] = []
+    steps = _steps(ctx, results)
+    with _progress(len(steps), progress) as bar:
+        for name, step in steps:
+            ctx.timed(name, step)
+            bar.update(1, current_item=name)
+    report = ValidationReport(
+        build_dir=build_dir, arm=ctx.arm, robot_name=ctx.robot_name, samples=int(samples),
+        seed=int(seed), configurations=q, checks=tuple(results), timings=dict(ctx.timings),
+        json_path=Path(json_path) if json_path is not None else build_dir / VALIDATION_NAME,
+    )  # fmt: skip
+    _write(report)
+    return report
+
+
+def _write(report: ValidationReport) -> None:
+    try:
+        report.json_path.write_bytes(report.to_bytes())
+    except OSError as exc:
+        raise InputError(f"--json {report.json_path}: cannot write it ({exc.strerror})") from None
+
+
+__all__ = ["CheckResult", "Failure", "ValidationReport", "validate_build"]

@@ -1,0 +1,7 @@
+"""The checks of ``meii-model validate``, one module per kind; each has ``run(ctx)``.
+
+They run in this order (:data:`ORDER`): hashes, load, poses, closures, assembly, inertia,
+coordinates, mirror.
+"""
+
+ORDER = ("hashes", "load", "poses", "closures", "assembly", "inertia", "coordinates", "mirror")

@@ -1,0 +1,158 @@
+"""The wrist's loop closures in every format, at every configuration.
+
+- Reference kinematics: rail i's bearing centre B_i (the origin of frame 9+i-1) and the
+  ring's point ``13b_i`` placed by frame 13 coincide, for all three rails (rail 1 carries the
+  ring, so it closes by construction; rails 2 and 3 to the 4.5e-10 m of errata 11).
+- URDF and expanded xacro, in each engine: the closure frame links the manifest lists
+  (``rail<i>_tip`` on the rail, ``wrist_ring_b<i>`` on the ring) coincide.
+- OpenSim: ``State.getQErr()`` of the PointConstraints at each configuration, and of the
+  default pose ``initSystem`` assembled (with the file's locks).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from meii_model.kinematics.serial import LINK_FRAME, ring_attachment_points
+from meii_model.model import MIRROR
+from meii_model.params import DEFAULT
+from meii_model.validate import tolerances
+from meii_model.validate.context import REFERENCE, Context
+from meii_model.validate.report import CheckResult, Failure
+
+GROUP = "closures"
+OPENSIM = "osim/opensim"
+#: The rails whose bearing must meet the ring: rail 1 carries the ring in the serial chain,
+#: so it closes by construction (and the check shows it: 0).
+RAILS = ("rail1", "rail2", "rail3")
+
+
+def _q(ctx: Context, k: int) -> tuple[float, ...]:
+    return tuple(map(float, ctx.q[k]))
+
+
+def _result(ctx, name, file, distances: dict[str, np.ndarray], describe, extra=()):
+    """One row from closure name -> (N,) distances; ``describe(name)`` names the element."""
+    failures, details, worst = list(extra), {}, 0.0
+    for closure, d in distances.items():
+        d = np.where(np.isnan(d), np.inf, d)
+        k = int(np.argmax(d))
+        details[closure] = {"worst": float(d[k]), "configuration": k}
+        worst = max(worst, float(d[k]))
+        if d[k] > tolerances.CLOSURE:
+            count = int(np.sum(d > tolerances.CLOSURE))
+            failures.append(Failure(
+                file=file, element=f"closure {closure}",
+                message=f"{describe(closure)} open by {d[k]:.3e} m > {tolerances.CLOSURE:g} m "
+                f"in {count} of {len(d)} configurations; the worst",
+                configuration=k, q=_q(ctx, k),
+            ))  # fmt: skip
+    return CheckResult(name, GROUP, worst, tolerances.CLOSURE, "m", tuple(failures), details)
+
+
+def reference_closures(ctx: Context) -> CheckResult:
+    """Rail bearing centres vs the ring's points in the reference kinematics."""
+    poses = ctx.link_poses[REFERENCE]
+    ring = ring_attachment_points(DEFAULT.kin)
+    if ctx.arm == "left":
+        ring = ring @ MIRROR
+    ring_frame = LINK_FRAME["wrist_ring"]
+    distances = {}
+    for i, rail in enumerate(RAILS):
+        point = poses[ring_frame][:, :3, :3] @ ring[i] + poses[ring_frame][:, :3, 3]
+        distances[f"{rail}_ring_closure"] = np.linalg.norm(
+            poses[LINK_FRAME[rail]][:, :3, 3] - point, axis=-1
+        )
+    return _result(
+        ctx, "closures: reference", "reference kinematics", distances,
+        lambda name: f"reference kinematics: {name} (bearing B_i of the rail vs 13b_i)",
+    )  # fmt: skip
+
+
+def urdf_closures(ctx: Context, key: str) -> CheckResult:
+    """The closure frame links of one URDF source."""
+    source, poses = ctx.sources[key], ctx.link_poses[key]
+    distances, missing = {}, []
+    links = {}
+    for closure in ctx.manifest["closures"]:
+        tip, ring = closure["urdf_links"]
+        links[closure["name"]] = (tip, ring)
+        absent = [link for link in (tip, ring) if link not in poses]
+        if absent:
+            missing.append(Failure(
+                file=source.file, element=f"closure {closure['name']}",
+                message=f"{source.label}: closure {closure['name']}: no link "
+                f"{', '.join(absent)}",
+            ))  # fmt: skip
+            continue
+        distances[closure["name"]] = np.linalg.norm(
+            poses[tip][:, :3, 3] - poses[ring][:, :3, 3], axis=-1
+        )
+    return _result(
+        ctx, f"closures: {key}", source.file, distances,
+        lambda name: f"{source.label}: {name} (links {links[name][0]} and {links[name][1]})",
+        missing,
+    )  # fmt: skip
+
+
+def _constraint_names(engine) -> list[str]:
+    cs = engine.model.getConstraintSet()
+    return [cs.get(i).getName() for i in range(cs.getSize())]
+
+
+def opensim_closures(ctx: Context) -> list[CheckResult]:
+    """getQErr of the PointConstraints at every configuration and at the default pose."""
+    engine, source = ctx.engines[OPENSIM], ctx.sources[OPENSIM]
+    names = _constraint_names(engine)
+    qerr = ctx.timed("opensim getQErr", lambda: engine.constraint_errors(ctx.q))
+    extra, distances = [], {}
+    if qerr.shape[1] != 3 * len(names):
+        extra.append(Failure(
+            file=source.file, element="ConstraintSet",
+            message=f"{source.file}: getQErr has {qerr.shape[1]} entries for {len(names)} "
+            "constraints; expected 3 per PointConstraint",
+        ))  # fmt: skip
+    else:
+        for i, name in enumerate(names):
+            distances[name] = np.linalg.norm(qerr[:, 3 * i : 3 * i + 3], axis=-1)
+    for closure in ctx.manifest["closures"]:
+        if closure["osim_constraint"] not in names:
+            extra.append(Failure(
+                file=source.file, element=f"constraint {closure['osim_constraint']}",
+                message=f"{source.file}: no constraint {closure['osim_constraint']!r} "
+                f"(closure {closure['name']}); the file has {', '.join(names) or 'none'}",
+            ))  # fmt: skip
+    moving = _result(
+        ctx, f"closures: {OPENSIM} getQErr", source.file, distances,
+        lambda name: f"{source.file} [opensim]: PointConstraint {name} (getQErr)", extra,
+    )  # fmt: skip
+    default = np.abs(np.asarray(engine.default_constraint_errors, dtype=float))
+    worst = float(np.max(default, initial=0.0))
+    failures = ()
+    if not worst <= tolerances.CLOSURE:
+        failures = (Failure(
+            file=source.file, element="default pose",
+            message=f"{source.file} [opensim]: the default pose (initSystem, the file's locks) "
+            f"violates its constraints by {worst:.3e} > {tolerances.CLOSURE:g} (getQErr "
+            f"{np.array2string(default, precision=3)})",
+        ),)  # fmt: skip
+    initial = CheckResult(
+        f"closures: {OPENSIM} default pose", GROUP, worst, tolerances.CLOSURE, "m", failures,
+        {"qerr": default},
+    )  # fmt: skip
+    return [moving, initial]
+
+
+def run(ctx: Context) -> list[CheckResult]:
+    results = []
+    if REFERENCE in ctx.link_poses:
+        results.append(reference_closures(ctx))
+    for key in ctx.link_poses:
+        if key.startswith(("urdf/", "xacro/")) and key in ctx.sources:
+            results.append(urdf_closures(ctx, key))
+    if OPENSIM in ctx.engines:
+        results.extend(opensim_closures(ctx))
+    return results
+
+
+__all__ = ["opensim_closures", "reference_closures", "run", "urdf_closures"]

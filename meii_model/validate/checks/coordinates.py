@@ -1,0 +1,317 @@
+"""Coordinate names, types, limits, defaults and roles agree across files and the manifest.
+
+The expected values are the model rebuilt from the manifest's arm and subject
+(:func:`meii_model.model.build_model`: hardware limits, the subject's settings, the neutral
+pose solved). Per file:
+
+- manifest.json: every coordinate's q index, type, role, lock, range, default, effort,
+  velocity, damping, friction and format names; the frames' link/body names; the closures;
+  the robot name, mirror plane and Table 5 values;
+- URDF and the expanded xacro: one joint per coordinate with its type, ``<limit>`` and
+  ``<dynamics>``, and no other movable joint; the xacro's passive arguments and the
+  manifest's ``xacro_args``;
+- SRDF: the group's joints, the ``subject_neutral`` group_state (every default) and the
+  passive joints;
+- .osim (XML and OpenSim's API): every Coordinate's motion type, range, default, lock and
+  whether the assembler may move it; the actuators' optimal force and the damping forces.
+
+Numbers are compared exactly (``COORDINATE_VALUES`` = 0).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+from lxml import etree
+
+from meii_model.kinematics.serial import DEPENDENT, PASSIVE, PRISMATIC, REVOLUTE
+from meii_model.model import ACTUATED, RobotModel
+from meii_model.params import DEFAULT
+from meii_model.validate import tolerances
+from meii_model.validate.context import Context, first_line
+from meii_model.validate.report import CheckResult, Failure, count_check
+from meii_model.writers._format import fmt
+from meii_model.writers.manifest import frame_key
+
+GROUP = "coordinates"
+XACRO_NS = "http://www.ros.org/wiki/xacro"
+#: OpenSim's Coordinate::MotionType.
+OSIM_MOTION = {REVOLUTE: 1, PRISMATIC: 2}
+
+
+def _same(value, expected) -> bool:
+    if isinstance(expected, float):
+        try:
+            value = float(value)
+        except (TypeError, ValueError):
+            return False
+        return abs(value - expected) <= tolerances.COORDINATE_VALUES * abs(expected)
+    return value == expected
+
+
+class Findings:
+    """Collects the mismatches of one file."""
+
+    def __init__(self, file: str) -> None:
+        self.file = file
+        self.failures: list[Failure] = []
+        self.compared = 0
+
+    def expect(self, element: str, what: str, value, expected, source: str = "") -> None:
+        self.compared += 1
+        if not _same(value, expected):
+            where = f" ({source})" if source else ""
+            self.fail(element, f"{what} = {value!r}; expected {expected!r}{where}")
+
+    def fail(self, element: str, text: str) -> None:
+        self.failures.append(Failure(self.file, element, f"{self.file}: {element}: {text}"))
+
+    def result(self, name: str) -> CheckResult:
+        return count_check(name, GROUP, "mismatches", self.failures, {"compared": self.compared})
+
+
+# --------------------------------------------------------------------------------------
+# manifest.json
+
+
+def check_manifest(ctx: Context, model: RobotModel) -> Findings:
+    found = Findings("manifest.json")
+    manifest = ctx.manifest
+    found.expect("robot", "robot_name", manifest.get("robot_name"), model.robot_name)
+    found.expect(
+        "robot",
+        "mirror_plane_normal",
+        [float(v) for v in manifest.get("mirror_plane_normal", [])],
+        list(model.mirror_plane_normal),
+    )
+    entries = {c.get("name"): c for c in manifest.get("coordinates", [])}
+    for extra in sorted(set(entries) - {c.name for c in model.coordinates}):
+        found.fail(f"coordinate {extra}", "not a coordinate of the model (Table 6)")
+    for spec in model.coordinates:
+        element = f"coordinate {spec.name}"
+        entry = entries.get(spec.name)
+        if entry is None:
+            found.fail(element, f"missing (q{spec.q})")
+            continue
+        expected = {
+            "q": spec.q, "type": spec.kind, "role": spec.role, "locked": spec.locked,
+            "default": spec.default, "effort": spec.effort, "velocity": spec.velocity,
+            "damping": spec.damping, "friction": spec.friction, "urdf_joint": spec.name,
+            "osim_coordinate": spec.name,
+        }  # fmt: skip
+        for key, want in expected.items():
+            found.expect(element, key, entry.get(key), want)
+        rng = entry.get("range") or [None, None]
+        found.expect(element, "range lower", rng[0], spec.lower)
+        found.expect(element, "range upper", rng[-1], spec.upper)
+    for label, body in model.frame_bodies.items():
+        entry = manifest.get("frames", {}).get(frame_key(label), {})
+        ground = label == "0"
+        found.expect(f"frame {label}", "urdf_link", entry.get("urdf_link"),
+                     "world" if ground else body)  # fmt: skip
+        found.expect(f"frame {label}", "osim_body", entry.get("osim_body"),
+                     "ground" if ground else body)  # fmt: skip
+    closures = {c.get("name"): c for c in manifest.get("closures", [])}
+    for closure in model.closures:
+        entry = closures.get(closure.name, {})
+        element = f"closure {closure.name}"
+        found.expect(element, "bodies", entry.get("bodies"), [closure.body_1, closure.body_2])
+        found.expect(element, "urdf_links", entry.get("urdf_links"),
+                     [closure.frame_1, closure.frame_2])  # fmt: skip
+        found.expect(element, "osim_constraint", entry.get("osim_constraint"), closure.name)
+    table5 = manifest.get("parameters", {}).get("table5", {})
+    for key, entry in sorted(table5.items()):
+        if hasattr(DEFAULT.kin, key):
+            found.expect(f"parameter {key}", "value", entry.get("value"),
+                         float(getattr(DEFAULT.kin, key)), "paper Table 5")  # fmt: skip
+    return found
+
+
+# --------------------------------------------------------------------------------------
+# URDF, xacro, SRDF
+
+
+def _urdf_joints(root: etree._Element) -> dict[str, etree._Element]:
+    return {j.get("name"): j for j in root.findall("joint")}
+
+
+def check_urdf(file: str, root: etree._Element, model: RobotModel) -> Findings:
+    found = Findings(file)
+    found.expect("robot", "name", root.get("name"), model.robot_name)
+    joints = _urdf_joints(root)
+    names = {c.name for c in model.coordinates}
+    for name, joint in sorted(joints.items()):
+        if joint.get("type") not in ("fixed", None) and name not in names:
+            found.fail(f"joint {name}", f"a {joint.get('type')} joint that is no coordinate of "
+                       "the model (Table 6)")  # fmt: skip
+    for spec in model.coordinates:
+        element = f"joint {spec.name}"
+        joint = joints.get(spec.name)
+        if joint is None:
+            found.fail(element, f"missing: no joint for coordinate q{spec.q} ({spec.name})")
+            continue
+        found.expect(element, "type", joint.get("type"), spec.kind)
+        limit = joint.find("limit")
+        limit = limit.attrib if limit is not None else {}
+        for key, want in (("lower", spec.lower), ("upper", spec.upper), ("effort", spec.effort),
+                          ("velocity", spec.velocity)):  # fmt: skip
+            found.expect(element, f"limit {key}", limit.get(key), want)
+        dynamics = joint.find("dynamics")
+        dynamics = dynamics.attrib if dynamics is not None else {}
+        found.expect(element, "dynamics damping", dynamics.get("damping", 0.0), spec.damping)
+        found.expect(element, "dynamics friction", dynamics.get("friction", 0.0), spec.friction)
+    return found
+
+
+def check_xacro_args(ctx: Context, model: RobotModel, found: Findings) -> None:
+    """The template's passive arguments default to the subject's settings, and the manifest's
+    ``xacro_args`` expand it for this arm."""
+    try:
+        root = etree.parse(str(ctx.path("xacro"))).getroot()
+    except (OSError, etree.XMLSyntaxError) as exc:
+        found.fail("xacro:arg", f"cannot read the template: {first_line(exc)}")
+        return
+    declared = {el.get("name"): el.get("default") for el in root.iter(f"{{{XACRO_NS}}}arg")}
+    args = ctx.manifest.get("xacro_args", {})
+    found.expect("xacro_args", "arm (manifest.json)", args.get("arm"), model.arm)
+    for spec in model.coordinates:
+        if spec.role != PASSIVE:
+            continue
+        element = f"xacro:arg {spec.name}"
+        if spec.name not in declared:
+            found.fail(element, "missing")
+            continue
+        found.expect(element, "default", declared[spec.name], spec.default)
+        found.expect(element, "value in manifest.json xacro_args", args.get(spec.name),
+                     spec.default)  # fmt: skip
+
+
+def check_srdf(file: str, root: etree._Element, model: RobotModel) -> Findings:
+    found = Findings(file)
+    found.expect("robot", "name", root.get("name"), model.robot_name)
+    names = [c.name for c in model.coordinates]
+    group = root.find("group[@name='arm']")
+    found.expect(
+        "group arm",
+        "joints",
+        [] if group is None else [j.get("name") for j in group.findall("joint")],
+        names,
+    )
+    state = root.find("group_state[@name='subject_neutral']")
+    values = {} if state is None else {j.get("name"): j.get("value") for j in state}
+    for spec in model.coordinates:
+        element = f"group_state subject_neutral joint {spec.name}"
+        if spec.name not in values:
+            found.fail(element, "missing")
+            continue
+        found.expect(element, "value", values[spec.name], spec.default)
+    passive = sorted(j.get("name") for j in root.findall("passive_joint"))
+    found.expect("passive_joint", "names", passive,
+                 sorted(c.name for c in model.coordinates if c.role == PASSIVE))  # fmt: skip
+    return found
+
+
+# --------------------------------------------------------------------------------------
+# OpenSim
+
+
+def _osim_coordinates(root: etree._Element) -> dict[str, etree._Element]:
+    return {c.get("name"): c for c in root.iter("Coordinate")}
+
+
+def _flag(text: str | None) -> bool | None:
+    return {"true": True, "false": False}.get((text or "").strip().lower())
+
+
+def check_osim_xml(file: str, root: etree._Element, model: RobotModel) -> Findings:
+    found = Findings(file)
+    model_el = root.find("Model")
+    found.expect("Model", "name", None if model_el is None else model_el.get("name"),
+                 model.robot_name)  # fmt: skip
+    coordinates = _osim_coordinates(root)
+    names = {c.name for c in model.coordinates}
+    for extra in sorted(set(coordinates) - names):
+        found.fail(f"Coordinate {extra}", "no coordinate of the model (Table 6) has this name")
+    for spec in model.coordinates:
+        element = f"Coordinate {spec.name}"
+        el = coordinates.get(spec.name)
+        if el is None:
+            found.fail(element, f"missing: no Coordinate for q{spec.q} ({spec.name})")
+            continue
+        rng = (el.findtext("range") or "").split()
+        found.expect(element, "range lower", rng[0] if rng else None, spec.lower)
+        found.expect(element, "range upper", rng[-1] if rng else None, spec.upper)
+        found.expect(element, "default_value", el.findtext("default_value"), spec.default)
+        found.expect(element, "locked", _flag(el.findtext("locked")), spec.locked)
+        found.expect(element, "is_free_to_satisfy_constraints",
+                     _flag(el.findtext("is_free_to_satisfy_constraints")),
+                     spec.role == DEPENDENT)  # fmt: skip
+    actuators = {a.findtext("coordinate"): a for a in root.iter("CoordinateActuator")}
+    dampers = {f.findtext("coordinate"): f for f in root.iter("ExpressionBasedCoordinateForce")}
+    for spec in model.coordinates:
+        if spec.role == ACTUATED:
+            actuator = actuators.get(spec.name)
+            if actuator is None:
+                found.fail(f"CoordinateActuator {spec.name}", "missing")
+            else:
+                found.expect(f"CoordinateActuator {spec.name}", "optimal_force",
+                             actuator.findtext("optimal_force"), spec.effort)  # fmt: skip
+        if spec.damping > 0:
+            damper = dampers.get(spec.name)
+            element = f"ExpressionBasedCoordinateForce {spec.name}"
+            if damper is None:
+                found.fail(element, "missing (Table 2 viscous damping)")
+            else:
+                found.expect(element, "expression", damper.findtext("expression"),
+                             f"-{fmt(spec.damping)}*qdot", "Table 2")  # fmt: skip
+    return found
+
+
+def check_osim_api(file: str, engine, model: RobotModel) -> Findings:
+    found = Findings(file)
+    found.expect("Model", "name", engine.model.getName(), model.robot_name)
+    coordinate_set = engine.model.getCoordinateSet()
+    names = {coordinate_set.get(i).getName() for i in range(coordinate_set.getSize())}
+    for extra in sorted(names - {c.name for c in model.coordinates}):
+        found.fail(f"Coordinate {extra}", "no coordinate of the model (Table 6) has this name")
+    for spec, locked in zip(model.coordinates, engine.locked, strict=True):
+        element = f"Coordinate {spec.name}"
+        coordinate = coordinate_set.get(spec.name)
+        found.expect(element, "motion type", int(coordinate.getMotionType()),
+                     OSIM_MOTION[spec.kind])  # fmt: skip
+        found.expect(element, "range min", coordinate.getRangeMin(), spec.lower)
+        found.expect(element, "range max", coordinate.getRangeMax(), spec.upper)
+        found.expect(element, "default value", coordinate.getDefaultValue(), spec.default)
+        found.expect(element, "locked (default state)", locked, spec.locked)
+    return found
+
+
+def _checks(ctx: Context, model: RobotModel) -> Iterator[tuple[str, Findings]]:
+    yield "manifest.json", check_manifest(ctx, model)
+    if "urdf" in ctx.trees:
+        yield ctx.files["urdf"], check_urdf(ctx.files["urdf"], ctx.trees["urdf"], model)
+    if "xacro" in ctx.trees:
+        file = f"{ctx.files['xacro']} (expanded)"
+        found = check_urdf(file, ctx.trees["xacro"], model)
+        check_xacro_args(ctx, model, found)
+        yield file, found
+    if "srdf" in ctx.trees:
+        yield ctx.files["srdf"], check_srdf(ctx.files["srdf"], ctx.trees["srdf"], model)
+    if "osim" in ctx.trees:
+        file = f"{ctx.files['osim']} (XML)"
+        yield file, check_osim_xml(file, ctx.trees["osim"], model)
+    if "osim/opensim" in ctx.engines:
+        file = f"{ctx.files['osim']} (OpenSim API)"
+        yield file, check_osim_api(file, ctx.engines["osim/opensim"], model)
+
+
+def run(ctx: Context) -> list[CheckResult]:
+    if ctx.expected is None:
+        return []
+    checks = _checks(ctx, ctx.expected)
+    return [found.result(f"coordinates & names: {file}") for file, found in checks]
+
+
+__all__ = [
+    "check_manifest", "check_osim_api", "check_osim_xml", "check_srdf", "check_urdf", "run",
+]  # fmt: skip

@@ -1,0 +1,297 @@
+"""Masses, centres of mass and inertias: equal in every file to the paper's, and physical.
+
+Read from the URDF (parsed), the expanded xacro (parsed), the ``.osim`` twice (OpenSim's API
+and the XML), and the manifest; compared with ``meii_model.params.MASS_PROPERTIES``
+(Section 4, errata 15/16), mirrored for the left arm (COM z, Ixz and Iyz negated: M I M with
+M = diag(1, 1, -1)). Exact (``MASS_RELATIVE`` = 0): the files hold the paper's numbers
+digit for digit. Bodies the paper gives no mass (frames 0, 1, 2, 12, helper and closure
+links) must be massless.
+
+Then every inertia read must be physically valid, which OpenSim does not check: positive
+mass, positive definite, principal moments obeying the triangle inequality.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from lxml import etree
+
+from meii_model.kinematics.rotations import rot_x, rot_y, rot_z
+from meii_model.kinematics.serial import FRAMES
+from meii_model.params import MASS_PROPERTIES
+from meii_model.validate import tolerances
+from meii_model.validate.context import Context, first_line
+from meii_model.validate.report import CheckResult, Failure, count_check
+from meii_model.writers.manifest import frame_key
+
+GROUP = "inertia"
+MIRROR_SIGNS_COM = np.array([1.0, 1.0, -1.0])
+#: M I M: the products with exactly one z index (Ixz, Iyz) change sign.
+MIRROR_SIGNS_INERTIA = np.array([[1.0, 1.0, -1.0], [1.0, 1.0, -1.0], [-1.0, -1.0, 1.0]])
+INERTIA_NAMES = (("Ixx", 0, 0), ("Iyy", 1, 1), ("Izz", 2, 2), ("Ixy", 0, 1), ("Ixz", 0, 2),
+                 ("Iyz", 1, 2))  # fmt: skip
+
+
+@dataclass(frozen=True, eq=False)
+class MassData:
+    """One body's mass (kg), COM (m) and inertia about the COM in the body frame (kg m^2)."""
+
+    mass: float
+    com: np.ndarray
+    inertia: np.ndarray
+
+    @property
+    def massless(self) -> bool:
+        return self.mass == 0 and not np.any(self.com) and not np.any(self.inertia)
+
+
+MASSLESS = MassData(0.0, np.zeros(3), np.zeros((3, 3)))
+
+
+def paper_mass(label: str, arm: str) -> MassData:
+    """Section 4's values for Table 7 frame ``label`` (massless where it gives none)."""
+    props = MASS_PROPERTIES.get(label)
+    if props is None:
+        return MASSLESS
+    com, inertia = np.array(props.com, float), props.inertia_matrix
+    if arm == "left":
+        com, inertia = com * MIRROR_SIGNS_COM, inertia * MIRROR_SIGNS_INERTIA
+    return MassData(props.mass, com, inertia)
+
+
+# --------------------------------------------------------------------------------------
+# Readers: body name -> MassData (None for a URDF link without <inertial>).
+
+
+def _floats(text: str | None, count: int, what: str) -> np.ndarray:
+    values = np.array([float(v) for v in (text or "").split()], dtype=float)
+    if values.shape != (count,):
+        raise ValueError(f"{what} = {text!r}: expected {count} numbers")
+    return values
+
+
+def _symmetric(xx, yy, zz, xy, xz, yz) -> np.ndarray:
+    return np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]], dtype=float)
+
+
+def read_urdf(root: etree._Element) -> dict[str, MassData | None]:
+    """Every ``<link>``'s inertial. A rotated inertial frame (rpy) is turned into the link
+    frame, I = R I' R^T."""
+    out: dict[str, MassData | None] = {}
+    for link in root.findall("link"):
+        name = link.get("name")
+        inertial = link.find("inertial")
+        if inertial is None:
+            out[name] = None
+            continue
+        origin = inertial.find("origin")
+        xyz = _floats(origin.get("xyz", "0 0 0") if origin is not None else "0 0 0", 3, "xyz")
+        rpy = _floats(origin.get("rpy", "0 0 0") if origin is not None else "0 0 0", 3, "rpy")
+        mass = float(inertial.find("mass").get("value"))
+        el = inertial.find("inertia")
+        local = _symmetric(*(float(el.get(k, "0")) for k in ("ixx", "iyy", "izz", "ixy", "ixz",
+                                                             "iyz")))  # fmt: skip
+        if np.any(rpy):
+            rot = rot_z(rpy[2]) @ rot_y(rpy[1]) @ rot_x(rpy[0])
+            local = rot @ local @ rot.T
+        out[name] = MassData(mass, xyz, local)
+    return out
+
+
+def read_osim_xml(root: etree._Element) -> dict[str, MassData]:
+    """Every ``<Body>`` of the BodySet: mass, mass_center, inertia "Ixx Iyy Izz Ixy Ixz Iyz"."""
+    out = {}
+    for body in root.iterfind("Model/BodySet/objects/Body"):
+        name = body.get("name")
+        mass = float(body.findtext("mass", "0"))
+        com = _floats(body.findtext("mass_center", "0 0 0"), 3, f"{name} mass_center")
+        inertia = _floats(body.findtext("inertia", "0 0 0 0 0 0"), 6, f"{name} inertia")
+        out[name] = MassData(mass, com, _symmetric(*inertia))
+    return out
+
+
+def read_osim_api(engine) -> dict[str, MassData]:
+    """Every body as OpenSim holds it after loading: getMass, getMassCenter, getInertia."""
+    out = {}
+    for name, body in engine.bodies.items():
+        inertia = body.getInertia()
+        moments, products = inertia.getMoments().to_numpy(), inertia.getProducts().to_numpy()
+        out[name] = MassData(
+            float(body.getMass()), body.getMassCenter().to_numpy().copy(),
+            _symmetric(*moments, *products),
+        )  # fmt: skip
+    return out
+
+
+def read_manifest(manifest: dict) -> dict[str, MassData]:
+    """``parameters.mass_properties``: keyed by body name."""
+    out = {}
+    for entry in manifest["parameters"]["mass_properties"].values():
+        out[entry["body"]] = MassData(
+            float(entry["mass"]), np.array(entry["com"], float), np.array(entry["inertia"], float)
+        )
+    return out
+
+
+# --------------------------------------------------------------------------------------
+# Comparison.
+
+
+def _relative(value: float, expected: float) -> float:
+    if value == expected:
+        return 0.0
+    if expected == 0 or not np.isfinite(value):
+        return np.inf
+    return abs(value - expected) / abs(expected)
+
+
+def _quantities(data: MassData):
+    yield "mass", data.mass
+    for axis, v in zip("xyz", data.com, strict=True):
+        yield f"com {axis}", float(v)
+    for name, i, j in INERTIA_NAMES:
+        yield name, float(data.inertia[i, j])
+
+
+def compare(found: MassData, expected: MassData):
+    """(quantity, found value, expected value, relative error) of each of the 10 numbers."""
+    pairs = zip(_quantities(found), _quantities(expected), strict=True)
+    return [(q, v, e, _relative(v, e)) for (q, v), (_, e) in pairs]
+
+
+def _check_source(ctx: Context, file: str, bodies: dict, name_of: Callable[[str], str]):
+    """One row: every Table 7 frame's body in ``bodies`` vs the paper; the others massless."""
+    failures, worst, details = [], 0.0, {}
+    mirrored = " (mirrored for the left arm)" if ctx.arm == "left" else ""
+    seen = set()
+    for frame in FRAMES:
+        body = name_of(frame.id)
+        seen.add(body)
+        expected = paper_mass(frame.id, ctx.arm)
+        element = f"body {body} (frame {frame.id})"
+        if body not in bodies:
+            if frame.id != "0" and not expected.massless:
+                failures.append(
+                    Failure(
+                        file,
+                        element,
+                        f"{file}: no body {body!r} for frame "
+                        f"{frame.id}, which has mass {expected.mass} kg",
+                    )
+                )
+            continue
+        found = bodies[body] or MASSLESS
+        rows = compare(found, expected)
+        details[frame_key(frame.id)] = {"body": body, "worst": max(r[3] for r in rows)}
+        for quantity, value, want, rel in rows:
+            worst = max(worst, rel)
+            if rel > tolerances.MASS_RELATIVE:
+                failures.append(Failure(
+                    file, element,
+                    f"{file}: {element}: {quantity} = {value!r}; the paper (Section 4) gives "
+                    f"{want!r}{mirrored}",
+                ))  # fmt: skip
+    for body, data in sorted(bodies.items()):
+        if body not in seen and data is not None and not data.massless:
+            failures.append(Failure(
+                file, f"body {body}",
+                f"{file}: body {body} carries no Table 7 frame but has mass {data.mass!r} kg; "
+                "it must be massless",
+            ))  # fmt: skip
+            worst = np.inf
+    return CheckResult(
+        f"mass properties: {file}", GROUP, worst, tolerances.MASS_RELATIVE, "relative",
+        tuple(failures), details,
+    )  # fmt: skip
+
+
+def physical_problems(data: MassData) -> list[str]:
+    """What makes a body's mass properties impossible (empty when they are fine)."""
+    if data.massless:
+        return []
+    problems = []
+    values = [data.mass, *data.com, *np.ravel(data.inertia)]
+    if not np.all(np.isfinite(values)):
+        return ["not finite"]
+    if not data.mass > 0:
+        problems.append(f"mass {data.mass!r} kg is not positive")
+    if not np.array_equal(data.inertia, data.inertia.T):
+        problems.append("inertia is not symmetric")
+    moments = np.linalg.eigvalsh((data.inertia + data.inertia.T) / 2)
+    if not moments[0] > 0:
+        problems.append(f"inertia is not positive definite (principal moments {moments})")
+    slack = tolerances.TRIANGLE_SLACK * np.sum(np.abs(moments))
+    if moments[0] + moments[1] < moments[2] - slack:
+        problems.append(
+            f"principal moments {moments} break the triangle inequality "
+            f"({moments[0]:.6g} + {moments[1]:.6g} < {moments[2]:.6g})"
+        )
+    return problems
+
+
+def _validity(readings: dict[str, dict]) -> CheckResult:
+    failures, checked = [], 0
+    for file, bodies in readings.items():
+        for body, data in sorted(bodies.items()):
+            if data is None:
+                continue
+            checked += 1
+            for problem in physical_problems(data):
+                failures.append(Failure(file, f"body {body}", f"{file}: body {body}: {problem}"))
+    return count_check(
+        "inertia physically valid (every file)", GROUP, "invalid", failures,
+        {"bodies_checked": checked},
+    )  # fmt: skip
+
+
+def run(ctx: Context) -> list[CheckResult]:
+    frames = ctx.manifest["frames"]
+
+    def urdf_name(label: str) -> str:
+        return frames[frame_key(label)]["urdf_link"]
+
+    def osim_name(label: str) -> str:
+        return frames[frame_key(label)]["osim_body"]
+
+    readers = []
+    for role in ("urdf", "xacro"):
+        if role in ctx.trees:
+            file = ctx.files[role] + (" (expanded)" if role == "xacro" else "")
+            readers.append((file, lambda r=role: read_urdf(ctx.trees[r]), urdf_name))
+    if "osim" in ctx.trees:
+        readers.append((f"{ctx.files['osim']} (XML)", lambda: read_osim_xml(ctx.trees["osim"]),
+                        osim_name))  # fmt: skip
+    if "osim/opensim" in ctx.engines:
+        engine = ctx.engines["osim/opensim"]
+        readers.append((f"{ctx.files['osim']} (OpenSim API)", lambda: read_osim_api(engine),
+                        osim_name))  # fmt: skip
+    readers.append(("manifest.json", lambda: read_manifest(ctx.manifest), urdf_name))
+    results, readings = [], {}
+    for file, read, name_of in readers:
+        try:
+            bodies = read()
+        except Exception as exc:  # noqa: BLE001 - an unreadable inertial fails the file
+            failure = Failure(file, "inertial", f"{file}: cannot read the mass properties: "
+                              f"{first_line(exc)}")  # fmt: skip
+            results.append(
+                CheckResult(
+                    f"mass properties: {file}",
+                    GROUP,
+                    np.inf,
+                    tolerances.MASS_RELATIVE,
+                    "relative",
+                    (failure,),
+                )
+            )
+            continue
+        readings[file] = bodies
+        results.append(_check_source(ctx, file, bodies, name_of))
+    results.append(_validity(readings))
+    return results
+
+
+__all__ = ["MassData", "compare", "paper_mass", "physical_problems", "read_osim_api",
+           "read_osim_xml", "read_urdf", "run"]  # fmt: skip

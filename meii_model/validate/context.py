@@ -1,0 +1,163 @@
+"""Everything the checks share: the manifest, the parsed files, the engines, the poses.
+
+Each file is parsed once and each engine loaded once; a file or engine that fails is
+recorded as a :class:`~meii_model.validate.report.Failure` naming the file (the checks that
+need it then skip it), never an exception out of :func:`meii_model.validate.validate_build`.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from lxml import etree
+
+from meii_model.errors import MissingExtra
+from meii_model.kinematics.serial import FRAMES, frame_poses
+from meii_model.model import MIRROR, RobotModel, build_model
+from meii_model.params import DEFAULT
+from meii_model.subject import SubjectSettings
+from meii_model.validate.report import Failure
+from meii_model.writers.manifest import frame_key
+
+#: Format role in the manifest's ``files`` -> what it is, for messages.
+FORMAT_ROLES = ("urdf", "xacro", "srdf", "osim")
+REFERENCE = "reference"
+REFERENCE_LABEL = "reference kinematics (paper_transforms)"
+OSIM_GROUND = "ground"
+ENGINE_GROUND = "world"  # what every engine calls frame 0
+#: A safe parser: no entities, no network.
+PARSER = etree.XMLParser(resolve_entities=False, no_network=True, huge_tree=False)
+
+
+def mirror_poses(poses: np.ndarray) -> np.ndarray:
+    """M T M for transforms (..., 4, 4), M = diag(1, 1, -1, 1) (docs/conventions.md)."""
+    m4 = np.eye(4)
+    m4[:3, :3] = MIRROR
+    return m4 @ poses @ m4
+
+
+def reference_poses(q: np.ndarray, arm: str) -> dict[str, np.ndarray]:
+    """Table 7 frame label -> (N, 4, 4) from the paper's transforms; mirrored for the left."""
+    poses = frame_poses(q, DEFAULT.kin)
+    return {label: mirror_poses(t) if arm == "left" else t for label, t in poses.items()}
+
+
+@dataclass(frozen=True)
+class PoseSource:
+    """One engine reading one file: its frame poses are compared with every other's."""
+
+    key: str  # "urdf/pinocchio"
+    file: str  # the file's path in the build, e.g. "meii_exo.urdf"
+    engine_name: str
+
+    @property
+    def label(self) -> str:
+        if self.key == REFERENCE:
+            return REFERENCE_LABEL
+        return f"{self.file} [{self.engine_name}]"
+
+
+@dataclass(eq=False)
+class Context:
+    """The build under validation. ``link_poses[key]``: link -> (N, 4, 4) per pose source."""
+
+    build_dir: Path
+    manifest: dict
+    q: np.ndarray
+    files: dict[str, str] = field(default_factory=dict)  # role -> relative path
+    trees: dict[str, etree._Element] = field(default_factory=dict)  # role -> parsed root
+    expanded_xacro: bytes | None = None
+    engines: dict[str, Any] = field(default_factory=dict)  # pose-source key -> engine
+    sources: dict[str, PoseSource] = field(default_factory=dict)
+    link_poses: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
+    expected: RobotModel | None = None
+    load_failures: list[Failure] = field(default_factory=list)
+    skipped: dict[str, str] = field(default_factory=dict)  # engine key -> reason
+    timings: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def arm(self) -> str:
+        return str(self.manifest.get("arm"))
+
+    @property
+    def robot_name(self) -> str:
+        return str(self.manifest.get("robot_name", f"meii_exo_{self.arm}"))
+
+    def path(self, role: str) -> Path:
+        return self.build_dir / self.files[role]
+
+    def fail_load(self, file: str, message: str) -> None:
+        self.load_failures.append(Failure(file=file, element="file", message=message))
+
+    def timed(self, name: str, fn: Callable[[], Any]) -> Any:
+        start = time.perf_counter()
+        try:
+            return fn()
+        finally:
+            self.timings[name] = self.timings.get(name, 0.0) + time.perf_counter() - start
+
+    # ----------------------------------------------------------------------------------
+    # Which engine link is which Table 7 frame.
+
+    def frame_link(self, source: PoseSource, label: str) -> str:
+        """The link (body) name that carries Table 7 frame ``label`` in ``source``."""
+        entry = self.manifest["frames"][frame_key(label)]
+        if source.key.startswith("osim/"):
+            body = entry["osim_body"]
+            return ENGINE_GROUND if body == OSIM_GROUND else body
+        return entry["urdf_link"]
+
+    def frame_poses(self, key: str) -> tuple[dict[str, np.ndarray], list[str]]:
+        """frame label -> (N, 4, 4) of one source, and the labels its file lacks."""
+        poses = self.link_poses[key]
+        if key == REFERENCE:
+            return poses, []
+        source = self.sources[key]
+        out, missing = {}, []
+        for frame in FRAMES:
+            link = self.frame_link(source, frame.id)
+            if link in poses:
+                out[frame.id] = poses[link]
+            else:
+                missing.append(frame.id)
+        return out, missing
+
+
+def expected_model(manifest: dict) -> RobotModel:
+    """The model the build was written from, rebuilt from the manifest's arm and subject."""
+    subject = SubjectSettings(**manifest["subject"])
+    return build_model(manifest["arm"], subject)
+
+
+def parse_xml(data: bytes | None = None, path: Path | None = None) -> etree._Element:
+    if path is not None:
+        return etree.parse(str(path), PARSER).getroot()
+    return etree.fromstring(data, PARSER)
+
+
+def first_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())
+    return text[:300] or type(exc).__name__
+
+
+def guarded(ctx: Context, file: str, what: str, fn: Callable[[], Any]) -> Any:
+    """Run ``fn``; a failure becomes a load failure naming ``file`` (None is returned).
+    A missing optional engine is skipped, not failed."""
+    try:
+        return fn()
+    except MissingExtra as exc:
+        ctx.skipped[what] = first_line(exc)
+    except Exception as exc:  # noqa: BLE001 - any engine error is the file's verdict
+        ctx.fail_load(file, f"{file}: {what} cannot load it: {first_line(exc)}")
+    return None
+
+
+__all__ = [
+    "Context", "ENGINE_GROUND", "FORMAT_ROLES", "PoseSource", "REFERENCE", "expected_model",
+    "guarded", "mirror_poses", "parse_xml", "reference_poses",
+]  # fmt: skip

@@ -1,0 +1,125 @@
+"""Parse every file of the build and load every engine once; compute every source's poses.
+
+Pose sources, each one engine reading one file:
+
+- ``reference``: :func:`meii_model.kinematics.serial.frame_poses` (M T M for a left build);
+- ``urdf/yourdfpy``, ``urdf/pinocchio``, ``urdf/mujoco``: the URDF;
+- ``xacro/yourdfpy``: the build's xacro copy expanded with the manifest's ``xacro_args``;
+- ``osim/opensim``: the ``.osim`` in OpenSim 4.6.
+
+Meshes are not loaded (kinematics does not need them; their hashes are checked).
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass
+
+from meii_model.validate.context import (
+    REFERENCE,
+    Context,
+    PoseSource,
+    first_line,
+    guarded,
+    parse_xml,
+    reference_poses,
+)
+from meii_model.validate.report import Failure
+
+
+@dataclass(frozen=True)
+class EngineSpec:
+    key: str
+    role: str  # the manifest's file role it reads
+    engine: str  # module meii_model.engines.<engine>_engine
+
+
+ENGINES: tuple[EngineSpec, ...] = (
+    EngineSpec("urdf/yourdfpy", "urdf", "yourdfpy"),
+    EngineSpec("urdf/pinocchio", "urdf", "pinocchio"),
+    EngineSpec("urdf/mujoco", "urdf", "mujoco"),
+    EngineSpec("xacro/yourdfpy", "xacro", "yourdfpy"),
+    EngineSpec("osim/opensim", "osim", "opensim"),
+)
+XML_ROLES = ("urdf", "srdf", "osim")
+
+
+def _engine_module(name: str):
+    return importlib.import_module(f"meii_model.engines.{name}_engine")
+
+
+def parse_files(ctx: Context) -> None:
+    """Parse the URDF, SRDF and .osim as XML and expand the xacro copy (with its args)."""
+    for role in XML_ROLES:
+        if role in ctx.files:
+            path = ctx.path(role)
+            tree = guarded(ctx, ctx.files[role], "lxml", lambda p=path: parse_xml(path=p))
+            if tree is not None:
+                ctx.trees[role] = tree
+    if "xacro" in ctx.files:
+        xacro = _engine_module("xacro")
+        args = ctx.manifest.get("xacro_args", {})
+        path = ctx.path("xacro")
+        data = guarded(ctx, ctx.files["xacro"], "xacro", lambda: xacro.expand(path, args))
+        if data is not None:
+            ctx.expanded_xacro = data
+            tree = guarded(ctx, ctx.files["xacro"], "lxml (expanded)", lambda: parse_xml(data))
+            if tree is not None:
+                ctx.trees["xacro"] = tree
+
+
+def _load(ctx: Context, spec: EngineSpec):
+    module = _engine_module(spec.engine)
+    if spec.role == "xacro":
+        return module.from_bytes(
+            ctx.expanded_xacro, ctx.path("xacro").parent, meshes=False,
+            source=f"xacro {ctx.files['xacro']}",
+        )  # fmt: skip
+    if spec.engine in ("yourdfpy", "mujoco"):
+        return module.load(ctx.path(spec.role), meshes=False)
+    return module.load(ctx.path(spec.role))
+
+
+def engines_for(ctx: Context) -> list[EngineSpec]:
+    """The engines that apply to the files this build has."""
+    return [spec for spec in ENGINES if spec.role in ctx.files]
+
+
+def load_engine(ctx: Context, spec: EngineSpec) -> None:
+    """Load one engine; a failure is recorded against its file."""
+    if spec.role == "xacro" and ctx.expanded_xacro is None:
+        return  # the expansion failed: already a failure
+    if spec.role != "xacro" and not ctx.path(spec.role).is_file():
+        ctx.fail_load(ctx.files[spec.role], f"{ctx.files[spec.role]}: missing from the build")
+        return
+    engine = guarded(ctx, ctx.files[spec.role], spec.engine, lambda: _load(ctx, spec))
+    if engine is not None:
+        ctx.engines[spec.key] = engine
+        ctx.sources[spec.key] = PoseSource(spec.key, ctx.files[spec.role], spec.engine)
+
+
+def compute_poses(ctx: Context, key: str) -> None:
+    """Every link's pose at every configuration, once per source."""
+    if key == REFERENCE:
+        ctx.sources[REFERENCE] = PoseSource(REFERENCE, "", "numpy")
+        ctx.link_poses[REFERENCE] = reference_poses(ctx.q, ctx.arm)
+        return
+    engine = ctx.engines.get(key)
+    if engine is None:
+        return
+    source = ctx.sources[key]
+    try:
+        ctx.link_poses[key] = engine.link_poses(ctx.q)
+    except Exception as exc:  # noqa: BLE001 - an engine that cannot pose the file fails it
+        ctx.fail_load(source.file, f"{source.label}: cannot compute poses: {first_line(exc)}")
+        del ctx.sources[key]
+        return
+    for label in ctx.frame_poses(key)[1]:
+        link = ctx.frame_link(source, label)
+        ctx.load_failures.append(Failure(
+            file=source.file, element=f"frame {label} ({link})",
+            message=f"{source.label}: no link or body {link!r} for Table 7 frame {label}",
+        ))  # fmt: skip
+
+
+__all__ = ["ENGINES", "EngineSpec", "compute_poses", "engines_for", "load_engine", "parse_files"]

@@ -1,0 +1,220 @@
+"""What a validation finds: failures, checks, the report, its table and ``validation.json``.
+
+A :class:`CheckResult` is one row of the table: a worst error against its tolerance (or a
+count of mismatches against 0). A :class:`Failure` names the file, the element (frame, body,
+joint, coordinate or constraint) and, where it depends on one, the configuration (its
+index among the samples and its q values).
+
+``validation.json`` is deterministic: keys sorted, no timestamps, no timings, no absolute
+paths; it holds the samples and seed, every configuration's q and every figure.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from meii_model import __version__
+
+VALIDATION_NAME = "validation.json"
+#: How many failures the terminal lists (all of them are in validation.json).
+SHOWN_FAILURES = 25
+
+
+def describe_q(q) -> str:
+    """q1..q18 of one configuration, compact but exact enough to reproduce it (10 digits)."""
+    return "[" + ", ".join(f"{float(v):.10g}" for v in np.ravel(q)) + "]"
+
+
+@dataclass(frozen=True)
+class Failure:
+    """One disagreement: ``message`` is the whole one-line story."""
+
+    file: str  # the file(s) at fault, e.g. "meii_exo.urdf"
+    element: str  # e.g. "frame 4 (forearm)", "body rail1", "coordinate elbow_flexion"
+    message: str
+    configuration: int | None = None  # index into the report's configurations
+    q: tuple[float, ...] | None = None
+
+    def text(self) -> str:
+        if self.configuration is None:
+            return self.message
+        return f"{self.message} at configuration {self.configuration} q = {describe_q(self.q)}"
+
+    def as_dict(self) -> dict:
+        return {
+            "file": self.file,
+            "element": self.element,
+            "message": self.text(),
+            "configuration": self.configuration,
+        }
+
+
+@dataclass(frozen=True)
+class CheckResult:
+    """One row of the table.
+
+    ``worst`` is the largest error found (in ``unit``) or, for a count check, the number of
+    mismatches; ``tolerance`` what it may reach. ``details`` holds every figure for the JSON.
+    """
+
+    name: str
+    group: str  # hashes, load, poses, closures, assembly, inertia, coordinates, mirror
+    worst: float
+    tolerance: float
+    unit: str
+    failures: tuple[Failure, ...] = ()
+    details: dict = field(default_factory=dict)
+    counted: bool = False  # worst is a count of mismatches, not an error
+
+    @property
+    def passed(self) -> bool:
+        return not self.failures
+
+    def as_dict(self) -> dict:
+        return {
+            "name": self.name,
+            "group": self.group,
+            "worst": json_number(self.worst),
+            "tolerance": json_number(self.tolerance),
+            "unit": self.unit,
+            "passed": self.passed,
+            "failures": [f.as_dict() for f in self.failures],
+            "details": json_ready(self.details),
+        }
+
+
+def count_check(name: str, group: str, unit: str, failures, details=None) -> CheckResult:
+    """A check whose figure is the number of mismatches (tolerance 0)."""
+    failures = tuple(failures)
+    return CheckResult(
+        name, group, float(len(failures)), 0.0, unit, failures, details or {}, counted=True
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class ValidationReport:
+    """The outcome of :func:`meii_model.validate.validate_build`."""
+
+    build_dir: Path
+    arm: str
+    robot_name: str
+    samples: int
+    seed: int
+    configurations: np.ndarray  # (N, 18)
+    checks: tuple[CheckResult, ...]
+    timings: dict[str, float] = field(default_factory=dict)  # seconds; not in the JSON
+    json_path: Path | None = None
+
+    @property
+    def passed(self) -> bool:
+        return all(c.passed for c in self.checks)
+
+    @property
+    def failures(self) -> list[Failure]:
+        return [f for c in self.checks for f in c.failures]
+
+    def check(self, name: str) -> CheckResult:
+        return next(c for c in self.checks if c.name == name)
+
+    def summary(self) -> str:
+        """One line: passed, or how many checks failed and the first failure."""
+        failed = [c for c in self.checks if not c.passed]
+        if not failed:
+            return f"all {len(self.checks)} checks passed ({self.samples} configurations)"
+        first = failed[0].failures[0].text()
+        return (
+            f"{len(failed)} of {len(self.checks)} checks failed "
+            f"({len(self.failures)} failures); first: {first}"
+        )
+
+    def table(self) -> str:
+        """The terminal table: check, worst error, tolerance, pass/fail."""
+        rows = [("check", "worst error", "tolerance", "result")]
+        for c in self.checks:
+            rows.append((c.name, _figure(c.worst, c), _figure(c.tolerance, c),
+                         "pass" if c.passed else "FAIL"))  # fmt: skip
+        widths = [max(len(r[i]) for r in rows) for i in range(4)]
+        lines = []
+        for k, row in enumerate(rows):
+            lines.append(
+                "  ".join(
+                    cell.ljust(w) if i in (0, 3) else cell.rjust(w)
+                    for i, (cell, w) in enumerate(zip(row, widths, strict=True))
+                ).rstrip()
+            )
+            if k == 0:
+                lines.append("  ".join("-" * w for w in widths))
+        verdict = "PASSED" if self.passed else "FAILED"
+        lines.append(f"{verdict}: {self.summary()}")
+        return "\n".join(lines)
+
+    def failure_lines(self, limit: int = SHOWN_FAILURES) -> list[str]:
+        shown = [f"  {f.text()}" for f in self.failures[:limit]]
+        more = len(self.failures) - limit
+        if more > 0:
+            where = self.json_path.name if self.json_path else VALIDATION_NAME
+            shown.append(f"  ... and {more} more (all in {where})")
+        return shown
+
+    def as_dict(self) -> dict:
+        return {
+            "tool": "meii-model validate",
+            "version": __version__,
+            "arm": self.arm,
+            "robot_name": self.robot_name,
+            "samples": self.samples,
+            "seed": self.seed,
+            "passed": self.passed,
+            "summary": self.summary(),
+            "checks": [c.as_dict() for c in self.checks],
+            "configurations": json_ready(self.configurations),
+            "units": {"position": "m", "rotation": "rad", "q": "rad (revolute), m (prismatic)"},
+        }
+
+    def to_bytes(self) -> bytes:
+        """``validation.json``: sorted keys, indent 2, final newline; the same inputs give
+        the same bytes."""
+        text = json.dumps(self.as_dict(), sort_keys=True, indent=2, allow_nan=False)
+        return (text + "\n").encode("utf-8")
+
+
+def _figure(value: float, check: CheckResult) -> str:
+    if check.counted:
+        return f"{int(value)} {check.unit}"
+    if value == 0 or not math.isfinite(value):
+        return f"{value:g} {check.unit}"
+    return f"{value:.2e} {check.unit}"
+
+
+def json_number(value) -> float | None:
+    """A JSON number; NaN and infinities (a failed computation) become null."""
+    x = float(value)
+    return x if math.isfinite(x) else None
+
+
+def json_ready(value):
+    """Numpy arrays and scalars as lists and floats, recursively; non-finite as null."""
+    if isinstance(value, dict):
+        return {str(k): json_ready(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [json_ready(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return json_ready(value.tolist())
+    if isinstance(value, bool | np.bool_):
+        return bool(value)
+    if isinstance(value, int | np.integer):
+        return int(value)
+    if isinstance(value, float | np.floating):
+        return json_number(value)
+    return value
+
+
+__all__ = [
+    "CheckResult", "Failure", "VALIDATION_NAME", "ValidationReport", "count_check",
+    "describe_q", "json_ready",
+]  # fmt: skip

@@ -1,0 +1,52 @@
+"""Every tolerance of ``meii-model validate``, each with its reason (docs/validation.md).
+
+The measured worst cases they leave room for are in docs/validation.md; a tolerance is a
+bound on a *disagreement* between two descriptions of the same robot, never on a fit.
+"""
+
+from __future__ import annotations
+
+#: Frame position (m). Every format carries the same chain written with exact round-trip
+#: numbers, so two formats differ only by floating-point round-off (measured below 1e-14 m
+#: with the cart 2 m away). 1e-9 m is the accuracy the paper's 9-digit a7/a8 support; a
+#: real error (a joint origin off by 0.1 mm) is 1e5 times larger.
+POSE_POSITION = 1e-9
+#: Frame orientation (rad): the angle of R_a^T R_b, same reasoning as POSE_POSITION.
+POSE_ROTATION = 1e-9
+#: Loop closure (m): the distance between the two points every closure joins. The serial
+#: chain closes the loops of rails 2 and 3 only to 4.5e-10 m, because a7 and a8 carry 9
+#: digits (errata 11, docs/kinematics.md); 1e-9 m is twice that residue.
+CLOSURE = 1e-9
+#: OpenSim's assembler with the rails locked vs our forward solution (rad for q9-q11 and
+#: q15-q17; the others are locked). The assembler stops at a constraint error of
+#: ``ASSEMBLY_ACCURACY`` = 1e-10 and the wrist's forward kinematics amplifies that (the
+#: forward problem is ill-conditioned near the workspace edge, hardware facts), so 1e-7.
+ASSEMBLY = 1e-7
+#: How many configurations go through OpenSim's assembler (1-4 ms each).
+ASSEMBLY_SAMPLES = 10
+#: Only configurations whose forward problem is well conditioned go through the assembler:
+#: cond(psi_q') of Eq. 8 with the rails given at most this. There the assembler's error is
+#: at most about cond * ASSEMBLY_ACCURACY = 2e-8, below ASSEMBLY; nearer a forward
+#: singularity two assembly modes approach each other and the assembler, started from the
+#: neutral pose, may land on the other one (measured: none up to 200, 4 of 149 up to 300).
+ASSEMBLY_MAX_CONDITION = 200.0
+#: Mass, centre of mass and inertia (relative): exact. Every writer prints the paper's
+#: values with the shortest repr that reads back as the same double, so a parsed number that
+#: differs from the paper's in any digit is a wrong file, not round-off.
+MASS_RELATIVE = 0.0
+#: Principal moments I_i + I_j >= I_k within this relative slack (of the trace): the
+#: triangle inequality holds with equality for a planar body; round-off of the eigenvalues
+#: is ~1e-16 relative.
+TRIANGLE_SLACK = 1e-12
+#: Joint limits, defaults, efforts, damping in every file: exact, for the same reason as
+#: MASS_RELATIVE (SI values written with exact round-trip numbers).
+COORDINATE_VALUES = 0.0
+#: A rotation block's determinant must be +1 within this (a reflection gives -1): the test
+#: that the left arm's frames are right-handed.
+DETERMINANT = 1e-12
+
+
+__all__ = [
+    "ASSEMBLY", "ASSEMBLY_MAX_CONDITION", "ASSEMBLY_SAMPLES", "CLOSURE", "COORDINATE_VALUES",
+    "DETERMINANT", "MASS_RELATIVE", "POSE_POSITION", "POSE_ROTATION", "TRIANGLE_SLACK",
+]  # fmt: skip

@@ -1,0 +1,313 @@
+"""xacro writer: one template for both arms, ``templates/meii_exo.urdf.xacro`` (issue 4).
+
+Expanding the template (``xacro meii_exo.urdf.xacro arm:=left``) gives the robot
+:mod:`meii_model.writers.urdf` writes for that model: the same elements built by the same
+functions, with numbers written as expressions of one sign property.
+
+- Arguments: ``arm`` (right | left), ``mesh_prefix`` (default ``meshes``; e.g.
+  ``package://meii_exo_description/meshes``) and the seven passive settings q1-q5, q7, q18 in
+  SI units. Only ``arm`` and ``mesh_prefix`` change the URDF: URDF holds no joint positions.
+  The settings are range-checked and become xacro properties of the same names for files
+  that include this one (docs/urdf.md).
+- The left arm is the mirror image through the plane z = 0 of the world, M = diag(1, 1, -1):
+  with ``s`` = 1 (right) or -1 (left), positions and COMs (x, y, s z), rpy (s r, s p, y),
+  revolute axes (s ax, s ay, az) (pseudovectors, -M a), prismatic axes (ax, ay, s az), and the
+  products of inertia ixz, iyz times s. The numbers are those of the right-arm model.
+- One ``xacro:macro`` holds a slider/rail unit (slider i, rail i and their joints), called
+  three times with the slider's origin; its mass properties are xacro properties.
+"""
+
+from __future__ import annotations
+
+import copy
+import re
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+from lxml import etree
+
+from meii_model.kinematics.serial import PASSIVE
+from meii_model.model import MIRROR, Inertial, RobotModel, mirror_axis, mirror_transform
+from meii_model.writers import urdf
+from meii_model.writers._format import WriteOptions, fmt
+
+FILENAME = "meii_exo.urdf.xacro"
+#: The committed template: generated from the right-arm default model, checked by a test.
+TEMPLATE = Path(__file__).resolve().parents[2] / "templates" / FILENAME
+XACRO_NS = "http://www.ros.org/wiki/xacro"
+ARM_VALUES = ("right", "left")
+UNIT_MACRO = "slider_rail_unit"
+UNIT_PARTS = ("slider", "rail")
+UNITS = (1, 2, 3)
+
+
+def _x(tag: str) -> str:
+    return f"{{{XACRO_NS}}}{tag}"
+
+
+def signed(value: float, parity: int) -> str:
+    """One number of the right arm, times ``s`` where the mirror flips its sign."""
+    text = fmt(value)
+    if parity > 0 or text == "0":
+        return text
+    return {"1": "${s}", "-1": "${-s}"}.get(text, f"${{{text}*s}}")
+
+
+@dataclass(frozen=True)
+class XacroStyle(urdf.Style):
+    """Right-arm numbers with the mirror's signs as ``${value*s}``; meshes under the prefix."""
+
+    def vector(self, values, parity: tuple[int, ...]) -> str:
+        return " ".join(signed(v, p) for v, p in zip(np.ravel(values), parity, strict=True))
+
+    def mesh(self, filename: str) -> str:
+        return f"${{mesh_prefix}}/{filename}"
+
+
+def right_arm(model: RobotModel) -> RobotModel:
+    """The right-arm numbers of a model: the left arm mirrored back (M is an involution)."""
+    if model.arm == "right":
+        return model
+
+    def unmirror(inertial: Inertial | None) -> Inertial | None:
+        if inertial is None:
+            return None
+        return Inertial(inertial.mass, MIRROR @ inertial.com, MIRROR @ inertial.inertia @ MIRROR)
+
+    return replace(
+        model,
+        arm="right",
+        joints=tuple(
+            replace(j, origin=mirror_transform(j.origin), axis=mirror_axis(j.kind, j.axis))
+            for j in model.joints
+        ),
+        bodies=tuple(replace(b, inertial=unmirror(b.inertial)) for b in model.bodies),
+        closures=tuple(
+            replace(c, point_1=MIRROR @ c.point_1, point_2=MIRROR @ c.point_2)
+            for c in model.closures
+        ),
+    )
+
+
+def mesh_prefix(model: RobotModel, options: WriteOptions) -> str:
+    """The default of the ``mesh_prefix`` argument: what precedes every mesh file name."""
+    prefix = options.mesh_path("").rstrip("/")
+    for body in model.bodies:
+        for name in (body.mesh, body.collision_mesh):
+            if name is not None and options.mesh_path(name) != f"{prefix}/{name}":
+                raise ValueError(f"mesh {name}: {options.mesh_path(name)!r} is not under {prefix}")
+    return prefix
+
+
+# --------------------------------------------------------------------------------------
+# Arguments and properties.
+
+
+def _passive(model: RobotModel):
+    return [c for c in model.coordinates if c.role == PASSIVE]
+
+
+def xacro_args(model: RobotModel, options: WriteOptions | None = None) -> dict[str, str]:
+    """The arguments with which the template expands to this model's URDF, as strings: the
+    arm, the mesh prefix and the passive settings (SI, exact). A template written from the
+    model has them as its defaults; the build's manifest records them."""
+    options = options or WriteOptions()
+    args = {"arm": model.arm, "mesh_prefix": mesh_prefix(model, options)}
+    args.update({c.name: fmt(c.default) for c in _passive(model)})
+    return args
+
+
+def _arguments(model: RobotModel, options: WriteOptions) -> list[etree._Element]:
+    defaults = xacro_args(model, options)
+    out = [
+        etree.Comment(" arm: right | left (the left arm mirrors the right through z = 0) "),
+        etree.Element(_x("arg"), name="arm", default=defaults.pop("arm")),
+        etree.Comment(
+            " mesh_prefix: what precedes each mesh file name; the left arm's meshes are the"
+            " mirror images of the right's, so point it at the arm's own mesh folder "
+        ),
+        etree.Element(_x("arg"), name="mesh_prefix", default=defaults.pop("mesh_prefix")),
+        etree.Comment(
+            "\n    The subject's passive settings q1-q5, q7, q18 (rad, m). URDF holds no joint"
+            "\n    positions, so they do not change the robot: they are range-checked and kept as"
+            "\n    properties of the same names for files that include this one. meii_exo.srdf"
+            "\n    holds them, with the neutral pose, as the group_state subject_neutral.\n  "
+        ),
+    ]
+    out += [etree.Element(_x("arg"), name=k, default=v) for k, v in defaults.items()]
+    return out
+
+
+def _fatal_unless(condition: str, message: str) -> etree._Element:
+    check = etree.Element(_x("unless"), value=f"${{{condition}}}")
+    check.text = f"${{xacro.fatal({message})}}"
+    return check
+
+
+def _properties(model: RobotModel) -> list[etree._Element]:
+    allowed = ", ".join(repr(a) for a in ARM_VALUES)
+    out = [
+        etree.Element(_x("property"), name="arm", value="$(arg arm)"),
+        _fatal_unless(
+            f"arm in ({allowed})",
+            f"'arm:=' + str(arm) + ': allowed values are {' or '.join(ARM_VALUES)}'",
+        ),
+        etree.Comment(" s: the sign the mirror M = diag(1, 1, -1) gives a z component "),
+        etree.Element(_x("property"), name="s", value="${1 if arm == 'right' else -1}"),
+        etree.Element(_x("property"), name="mesh_prefix", value="$(arg mesh_prefix)"),
+    ]
+    for c in _passive(model):
+        lower, upper = fmt(c.lower), fmt(c.upper)
+        unit = "rad" if c.kind == "revolute" else "m"
+        out.append(etree.Element(_x("property"), name=c.name, value=f"$(arg {c.name})"))
+        out.append(
+            _fatal_unless(
+                f"{lower} <= float({c.name}) <= {upper}",
+                f"'{c.name}:=' + str({c.name}) + ': outside the allowed range"
+                f" {lower} .. {upper} {unit}'",
+            )
+        )
+    return out
+
+
+# --------------------------------------------------------------------------------------
+# The slider/rail unit.
+
+
+def _unit_names(model: RobotModel, i: int) -> tuple[str, ...]:
+    """Links and joints of unit i: slider i, its joint, rail i, its joint."""
+    names = []
+    for part in UNIT_PARTS:
+        link = f"{part}{i}"
+        names += [link, next(j.name for j in model.joints if j.child == link)]
+    return tuple(names)
+
+
+def _parametrize(element: etree._Element, i: int) -> etree._Element:
+    """Unit i's element with its index as ``${index}`` in every name and file name."""
+    pattern = re.compile(rf"\b({'|'.join(UNIT_PARTS)}){i}(?![0-9])")
+    out = copy.deepcopy(element)
+    for el in out.iter():
+        for key, value in el.attrib.items():
+            el.set(key, pattern.sub(r"\1${index}", value))
+    return out
+
+
+def _hoist(el: etree._Element, key: str, prop: str, props: dict[str, str]) -> None:
+    props[prop] = el.get(key)
+    el.set(key, f"${{{prop}}}")
+
+
+def _unit_body(elements: list[etree._Element], i: int):
+    """Unit i as macro body, its slider origin (the call's arguments) and mass properties."""
+    body = [_parametrize(el, i) for el in elements]
+    origin = body[1].find("origin")
+    call = {"xyz": origin.get("xyz"), "rpy": origin.get("rpy")}
+    origin.set("xyz", "${xyz}")
+    origin.set("rpy", "${rpy}")
+    props: dict[str, str] = {}
+    for part, link in zip(UNIT_PARTS, (body[0], body[2]), strict=True):
+        inertial = link.find("inertial")
+        if inertial is None:
+            continue
+        _hoist(inertial.find("origin"), "xyz", f"{part}_com", props)
+        _hoist(inertial.find("mass"), "value", f"{part}_mass", props)
+        for key in urdf.INERTIA_KEYS:
+            _hoist(inertial.find("inertia"), key, f"{part}_{key}", props)
+    return body, call, props
+
+
+def _same(a: list[etree._Element], b: list[etree._Element]) -> bool:
+    return [etree.tostring(x) for x in a] == [etree.tostring(x) for x in b]
+
+
+def unit_macro(model: RobotModel, by_name: dict[str, etree._Element]):
+    """The macro, its three calls and the mass properties, checked to give all three units."""
+    bodies, calls, props = [], [], []
+    for i in UNITS:
+        body, call, unit_props = _unit_body([by_name[n] for n in _unit_names(model, i)], i)
+        bodies.append(body)
+        calls.append(etree.Element(_x(UNIT_MACRO), index=str(i), **call))
+        props.append(unit_props)
+    if not all(_same(b, bodies[0]) and p == props[0] for b, p in zip(bodies, props, strict=True)):
+        raise ValueError("the three slider/rail units differ beyond their origins: no macro")
+    macro = etree.Element(_x("macro"), name=UNIT_MACRO, params="index xyz rpy")
+    macro.extend(bodies[0])
+    properties = [etree.Element(_x("property"), name=k, value=v) for k, v in props[0].items()]
+    return macro, calls, properties
+
+
+# --------------------------------------------------------------------------------------
+# The document.
+
+
+def _header(model: RobotModel) -> str:
+    text = urdf.header_text(model, "xacro template", arm="both arms (arm:=right | left)")
+    usage = (
+        "  The numbers are the right arm's; s = -1 mirrors them for the left arm. Expand with\n"
+        "  xacro meii_exo.urdf.xacro arm:=left mesh_prefix:=package://<package>/meshes\n"
+    )
+    return text + usage
+
+
+def to_element(model: RobotModel, options: WriteOptions | None = None) -> etree._Element:
+    """The template's ``<robot>`` element (leading comment as its preceding sibling)."""
+    options = options or WriteOptions()
+    right = right_arm(model)
+    elements = urdf.robot_elements(right, XacroStyle(options))
+    by_name = {el.get("name"): el for el in elements}
+    unit_members = {n for i in UNITS for n in _unit_names(right, i)}
+    macro, calls, mass_properties = unit_macro(right, by_name)
+
+    root = etree.Element("robot", nsmap={"xacro": XACRO_NS})
+    root.extend(_arguments(model, options))
+    root.extend(_properties(model))
+    # xacro evaluates the root's attributes before its xacro:arg children: name it here.
+    root.append(etree.Element(_x("attribute"), name="name", value=f"{model.name}_${{arm}}"))
+    root.append(urdf.mujoco_element(options))
+    root.append(etree.Comment(" One slider/rail unit of the 3-RPS wrist (frames 6-11) "))
+    root.extend(mass_properties)
+    root.append(macro)
+    for el in elements:
+        if el.get("name") not in unit_members:
+            root.append(el)
+        elif el.get("name") == _unit_names(right, UNITS[0])[0]:
+            root.extend(calls)
+    root.addprevious(etree.Comment(_header(model)))
+    return root
+
+
+def to_bytes(model: RobotModel, options: WriteOptions | None = None) -> bytes:
+    """The template's bytes: the same model and options always give the same bytes."""
+    return etree.tostring(
+        to_element(model, options).getroottree(),
+        pretty_print=True, xml_declaration=True, encoding="UTF-8",
+    )  # fmt: skip
+
+
+def write(model: RobotModel, out_dir: Path, options: WriteOptions | None = None) -> list[Path]:
+    """Write ``meii_exo.urdf.xacro`` into ``out_dir`` (created if needed)."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = out_dir / FILENAME
+    path.write_bytes(to_bytes(model, options))
+    return [path]
+
+
+def template_bytes() -> bytes:
+    """What ``templates/meii_exo.urdf.xacro`` must hold: the right-arm default model."""
+    from meii_model.model import build_model
+
+    return to_bytes(build_model("right"), WriteOptions())
+
+
+def update_template() -> Path:
+    """Regenerate the committed template (``python -m meii_model.writers.xacro``)."""
+    TEMPLATE.parent.mkdir(parents=True, exist_ok=True)
+    TEMPLATE.write_bytes(template_bytes())
+    return TEMPLATE
+
+
+if __name__ == "__main__":
+    print(update_template())
