@@ -32,7 +32,6 @@ from meii_model.subject import neutral_xc
 
 #: Pose keys: elbow and forearm (q6, q8) and the wrist (alpha, beta) in degrees, xc in metres.
 POSE_KEYS = ("elbow", "forearm", "alpha", "beta", "xc")
-POSE_UNITS = {"elbow": "deg", "forearm": "deg", "alpha": "deg", "beta": "deg", "xc": "m"}
 DEFAULT_SIZE = (800, 600)
 SIZE_LIMITS = (32, 8000)  # pixels, each side
 DPI = 100
@@ -300,6 +299,6 @@ def model_for_folder(directory: Path, arm: str | None = None):
 
 
 __all__ = [
-    "POSE_KEYS", "POSE_UNITS", "load_meshes", "model_for_folder", "pose_coordinates",
+    "POSE_KEYS", "load_meshes", "model_for_folder", "pose_coordinates",
     "render_pose",
 ]  # fmt: skip

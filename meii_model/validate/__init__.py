@@ -61,7 +61,7 @@ class _NoBar:
 
 @contextlib.contextmanager
 def _progress(length: int, enabled: bool) -> Iterator:
-    if not enabled:
+    if not (enabled and sys.stderr.isatty()):  # a log file gets no half-drawn bar
         yield _NoBar()
         return
     import click

@@ -153,8 +153,16 @@ def guarded(ctx: Context, file: str, what: str, fn: Callable[[], Any]) -> Any:
     except MissingExtra as exc:
         ctx.skipped[what] = first_line(exc)
     except Exception as exc:  # noqa: BLE001 - any engine error is the file's verdict
-        ctx.fail_load(file, f"{file}: {what} cannot load it: {first_line(exc)}")
+        reason = _without_path(first_line(exc), ctx.build_dir / file)
+        ctx.fail_load(file, f"{file}: {what} cannot load it: {reason}")
     return None
+
+
+def _without_path(text: str, path: Path) -> str:
+    """An engine's message without the file's path, which the failure already names."""
+    for prefix in ("URDF ", "xacro ", ""):
+        text = text.replace(f"{prefix}{path}: ", "")
+    return text.replace("OpenSim cannot load it: ", "")
 
 
 __all__ = [
