@@ -62,6 +62,15 @@ DEPENDENT_RANGES = {
 }
 
 
+#: Bodies whose collision geometry overlaps by design: each rail runs through its slider's
+#: slot in the forearm ring (frame 5), whose convex collision hull is a solid disc. The SRDF
+#: disables these pairs (reason "Default", as MoveIt's setup assistant names pairs in
+#: contact at every pose); tests/writers/test_srdf.py finds no other colliding pair.
+DESIGNED_CONTACTS: tuple[tuple[str, str], ...] = (
+    ("wrist_base", "rail1"), ("wrist_base", "rail2"), ("wrist_base", "rail3"),
+)
+
+
 @dataclass(frozen=True, eq=False)
 class Inertial:
     """Mass (kg), centre of mass (m) and inertia about the COM (kg m^2), in the body frame."""
@@ -141,6 +150,7 @@ class RobotModel:
     params: Params = field(default=DEFAULT)
     version: str = __version__
     mirror_plane_normal: tuple[float, float, float] = MIRROR_PLANE_NORMAL
+    designed_contacts: tuple[tuple[str, str], ...] = DESIGNED_CONTACTS
 
     @property
     def robot_name(self) -> str:

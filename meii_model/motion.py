@@ -34,6 +34,7 @@ import json
 import math
 import os
 from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -45,6 +46,7 @@ from meii_model.kinematics.rps import FORWARD, INVERSE, Status, geometry, solve_
 from meii_model.kinematics.serial import COORDINATES, PRISMATIC
 from meii_model.kinematics.serial_map import serial_from_rps
 from meii_model.params import DEFAULT, Params
+from meii_model.writers._format import ZERO_SNAP
 
 ENCODERS, ANATOMICAL = "encoders", "anatomical"
 SOURCES = (ENCODERS, ANATOMICAL)
@@ -67,9 +69,12 @@ GIVEN = {ENCODERS: FORWARD, ANATOMICAL: INVERSE}
 #: Indices (q_k - 1) the motion fills: q6, q8 from the input, q9-q17 from the RPS solution.
 ELBOW_INDEX, FOREARM_INDEX = 5, 7
 SERIAL_SLICE = slice(8, 17)
-#: Frames per solver call: small enough to stay in cache (measured: 20-50k is fastest) and to
-#: move a progress bar; the warm start carries across chunks.
-CHUNK = 32768
+#: Frames per solver call: small enough to stay in the CPU cache (one call on 600k frames is
+#: 2-3x slower) and below the solver's own threading threshold (rps.PARALLEL_MIN_POSES), so
+#: that the chunks themselves run in parallel, serial_from_rps included. The warm start
+#: carries across chunks (_retry_from_neighbours).
+CHUNK = 16384
+WORKERS = min(os.cpu_count() or 1, 4)
 #: A coordinate this far outside its range (rad or m) is out of range: round-off only.
 RANGE_TOLERANCE = 1e-12
 #: Statuses of the forward solve that a start from a neighbouring frame may cure.
@@ -447,34 +452,40 @@ def solve_motion(
     values = recording.values
     qp = np.empty((n, 12))
     status = np.empty(n, dtype=np.int8)
-    with np.errstate(invalid="ignore"):
-        for start in range(0, n, CHUNK):
-            stop = min(n, start + CHUNK)
+    q = np.empty((n, 18))
+    q[:] = info.defaults
+    q[:, ELBOW_INDEX] = values[:, 0]
+    q[:, FOREARM_INDEX] = values[:, 1]
+
+    def solve_chunk(start: int) -> int:
+        stop = min(n, start + CHUNK)
+        with np.errstate(invalid="ignore"):  # NaN rows: flagged by their status
             sol = solve_rps(values[start:stop, 2:5], given, params=params)
             qp[start:stop], status[start:stop] = sol.q, sol.status
+            q[start:stop, SERIAL_SLICE] = serial_from_rps(sol.q, params)
+        return stop
+
+    # numpy releases the GIL in its kernels: chunks solve in parallel, in order of the file.
+    with ThreadPoolExecutor(WORKERS) as pool:
+        for stop in pool.map(solve_chunk, range(0, n, CHUNK)):
             if progress is not None:
                 progress("solving", stop, n)
-        if recording.source == ENCODERS:
-            _retry_from_neighbours(values[:, 2:5], qp, status, params)
-        q = np.empty((n, 18))
-        q[:] = info.defaults
-        q[:, ELBOW_INDEX] = values[:, 0]
-        q[:, FOREARM_INDEX] = values[:, 1]
-        for start in range(0, n, CHUNK):
-            stop = min(n, start + CHUNK)
-            q[start:stop, SERIAL_SLICE] = serial_from_rps(qp[start:stop], params)
+    if recording.source == ENCODERS:
+        retried = _retry_from_neighbours(values[:, 2:5], qp, status, params)
+        if retried.size:
+            q[retried, SERIAL_SLICE] = serial_from_rps(qp[retried], params)
     problem = _problems(recording, info, q, status)
     return Motion(recording, info, q, problem, status)
 
 
-def _retry_from_neighbours(lengths, qp, status, params: Params) -> None:
+def _retry_from_neighbours(lengths, qp, status, params: Params) -> np.ndarray:
     """Re-solve frames the default start missed from the solution of the frame before them,
     then (backwards) of the frame after them: a warm start along the recording, across chunk
     boundaries. Only frames next to a solved one are tried, so a run of unreachable frames
-    costs one attempt per pass."""
+    costs one attempt per pass. Returns the indices of the frames it solved."""
     retry = np.isin(status, RETRYABLE)
     if not retry.any():
-        return
+        return np.zeros(0, dtype=np.intp)
     n = len(status)
     candidates = np.flatnonzero(retry)
     for step, order in ((-1, candidates), (1, candidates[::-1])):
@@ -485,6 +496,7 @@ def _retry_from_neighbours(lengths, qp, status, params: Params) -> None:
             sol = solve_rps(lengths[i : i + 1], FORWARD, guess=qp[j : j + 1], params=params)
             if sol.status[0] == Status.OK:
                 qp[i], status[i] = sol.q[0], Status.OK
+    return candidates[status[candidates] == Status.OK]
 
 
 def _problems(recording: Recording, info: ModelInfo, q, status) -> np.ndarray:
@@ -584,13 +596,20 @@ def _words(strings) -> np.ndarray:
     return np.array([s.encode("ascii") for s in strings], dtype="S4").view(np.uint32)
 
 
-_FULL = _words(f"{i:04d}" for i in range(10000))  # "0042"
-_LEAD = _words(f"{i:d}".rjust(4, "\0") for i in range(10000))  # "42" (leading zeros dropped)
-_TRAIL = _words(f"{i:04d}".rstrip("0") for i in range(10000))  # "0042" -> "0042", "4200" -> "42"
+GROUP = 10000  # four decimal digits per word
+#: A four-digit group g as a word: index g "0042"; g + GROUP with trailing zeros dropped
+#: ("4200" -> "42", 0 -> nothing): the last written group of the decimals.
+_DIGITS = np.concatenate([_words(f"{i:04d}" for i in range(GROUP)),
+                          _words(f"{i:04d}".rstrip("0") for i in range(GROUP))])  # fmt: skip
+#: The most significant group with leading zeros dropped: index g "42"; g + GROUP: nothing
+#: (a zero group before the first digit).
+_LEADING = np.concatenate([_words(f"{i:d}".rjust(4, "\0") for i in range(GROUP)),
+                           np.zeros(GROUP, np.uint32)])  # fmt: skip
 _NEWLINE = _words(["\n"])[0]
+_POINT = _words(["."])[0]
 DECIMALS = 12  # 1e-12 s, rad, m resolution; three four-digit groups
-_EXACT = 2.0**53  # integers below this are exact in a double
-BLOCK = 65536  # rows formatted at a time (a few MB: stays in cache)
+_EXACT = 2.0**53  # integers below this are exact in a double: the digit arithmetic is exact
+BLOCK = 8192  # rows formatted at a time: the table (~2 MB) stays in cache (measured fastest)
 
 
 @functools.cache
@@ -605,7 +624,8 @@ def _heads(delimiter: str) -> np.ndarray:
 @dataclass(frozen=True)
 class _Column:
     """How one column is written: ``constant`` bytes, or fixed point with ``decimals``
-    and ``int_words`` four-digit groups before the point (0: the compact head word)."""
+    and ``int_words`` four-digit groups before the point (0: the compact head word, for
+    |x| < 9.5: delimiter, sign, units digit and point in one word)."""
 
     delimiter: str
     constant: bytes | None = None
@@ -622,16 +642,22 @@ class _Column:
         return 1 + self.int_words + (1 + self.decimals // 4 if self.decimals else 0)
 
 
-def _plan(column: np.ndarray, delimiter: str) -> _Column:
-    from meii_model.writers._format import fmt
+def _exact_positional(value: float) -> str:
+    """The shortest digits that round-trip ``value``, without an exponent ("0.00001");
+    round-off below ``ZERO_SNAP`` as 0, like ``writers.fmt``."""
+    if abs(value) < ZERO_SNAP:
+        return "0"
+    return np.format_float_positional(value, unique=True, trim="-")
 
+
+def _plan(column: np.ndarray, delimiter: str) -> _Column:
     if column.size == 0:
         return _Column(delimiter, constant=b"")
     if not np.all(np.isfinite(column)):
         raise ValueError("format_rows: NaN or infinite value")
     first = column[0]
     if np.all(column == first):  # e.g. a passive coordinate: exact, written once
-        text = (delimiter + fmt(first)).encode("ascii")
+        text = (delimiter + _exact_positional(float(first))).encode("ascii")
         return _Column(delimiter, constant=text.ljust(-(-len(text) // 4) * 4, b"\0"))
     top = float(np.max(np.abs(column)))
     if top < 9.5:  # rint(x 1e12) keeps the units digit below 10
@@ -643,42 +669,52 @@ def _plan(column: np.ndarray, delimiter: str) -> _Column:
     raise ValueError(f"format_rows: |value| {top:g} too large for the fixed-point format")
 
 
-def _column_words(column: np.ndarray, plan: _Column) -> np.ndarray:
-    """(n, plan.width) uint32 words of one column."""
-    n = column.shape[0]
+def _split(values: np.ndarray, power: float) -> tuple[np.ndarray, np.ndarray]:
+    """(values // power, values % power) of non-negative integers below 2**53 held as
+    doubles: exact, and much faster than int64 division."""
+    high = np.floor(values / power)
+    low = values - high * power
+    under = low < 0  # a quotient rounded up (cannot happen below 2**53: kept as a guard)
+    if under.any():
+        high[under] -= 1.0
+        low[under] += power
+    return high, low
+
+
+def _column_into(out: np.ndarray, column: np.ndarray, plan: _Column) -> None:
+    """Write one column's words into ``out`` (rows, plan.width), a view of the table."""
     if plan.constant is not None:
-        return np.broadcast_to(np.frombuffer(plan.constant, np.uint32), (n, plan.width))
+        out[:] = np.frombuffer(plan.constant, np.uint32)
+        return
     scaled = np.rint(column * 10.0**plan.decimals)
     neg = scaled < 0  # -0.0 and values that round to 0 are written "0"
-    mag = np.abs(scaled).astype(np.int64)
+    integer, rest = _split(np.abs(scaled), 10.0**plan.decimals)
     groups = plan.decimals // 4
-    integer, rest = np.divmod(mag, 10**plan.decimals)
-    decimal = []
-    for _ in range(groups):
-        rest, low = np.divmod(rest, 10000)
-        decimal.append(low)
-    decimal.reverse()  # most significant group first
-    out = np.empty((n, plan.width), np.uint32)
-    zero_after = np.ones(n, dtype=bool)  # every later group is zero: strip trailing zeros
-    for k in range(groups - 1, -1, -1):
-        group = decimal[k]
-        out[:, plan.width - groups + k] = np.where(zero_after, _TRAIL[group], _FULL[group])
-        zero_after &= group == 0
+    zero_after = np.ones(column.shape[0], dtype=bool)  # all later groups zero: strip zeros
+    for k in range(groups - 1, -1, -1):  # least significant group first
+        rest, group = _split(rest, float(GROUP)) if k else (None, rest)
+        index = group.astype(np.intp)
+        out[:, plan.width - groups + k] = _DIGITS.take(index + GROUP * zero_after)
+        zero_after &= index == 0
     if plan.int_words == 0:
-        out[:, 0] = _heads(plan.delimiter)[neg * 20 + (~zero_after) * 10 + integer]
-        return out
-    out[:, 0] = _words([plan.delimiter, plan.delimiter + "-"])[neg.astype(np.intp)]
-    zero_before = np.ones(n, dtype=bool)
+        head = neg * 20 + (~zero_after) * 10 + integer.astype(np.intp)
+        out[:, 0] = _heads(plan.delimiter).take(head)
+        return
+    out[:, 0] = np.where(neg, *_words([plan.delimiter + "-", plan.delimiter]))
+    zero_before = np.ones(column.shape[0], dtype=bool)  # all earlier groups zero
     for k in range(plan.int_words):
-        power = 10 ** (4 * (plan.int_words - 1 - k))
-        group = (integer // power) % 10000
-        last = k == plan.int_words - 1
-        leading = _LEAD[group] if last else np.where(group == 0, 0, _LEAD[group])
-        out[:, 1 + k] = np.where(zero_before, leading, _FULL[group])
-        zero_before &= group == 0
+        rest, group = _split(integer, float(GROUP) ** (plan.int_words - 1 - k))
+        integer = group
+        index = rest.astype(np.intp)  # the quotient: this group's digits
+        if k < plan.int_words - 1:
+            word = np.where(zero_before, _LEADING.take(index + GROUP * (index == 0)),
+                            _DIGITS.take(index))  # fmt: skip
+        else:  # the units group: at least one digit
+            word = np.where(zero_before, _LEADING.take(index), _DIGITS.take(index))
+        out[:, 1 + k] = word
+        zero_before &= index == 0
     if plan.decimals:
-        out[:, 1 + plan.int_words] = np.where(zero_after, 0, _words(["."])[0])
-    return out
+        out[:, 1 + plan.int_words] = np.where(zero_after, 0, _POINT)
 
 
 def format_rows(
@@ -688,9 +724,12 @@ def format_rows(
 
     Numbers are fixed point with 12 decimals (trailing zeros dropped: 0.001, 2, -0.5) for
     |x| < 9000, so within 5e-13 of the value; larger magnitudes keep 8, 4 or 0 decimals (an
-    integer below 2**53 is exact). A constant column is written exactly (``writers.fmt``: the
-    shortest repr; round-off below 1e-15 as 0).
+    integer below 2**53 is exact). A constant column is written exactly (the shortest digits
+    that round-trip, still without exponent; round-off below 1e-15 as 0).
     Raises ValueError for NaN or infinite values.
+
+    How: every column becomes uint32 words of four characters, looked up by four-digit group;
+    NUL bytes stand for characters not written, and one ``bytes.translate`` removes them.
     """
     columns = [np.asarray(c, dtype=float) for c in columns]
     plans = [_plan(c, "" if k == 0 else delimiter) for k, c in enumerate(columns)]
@@ -701,7 +740,7 @@ def format_rows(
         table = np.empty((stop - start, width), np.uint32)
         offset = 0
         for column, plan in zip(columns, plans, strict=True):
-            table[:, offset : offset + plan.width] = _column_words(column[start:stop], plan)
+            _column_into(table[:, offset : offset + plan.width], column[start:stop], plan)
             offset += plan.width
         table[:, offset] = _NEWLINE
         yield table.tobytes().translate(None, b"\0")

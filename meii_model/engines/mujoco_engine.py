@@ -2,11 +2,11 @@
 
 The written URDF carries ``<mujoco><compiler fusestatic="false" inertiafromgeom="false"/>``
 so every link stays a MuJoCo body (the ring and the closure frames hang on fixed joints) and
-massless links stay massless. MuJoCo then refuses the massless *moving* links (the cart and
-bearing helpers, frames 1 and 2: "mass and inertia of moving bodies must be larger than
-mjMINVAL"); the loader sets MuJoCo's ``boundmass``/``boundinertia`` (:data:`MASS_BOUNDS`, its
-documented remedy for URDF dummy links) far below every mass of Section 4, in memory only:
-the file keeps the paper's mass properties and nothing else (docs/urdf.md).
+massless links stay massless. MuJoCo refuses massless *moving* links (the cart and bearing
+helpers, frames 1 and 2: "mass and inertia of moving bodies must be larger than mjMINVAL");
+the same element sets ``boundmass``/``boundinertia`` (:data:`MASS_BOUNDS`, MuJoCo's
+documented remedy for URDF dummy links) far below every mass of Section 4, so the file loads
+in MuJoCo as written (docs/urdf.md).
 
 Meshes are used when every referenced file exists, with absolute paths (MuJoCo's URDF import
 would otherwise keep only each file's name); otherwise visual and collision elements are
@@ -25,12 +25,13 @@ from lxml import etree
 from meii_model.engines.yourdfpy_engine import check_meshes, meshes_present, resolve_mesh
 from meii_model.errors import InputError, require
 from meii_model.kinematics.serial import COORDINATE_NAMES, as_q
+from meii_model.writers.urdf import MUJOCO_COMPILER
 
 NAME = "mujoco"
 
 #: Lower bounds MuJoCo puts on every body's mass (kg) and principal inertia (kg m^2): only the
 #: massless links reach them (the smallest Section 4 values are 0.0599 kg and ~9e-6 kg m^2).
-MASS_BOUNDS = {"boundmass": "1e-9", "boundinertia": "1e-12"}
+MASS_BOUNDS = {key: MUJOCO_COMPILER[key] for key in ("boundmass", "boundinertia")}
 
 
 def _mujoco():
@@ -67,7 +68,7 @@ class MujocoEngine:
 
 
 def prepare(tree: etree._ElementTree, base_dir: Path, meshes: bool) -> bytes:
-    """The URDF text MuJoCo compiles: mass bounds set, meshes absolute or dropped."""
+    """The URDF text MuJoCo compiles: meshes made absolute, or dropped when absent."""
     root = tree.getroot()
     extension = root.find("mujoco")
     if extension is None:
@@ -75,8 +76,6 @@ def prepare(tree: etree._ElementTree, base_dir: Path, meshes: bool) -> bytes:
     compiler = extension.find("compiler")
     if compiler is None:
         compiler = etree.SubElement(extension, "compiler")
-    for key, value in MASS_BOUNDS.items():
-        compiler.set(key, value)
     if meshes:
         compiler.set("strippath", "false")
         compiler.attrib.pop("meshdir", None)

@@ -10,6 +10,7 @@ declare are refused (xacro itself ignores them silently).
 from __future__ import annotations
 
 from pathlib import Path
+from xml.parsers.expat import ExpatError
 
 import xacro
 from lxml import etree
@@ -23,7 +24,10 @@ XACRO_NS = "http://www.ros.org/wiki/xacro"
 
 def declared_args(path: Path) -> dict[str, str | None]:
     """Every ``xacro:arg`` of a template and its default (None when it has none)."""
-    root = etree.parse(str(path)).getroot()
+    try:
+        root = etree.parse(str(path)).getroot()
+    except etree.XMLSyntaxError as exc:
+        raise InputError(f"xacro {path}: not well-formed XML ({exc})") from None
     return {el.get("name"): el.get("default") for el in root.iter(f"{{{XACRO_NS}}}arg")}
 
 
@@ -47,7 +51,7 @@ def expand(path: Path, args: dict | None = None) -> bytes:
     mapping = _mapping(path, args)
     try:
         doc = xacro.process_file(str(path), mappings=mapping)
-    except xacro.XacroException as exc:
+    except (xacro.XacroException, ExpatError) as exc:
         first_line = str(exc).strip().splitlines()[0].strip()
         raise InputError(f"xacro {path.name}: {first_line}") from None
     return doc.toprettyxml(indent="  ", encoding="UTF-8")

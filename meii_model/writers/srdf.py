@@ -30,6 +30,7 @@ FILENAME = "meii_exo.srdf"
 GROUP = "arm"
 NEUTRAL_STATE = "subject_neutral"
 ADJACENT = "Adjacent"
+DEFAULT = "Default"
 
 
 def _links(model: RobotModel) -> list[str]:
@@ -127,6 +128,9 @@ def to_element(model: RobotModel, options: WriteOptions | None = None) -> etree.
     root.append(etree.Comment(" Links that touch by construction; closures join rail and ring "))
     for link_1, link_2 in adjacent_pairs(model):
         etree.SubElement(root, "disable_collisions", link1=link_1, link2=link_2, reason=ADJACENT)
+    root.append(etree.Comment(" Hulls that overlap by design: the rails in the ring's slots "))
+    for link_1, link_2 in model.designed_contacts:
+        etree.SubElement(root, "disable_collisions", link1=link_1, link2=link_2, reason=DEFAULT)
     root.addprevious(etree.Comment(urdf.header_text(model, "SRDF")))
     return root
 

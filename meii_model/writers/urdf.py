@@ -46,8 +46,14 @@ _INERTIA_INDEX = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
 
 #: Read by MuJoCo's URDF import only (other parsers skip unknown elements). MuJoCo would fuse
 #: links joined by fixed joints (the ring, the closure frames) into their parents and compute
-#: the mass of massless links from their meshes: neither is the model.
-MUJOCO_COMPILER = {"fusestatic": "false", "inertiafromgeom": "false"}
+#: the mass of massless links from their meshes: neither is the model. It also refuses moving
+#: bodies without mass (frames 1, 2 and the helper links): ``boundmass``/``boundinertia`` give
+#: only those a negligible 1e-9 kg, 1e-12 kg m^2 in MuJoCo, so the URDF loads there directly;
+#: every body with mass is far above the bounds and unchanged.
+MUJOCO_COMPILER = {
+    "fusestatic": "false", "inertiafromgeom": "false", "boundmass": "1e-9",
+    "boundinertia": "1e-12",
+}  # fmt: skip
 
 
 @dataclass(frozen=True)

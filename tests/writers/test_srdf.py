@@ -89,8 +89,10 @@ def test_passive_joints_are_q1_to_q5_q7_q18_and_dependents_are_named():
 def test_adjacent_links_do_not_collide(arm):
     model = MODELS[arm]
     root = parse(model)
-    pairs = [(el.get("link1"), el.get("link2")) for el in root.findall("disable_collisions")]
-    assert {el.get("reason") for el in root.findall("disable_collisions")} == {"Adjacent"}
+    adjacent = root.xpath("disable_collisions[@reason='Adjacent']")
+    pairs = [(el.get("link1"), el.get("link2")) for el in adjacent]
+    assert {el.get("reason") for el in root.findall("disable_collisions")} == {"Adjacent",
+                                                                                "Default"}
     assert len({frozenset(p) for p in pairs}) == len(pairs)  # each pair once
     unordered = {frozenset(p) for p in pairs}
     links = set(etree.fromstring(urdf.to_bytes(model)).xpath("link/@name"))
@@ -149,7 +151,32 @@ def test_pinocchio_removes_the_disabled_collision_pairs(tmp_path):
     before = link_pairs()
     pin.removeCollisionPairs(engine.model, geometry, str(srdf_path), False)
     after = link_pairs()
-    disabled = {frozenset(p) for p in srdf.adjacent_pairs(model)}
+    disabled = {frozenset(p) for p in [*srdf.adjacent_pairs(model), *model.designed_contacts]}
     assert before & disabled and not after & disabled
     assert after == before - disabled
     assert math.comb(15, 2) >= len(before) > len(after) > 0
+
+
+@pytest.mark.parametrize("arm", ["right", "left"])
+def test_with_the_real_meshes_no_enabled_pair_collides(tmp_path, arm):
+    """At the neutral pose and at sampled poses, every pair of collision meshes in contact is
+    one the SRDF disables (Adjacent, or Default: the rails in the forearm ring's slots)."""
+    from meii_model.meshes import write_meshes
+    from tests.conftest import configuration
+
+    model = MODELS[arm]
+    path = urdf.write(model, tmp_path)[0]
+    srdf_path = srdf.write(model, tmp_path)[0]
+    write_meshes(model, tmp_path / "meshes")
+    engine = pinocchio_engine.load(path)
+    geometry = engine.collision_model()
+    geometry.addAllCollisionPairs()
+    pin.removeCollisionPairs(engine.model, geometry, str(srdf_path), False)
+    data, geometry_data = engine.model.createData(), pin.GeometryData(geometry)
+    poses = [model.default_q, configuration({"elbow_flexion": -1.2, "forearm_pronation": 0.8},
+                                            (0.3, -0.2, 0.09))]  # fmt: skip
+    for q in poses:
+        pin.computeCollisions(engine.model, data, geometry, geometry_data,
+                              engine.to_pinocchio(q), False)  # fmt: skip
+        hits = [k for k, r in enumerate(geometry_data.collisionResults) if r.isCollision()]
+        assert hits == [], [geometry.collisionPairs[k] for k in hits]

@@ -237,4 +237,6 @@ def test_mujoco_extension_keeps_fixed_links_and_massless_bodies():
     assert compiler.get("fusestatic") == "false"
     assert compiler.get("inertiafromgeom") == "false"
     assert compiler.get("meshdir") == "meshes"
-    assert "boundmass" not in compiler.attrib  # no mass the paper does not give
+    # MuJoCo's remedy for massless moving links, far below every Section 4 mass and inertia
+    assert float(compiler.get("boundmass")) < 1e-6 * min(p.mass for p in MASS_PROPERTIES.values())
+    assert float(compiler.get("boundinertia")) < 1e-6 * 9e-6

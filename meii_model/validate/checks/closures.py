@@ -1,8 +1,9 @@
 """The wrist's loop closures in every format, at every configuration.
 
 - Reference kinematics: rail i's bearing centre B_i (the origin of frame 9+i-1) and the
-  ring's point ``13b_i`` placed by frame 13 coincide, for all three rails (rail 1 carries the
-  ring, so it closes by construction; rails 2 and 3 to the 4.5e-10 m of errata 11).
+  ring's point ``13b_i`` placed by frame 13 coincide, for all three rails. Rail 1 too: frame
+  13 hangs from B_1 through ``12_13T``, whose 9-digit a7, a8 put the ring centre 4.5e-10 m
+  off the one the RPS solution has (errata 11), and every rail shows that residue.
 - URDF and expanded xacro, in each engine: the closure frame links the manifest lists
   (``rail<i>_tip`` on the rail, ``wrist_ring_b<i>`` on the ring) coincide.
 - OpenSim: ``State.getQErr()`` of the PointConstraints at each configuration, and of the
@@ -22,8 +23,7 @@ from meii_model.validate.report import CheckResult, Failure
 
 GROUP = "closures"
 OPENSIM = "osim/opensim"
-#: The rails whose bearing must meet the ring: rail 1 carries the ring in the serial chain,
-#: so it closes by construction (and the check shows it: 0).
+#: The rails whose bearing must meet the ring (rail 1's through 12_13T, see above).
 RAILS = ("rail1", "rail2", "rail3")
 
 

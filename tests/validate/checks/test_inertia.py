@@ -1,0 +1,107 @@
+"""Mass properties: the paper's values (mirrored for the left), readers, physical validity."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from lxml import etree
+
+from meii_model.kinematics.rotations import rot_axis
+from meii_model.model import MIRROR, build_model
+from meii_model.params import MASS_PROPERTIES
+from meii_model.validate.checks.inertia import (
+    MassData,
+    paper_mass,
+    physical_problems,
+    read_osim_xml,
+    read_urdf,
+)
+from meii_model.writers import osim as osim_writer
+from meii_model.writers import urdf as urdf_writer
+
+
+def test_values_from_section_4():
+    """Frame 3 (upper arm) as printed: 3.42222721 kg, COM z -0.00583083 m, Ixz -0.00039780."""
+    right, left = paper_mass("3", "right"), paper_mass("3", "left")
+    assert right.mass == left.mass == 3.42222721
+    assert right.com[2] == -0.00583083 and left.com[2] == 0.00583083
+    assert right.inertia[0, 2] == -0.00039780 and left.inertia[0, 2] == 0.00039780
+    assert right.inertia[1, 2] == 0.00135900 and left.inertia[1, 2] == -0.00135900
+    assert right.inertia[0, 1] == left.inertia[0, 1] == -0.00882058
+
+
+@pytest.mark.parametrize("frame", sorted(MASS_PROPERTIES))
+def test_the_left_values_are_m_i_m(frame):
+    right, left = paper_mass(frame, "right"), paper_mass(frame, "left")
+    assert np.array_equal(left.com, MIRROR @ right.com)
+    assert np.array_equal(left.inertia, MIRROR @ right.inertia @ MIRROR)
+
+
+@pytest.mark.parametrize("frame", ["0", "1", "2", "12"])
+def test_frames_without_section_4_values_are_massless(frame):
+    assert paper_mass(frame, "right").massless
+
+
+@pytest.mark.parametrize("frame", sorted(MASS_PROPERTIES))
+def test_the_papers_inertias_are_physical(frame):
+    assert physical_problems(paper_mass(frame, "right")) == []
+
+
+PRINCIPAL = st.floats(1e-6, 1.0)
+
+
+@settings(max_examples=200, deadline=None)
+@given(moments=st.lists(PRINCIPAL, min_size=3, max_size=3),
+       axis=st.lists(st.floats(-1, 1), min_size=3, max_size=3).filter(
+           lambda v: np.linalg.norm(v) > 0.1),
+       angle=st.floats(-3.0, 3.0))  # fmt: skip
+def test_the_triangle_inequality_decides_in_any_orientation(moments, axis, angle):
+    rot = rot_axis(np.array(axis) / np.linalg.norm(axis), np.array([angle]))[0]
+    inertia = rot @ np.diag(moments) @ rot.T
+    inertia = (inertia + inertia.T) / 2
+    a, b, c = sorted(moments)
+    problems = physical_problems(MassData(1.0, np.zeros(3), inertia))
+    if a + b < c * (1 - 1e-9):
+        assert any("triangle" in p for p in problems)
+    elif a + b > c * (1 + 1e-9):
+        assert problems == []
+
+
+@settings(max_examples=50, deadline=None)
+@given(moments=st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3).filter(
+    lambda m: min(m) <= 0))  # fmt: skip
+def test_a_non_positive_moment_is_not_positive_definite(moments):
+    problems = physical_problems(MassData(1.0, np.zeros(3), np.diag(moments)))
+    assert any("positive definite" in p for p in problems)
+
+
+def test_non_positive_mass_and_non_finite_values_are_caught():
+    inertia = np.diag([1.0, 1.0, 1.0])
+    assert any("mass" in p for p in physical_problems(MassData(-1.0, np.zeros(3), inertia)))
+    assert physical_problems(MassData(np.nan, np.zeros(3), inertia)) == ["not finite"]
+
+
+@pytest.mark.parametrize("arm", ["right", "left"])
+def test_readers_return_the_models_values(arm):
+    model = build_model(arm)
+    urdf = read_urdf(etree.fromstring(urdf_writer.to_bytes(model)))
+    osim = read_osim_xml(osim_writer.to_element(model))
+    for body in model.bodies:
+        if body.inertial is None:
+            assert urdf.get(body.name) is None
+            continue
+        for data in (urdf[body.name], osim[body.name]):
+            assert data.mass == body.inertial.mass
+            assert np.array_equal(data.com, body.inertial.com)
+            assert np.array_equal(data.inertia, body.inertial.inertia)
+
+
+def test_a_rotated_urdf_inertial_is_turned_into_the_link_frame():
+    xml = (b'<robot name="r"><link name="a"><inertial>'
+           b'<origin xyz="0 0 0" rpy="0 0 1.5707963267948966"/><mass value="1"/>'
+           b'<inertia ixx="1" iyy="2" izz="3" ixy="0" ixz="0" iyz="0"/>'
+           b"</inertial></link></robot>")  # fmt: skip
+    data = read_urdf(etree.fromstring(xml))["a"]
+    np.testing.assert_allclose(data.inertia, np.diag([2.0, 1.0, 3.0]), atol=1e-15)

@@ -1,0 +1,138 @@
+"""Tamper tests: one change in a copy of a clean build makes validation fail and name it.
+
+Each change is made with lxml (parse, change one attribute or text, write back). With the
+manifest's hashes updated to match, the content checks must catch it (the hash check
+passes); without, the hash check catches it too.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import pytest
+from click.testing import CliRunner
+
+from meii_model.validate import validate_build
+from meii_model_cli.main import cli
+
+from .tamper import copy_build, edit_xml, rehash, rename, shift
+
+HASH_CHECK = "file hashes (SHA-256) vs manifest.json"
+
+
+@dataclass(frozen=True)
+class Tamper:
+    file: str
+    xpath: str
+    change: object
+    element: str  # what a failure must name besides the file
+    reported_file: str = ""  # the file named in the failure, when not ``file``
+
+    @property
+    def named_file(self) -> str:
+        return self.reported_file or self.file
+
+
+TAMPERS = {
+    "urdf joint origin +0.1 mm": Tamper(
+        "meii_exo.urdf", "joint[@name='elbow_flexion']/origin", shift("xyz", 0, 1e-4),
+        "elbow_flexion",
+    ),
+    "osim inertia entry": Tamper(
+        "meii_exo.osim", "//Body[@name='forearm']/inertia", shift(None, 4, 1e-6), "forearm",
+    ),
+    "osim PointConstraint location (rail 3)": Tamper(
+        "meii_exo.osim", "//PointConstraint[@name='rail3_ring_closure']/location_body_2",
+        shift(None, 1, 1e-4), "rail3_ring_closure",
+    ),
+    "urdf mass": Tamper(
+        "meii_exo.urdf", "link[@name='wrist_ring']/inertial/mass", shift("value", 0, 1e-3),
+        "wrist_ring",
+    ),
+    "osim mass": Tamper(
+        "meii_exo.osim", "//Body[@name='rail3']/mass", shift(None, 0, 1e-8), "rail3",
+    ),
+    "osim coordinate renamed": Tamper(
+        "meii_exo.osim", "//Coordinate[@name='elbow_flexion']", rename("elbow_flex"),
+        "elbow_flexion",
+    ),
+    "urdf joint renamed": Tamper(
+        "meii_exo.urdf", "joint[@name='forearm_pronation']", rename("forearm_rotation"),
+        "forearm_pronation",
+    ),
+    "xacro property": Tamper(
+        "meii_exo.urdf.xacro", "xacro:property[@name='rail_mass']", shift("value", 0, 1e-3),
+        "rail1",
+    ),
+    "urdf joint limit": Tamper(
+        "meii_exo.urdf", "joint[@name='rail2_translation']/limit", shift("upper", 0, 1e-6),
+        "rail2_translation",
+    ),
+    "srdf group_state value": Tamper(
+        "meii_exo.srdf", "group_state/joint[@name='slider1_rotation']", shift("value", 0, 1e-6),
+        "slider1_rotation",
+    ),
+}  # fmt: skip
+
+
+def _tampered(builds, tmp_path, tamper: Tamper, update_manifest: bool):
+    copy = copy_build(builds["right"], tmp_path / "build")
+    edit_xml(copy / tamper.file, tamper.xpath, tamper.change)
+    if update_manifest:
+        rehash(copy)
+    return copy
+
+
+def _names_it(report, tamper: Tamper) -> bool:
+    return any(
+        tamper.named_file in f.file and tamper.element in f.text()
+        for c in report.checks if c.name != HASH_CHECK for f in c.failures
+    )  # fmt: skip
+
+
+@pytest.mark.parametrize("name", list(TAMPERS))
+def test_content_checks_catch_it_with_the_hashes_updated(builds, tmp_path, name):
+    tamper = TAMPERS[name]
+    report = validate_build(_tampered(builds, tmp_path, tamper, True), samples=4)
+    assert not report.passed
+    assert report.check(HASH_CHECK).passed  # the hashes match: the content checks caught it
+    assert _names_it(report, tamper), "\n".join(report.failure_lines(50))
+
+
+@pytest.mark.parametrize("name", ["urdf joint origin +0.1 mm", "osim mass", "xacro property"])
+def test_the_hash_check_catches_it_without_the_manifest(builds, tmp_path, name):
+    tamper = TAMPERS[name]
+    report = validate_build(_tampered(builds, tmp_path, tamper, False), samples=4)
+    failures = report.check(HASH_CHECK).failures
+    assert [f.file for f in failures] == [tamper.file]
+
+
+def test_an_edit_that_changes_nothing_fails_only_the_hash_check(builds, tmp_path):
+    copy = copy_build(builds["right"], tmp_path / "build")
+    with open(copy / "meii_exo.srdf", "a", encoding="utf-8") as fh:
+        fh.write("<!-- edited by hand -->\n")
+    report = validate_build(copy, samples=4)
+    assert [c.name for c in report.checks if not c.passed] == [HASH_CHECK]
+
+
+def test_the_cli_exits_1_and_names_the_change(builds, tmp_path):
+    tamper = TAMPERS["osim PointConstraint location (rail 3)"]
+    copy = _tampered(builds, tmp_path, tamper, True)
+    result = CliRunner().invoke(cli, ["validate", str(copy), "--samples", "4"])
+    assert result.exit_code == 1, result.output
+    assert "FAIL" in result.stdout and "rail3_ring_closure" in result.stdout
+    assert "meii-model: error: validation of" in result.stderr
+    assert "rail2_ring_closure open" not in result.stdout  # the other closure is intact
+
+
+def test_the_pose_failure_points_at_the_first_wrong_frame(builds, tmp_path):
+    report = validate_build(
+        _tampered(builds, tmp_path, TAMPERS["urdf joint origin +0.1 mm"], True), samples=4
+    )
+    first = next(c for c in report.checks if c.group == "poses" and not c.passed).failures[0]
+    assert first.element == "frame 4" and "elbow_flexion" in first.message
+    assert first.configuration is not None and len(first.q) == 18
+    # Frames before the changed joint are unaffected.
+    check = report.check("poses position: reference ~ urdf/pinocchio")
+    assert check.details["frames"]["3"]["worst"] < 1e-12
+    assert check.details["frames"]["4"]["worst"] == pytest.approx(1e-4, rel=1e-6)

@@ -1,0 +1,113 @@
+"""validate_build on clean builds: everything passes, every check ran, the JSON is stable."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from meii_model.errors import InputError
+from meii_model.kinematics.serial import FRAMES
+from meii_model.validate import tolerances as tol
+from meii_model.validate import validate_build
+
+from .conftest import SAMPLES
+from .tamper import copy_build
+
+ARMS = ("right", "left")
+POSE_SOURCES = ("reference", "urdf/yourdfpy", "urdf/pinocchio", "urdf/mujoco", "xacro/yourdfpy",
+                "osim/opensim")  # fmt: skip
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_a_clean_build_passes(clean_reports, arm):
+    report = clean_reports[arm]
+    assert report.passed, "\n".join(report.failure_lines())
+    assert report.arm == arm and report.configurations.shape == (SAMPLES, 18)
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_every_pair_of_sources_is_compared_on_every_frame(clean_reports, arm):
+    report = clean_reports[arm]
+    pairs = [c for c in report.checks if c.group == "poses"]
+    assert len(pairs) == 2 * 15  # 6 sources, all pairs, position and rotation
+    for check in pairs:
+        assert set(check.details["frames"]) == {f.id for f in FRAMES}
+        assert check.tolerance in (tol.POSE_POSITION, tol.POSE_ROTATION)
+    names = " ".join(c.name for c in pairs)
+    for source in POSE_SOURCES:
+        assert names.count(source) == 2 * 5
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_the_closure_residue_is_the_one_of_errata_11(clean_reports, arm):
+    """Every rail meets the ring to ~4.5e-10 m: a7, a8 of 12_13T carry 9 digits, so frame 13
+    sits that far from the ring centre of the RPS solution (docs/kinematics.md)."""
+    check = clean_reports[arm].check("closures: reference")
+    for rail in ("rail1", "rail2", "rail3"):
+        assert 1e-11 < check.details[f"{rail}_ring_closure"]["worst"] < tol.CLOSURE
+
+
+def test_only_the_left_build_has_the_mirror_check(clean_reports):
+    groups = {arm: {c.group for c in r.checks} for arm, r in clean_reports.items()}
+    assert "mirror" in groups["left"] and "mirror" not in groups["right"]
+    expected = {"hashes", "load", "poses", "closures", "assembly", "inertia", "coordinates"}
+    assert expected <= groups["right"]
+
+
+def test_the_assembler_ran_on_well_conditioned_configurations(clean_reports):
+    check = next(c for c in clean_reports["right"].checks if c.group == "assembly")
+    assert 1 <= len(check.details["configurations"]) <= tol.ASSEMBLY_SAMPLES
+    assert check.worst <= tol.ASSEMBLY
+
+
+def test_validation_json_is_deterministic_and_complete(builds, tmp_path):
+    first = validate_build(builds["right"], samples=5, seed=3, json_path=tmp_path / "a.json")
+    second = validate_build(builds["right"], samples=5, seed=3, json_path=tmp_path / "b.json")
+    data = (tmp_path / "a.json").read_bytes()
+    assert data == (tmp_path / "b.json").read_bytes()
+    parsed = json.loads(data)
+    assert parsed["samples"] == 5 and parsed["seed"] == 3 and parsed["passed"] is True
+    assert len(parsed["configurations"]) == 5 and len(parsed["configurations"][0]) == 18
+    assert json.dumps(parsed, sort_keys=True, indent=2) + "\n" == data.decode()
+    assert str(builds["right"]) not in data.decode()  # no absolute paths, no timestamps
+    assert [c.name for c in first.checks] == [c["name"] for c in parsed["checks"]]
+    assert first.to_bytes() == second.to_bytes()
+
+
+def test_validation_json_goes_into_the_build_by_default(builds, tmp_path):
+    copy = copy_build(builds["right"], tmp_path / "b")
+    report = validate_build(copy, samples=2)
+    assert report.json_path == copy / "validation.json" and report.json_path.is_file()
+
+
+def test_a_file_that_does_not_load_is_a_failure_naming_it(builds, tmp_path):
+    copy = copy_build(builds["right"], tmp_path / "b")
+    (copy / "meii_exo.osim").write_text("<OpenSimDocument><Model", encoding="utf-8")
+    report = validate_build(copy, samples=3)
+    assert not report.passed
+    load = report.check("load: every file in every engine")
+    assert load.failures and all(f.file == "meii_exo.osim" for f in load.failures)
+    assert any("cannot load it" in f.message for f in load.failures)
+    # What does not depend on the .osim still ran and passed.
+    assert report.check("poses position: reference ~ urdf/pinocchio").passed
+
+
+def test_a_missing_file_is_a_failure_naming_it(builds, tmp_path):
+    copy = copy_build(builds["right"], tmp_path / "b")
+    (copy / "meii_exo.urdf").unlink()
+    report = validate_build(copy, samples=3)
+    texts = [f.text() for f in report.failures]
+    assert any("meii_exo.urdf" in t and "missing" in t for t in texts)
+    assert not report.check("file hashes (SHA-256) vs manifest.json").passed
+
+
+def test_a_folder_that_is_not_a_build_is_an_input_error(tmp_path):
+    with pytest.raises(InputError, match="no manifest"):
+        validate_build(tmp_path, samples=2)
+
+
+@pytest.mark.parametrize(("samples", "seed", "key"), [(0, 0, "--samples"), (3, -1, "--seed")])
+def test_bad_arguments_are_input_errors(builds, samples, seed, key):
+    with pytest.raises(InputError, match=key):
+        validate_build(builds["right"], samples=samples, seed=seed)
