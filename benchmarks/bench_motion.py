@@ -76,6 +76,9 @@ def run() -> None:
         csv_seconds, _ = _best(lambda: _write_csv(
             encoders, "time,elbow_rad,forearm_rad,l1_m,l2_m,l3_m",
             [s["time"], s["elbow"], s["forearm"], rails[:, 0], rails[:, 1], rails[:, 2]]), 1)
+        anatomical = tmp / "session_anatomical.csv"
+        _write_csv(anatomical, "time,elbow_rad,forearm_rad,alpha_rad,beta_rad,xc_m",
+                   [s["time"], s["elbow"], s["forearm"], s["alpha"], s["beta"], s["xc"]])
         out = tmp / "session.mot"
 
         read_seconds, recording = _best(lambda: motion.read_recording(encoders))
@@ -85,6 +88,7 @@ def run() -> None:
                                                           info.names))  # fmt: skip
         total_seconds, result = _best(lambda: motion.convert(encoders, info, out))
         assert result.frames == FRAMES and result.skipped == 0
+        anatomical_seconds, _ = _best(lambda: motion.convert(anatomical, info, out))
 
         loadtxt_seconds, _ = _best(lambda: np.loadtxt(encoders, delimiter=",", skiprows=1), 1)
         table = np.column_stack([recording.time, solved.q])
@@ -108,7 +112,8 @@ def run() -> None:
         ("write the .mot (600k x 19)", write_seconds, savetxt_seconds * scale,
          f"np.savetxt '%.12g' (x{scale:g} of {BASELINE_ROWS})"),
         ("", None, percent_seconds * scale, f"one '%' on a tuple (x{scale:g})"),
-        ("end to end: convert()", total_seconds, None, ""),
+        ("end to end: convert() encoders", total_seconds, None, "the target"),
+        ("end to end: convert() anatomical", anatomical_seconds, None, "closed-form solve"),
         ("(writing the input CSV)", csv_seconds, None, "not part of the conversion"),
     ]  # fmt: skip
     for label, ours, base, what in rows:

@@ -22,7 +22,8 @@ import numpy as np
 
 from meii_model.build import build
 from meii_model.validate import validate_build
-from meii_model.validate.loading import ENGINES, _load
+from meii_model.validate.context import FORMAT_ROLES, Context
+from meii_model.validate.loading import ENGINES, open_engine, parse_files
 from meii_model.validate.sampling import sample_configurations
 
 SAMPLES = 200
@@ -42,19 +43,16 @@ def _cli_seconds(folder: Path) -> tuple[float, int]:
 
 def _baseline_per_configuration(folder: Path) -> dict[str, float]:
     """Seconds per configuration when each configuration loads the engine again."""
-    from meii_model.validate.context import Context
-    from meii_model.validate.loading import parse_files
-
     manifest = json.loads((folder / "manifest.json").read_text(encoding="utf-8"))
     q = sample_configurations(manifest, BASELINE_CONFIGURATIONS, 0)
-    files = {role: e["path"] for role, e in manifest["files"].items() if "/" not in e["path"]}
+    files = {role: e["path"] for role, e in manifest["files"].items() if role in FORMAT_ROLES}
     ctx = Context(folder, manifest, q, files=files)
     parse_files(ctx)
     out = {}
     for spec in ENGINES:
         start = time.perf_counter()
         for row in q:
-            _load(ctx, spec).link_poses(row[None])
+            open_engine(ctx, spec).link_poses(row[None])
         out[spec.key] = (time.perf_counter() - start) / len(q)
     return out
 
@@ -78,20 +76,26 @@ def run() -> None:
             print(f"  validate_build (in process)         {warm_s:7.2f} s")
             loads, poses = _steps(report, "load "), _steps(report, "poses ")
             baseline = _baseline_per_configuration(folder)
-            print("  per engine            load (once)   per configuration   baseline: reload "
-                  "per configuration")
+            print(
+                "  per engine            load (once)   per configuration   baseline: reload "
+                "per configuration"
+            )
             for key in loads:
                 per = poses.get(key, np.nan) / SAMPLES * 1e3
-                print(f"    {key:<18} {loads[key] * 1e3:9.1f} ms   {per:12.3f} ms"
-                      f"   {baseline[key] * 1e3:14.1f} ms  ({baseline[key] * 1e3 / per:,.0f}x)")
+                print(
+                    f"    {key:<18} {loads[key] * 1e3:9.1f} ms   {per:12.3f} ms"
+                    f"   {baseline[key] * 1e3:14.1f} ms  ({baseline[key] * 1e3 / per:,.0f}x)"
+                )
             checks = _steps(report, "check ")
             other = {k: v for k, v in report.timings.items() if not k.startswith(
                 ("load ", "poses ", "check "))}  # fmt: skip
             print("  checks: " + ", ".join(f"{k} {v:.3f} s" for k, v in checks.items()))
             print("  other: " + ", ".join(f"{k} {v:.3f} s" for k, v in other.items()))
             estimate = sum(baseline.values()) * SAMPLES
-            print(f"  baseline for {SAMPLES} configurations (reload per configuration): "
-                  f"~{estimate:.0f} s")
+            print(
+                f"  baseline for {SAMPLES} configurations (reload per configuration): "
+                f"~{estimate:.0f} s"
+            )
 
 
 if __name__ == "__main__":

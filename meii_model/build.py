@@ -22,7 +22,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
-from meii_model.errors import InputError, MeiiError, ValidationFailed
+from meii_model.errors import InputError, MeiiError
 from meii_model.model import ARMS, RobotModel, build_model
 from meii_model.subject import load_subject
 from meii_model.writers import manifest as manifest_writer
@@ -40,7 +40,6 @@ ALL_FORMATS: tuple[str, ...] = tuple(FORMATS)
 MESH_FORMATS = frozenset({"urdf", "xacro", "osim"})
 MESH_URIS = ("relative", "package")
 MESHES_MODULE = "meii_model.meshes"
-VALIDATE_MODULE = "meii_model.validate"
 DEFAULT_OPTIONS = WriteOptions()
 #: A ROS package name (REP 144): lower case letters, digits and underscores, a letter first.
 _PACKAGE_NAME = re.compile(r"^[a-z][a-z0-9_]*$")
@@ -245,29 +244,4 @@ def build(
     return BuildResult(out_dir=target, files=files, manifest=data)
 
 
-def run_validation(out_dir: str | Path, samples: int = 100, seed: int = 0):
-    """Run ``meii_model.validate.validate_build`` on a built folder; return its report.
-
-    Raises :class:`ValidationFailed` (exit code 1) when the report has not passed.
-    """
-    module = _import(VALIDATE_MODULE, "--validate")
-    report = module.validate_build(Path(out_dir), samples=samples, seed=seed)
-    if not report.passed:
-        raise ValidationFailed(f"validation of {out_dir} failed: {_summary(report)}")
-    return report
-
-
-def _summary(report) -> str:
-    for attribute in ("summary", "message"):
-        value = getattr(report, attribute, None)
-        if callable(value):
-            value = value()
-        if isinstance(value, str) and value:
-            return " ".join(value.split())
-    return "see the report above"
-
-
-__all__ = [
-    "ALL_FORMATS", "FORMATS", "BuildResult", "build", "default_out", "parse_formats",
-    "run_validation",
-]  # fmt: skip
+__all__ = ["ALL_FORMATS", "FORMATS", "BuildResult", "build", "default_out", "parse_formats"]

@@ -42,15 +42,16 @@ import numpy as np
 
 from meii_model import __version__
 from meii_model.errors import InputError
-from meii_model.kinematics.rps import FORWARD, INVERSE, Status, geometry, solve_rps
+from meii_model.kinematics.rps import FORWARD, INVERSE, Status, solve_rps
 from meii_model.kinematics.serial import COORDINATES, PRISMATIC
 from meii_model.kinematics.serial_map import serial_from_rps
 from meii_model.params import DEFAULT, Params
 from meii_model.writers._format import ZERO_SNAP
+from meii_model.writers.manifest import MANIFEST_NAME
 
 ENCODERS, ANATOMICAL = "encoders", "anatomical"
 SOURCES = (ENCODERS, ANATOMICAL)
-MANIFEST_NAME = "manifest.json"
+
 TIME_COLUMNS = ("time", "time_s")
 ANGLE_UNITS = {"rad": 1.0, "deg": math.pi / 180.0}
 LENGTH_UNITS = {"m": 1.0}
@@ -298,26 +299,22 @@ def read_recording(path: str | Path, source: str | None = None) -> Recording:
     path = Path(path)
     where = str(path)
     try:
-        text = path.read_bytes().decode("utf-8-sig")
+        raw = path.read_bytes()
     except FileNotFoundError:
         raise InputError(f"{where}: no such file") from None
-    except UnicodeDecodeError as exc:
-        raise InputError(f"{where}: not a UTF-8 text file ({exc})") from None
-    if "\r" in text:
-        text = text.replace("\r\n", "\n").replace("\r", "\n")
-    header_line, header, start = _split_header(text, where)
+    header_line, header, start = _split_header(raw, where)
     source, columns = detect_columns(header, source, where)
-    end = len(text)
-    while end > start and text[end - 1].isspace():  # trailing blank lines are not rows
+    end = len(raw)
+    while end > start and raw[end - 1 : end].isspace():  # trailing blank lines are not rows
         end -= 1
     if end <= start:
         raise InputError(f"{where}: no data rows after the header (line {header_line})")
-    data = _read_fast(path, text, start, end, header_line, len(header))
+    data = _read_fast(path, raw, start, end, header_line, len(header))
     if data is not None:
         line_numbers = np.arange(header_line + 1, header_line + 1 + data.shape[0])
         problems: dict[int, str] = {}
     else:
-        lines = text[start:end].split("\n")
+        lines = _decode(raw[start:end], where).split("\n")
         keep = np.array([bool(line.strip()) for line in lines], dtype=bool)
         line_numbers = np.arange(header_line + 1, header_line + 1 + len(lines))[keep]
         lines = [line for line, k in zip(lines, keep, strict=True) if k]  # blank: no row
@@ -331,31 +328,39 @@ def read_recording(path: str | Path, source: str | None = None) -> Recording:
                      values, line_numbers, problems, ignored)  # fmt: skip
 
 
-def _split_header(text: str, where: str) -> tuple[int, list[str], int]:
-    """(line number of the header, its column names, the offset of the text after it)."""
-    pos, line_no = 0, 0
-    while pos < len(text):
-        end = text.find("\n", pos)
-        end = len(text) if end < 0 else end
+def _decode(data: bytes, where: str) -> str:
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{where}: not a UTF-8 text file ({exc})") from None
+    return text.replace("\r\n", "\n").replace("\r", "\n") if "\r" in text else text
+
+
+def _split_header(raw: bytes, where: str) -> tuple[int, list[str], int]:
+    """(line number of the header, its column names, the offset of the data after it).
+    Only the lines up to the header are decoded: the data goes to numpy as it is."""
+    pos, line_no = 3 if raw.startswith(b"\xef\xbb\xbf") else 0, 0  # a UTF-8 byte-order mark
+    while pos < len(raw):
+        end = raw.find(b"\n", pos)
+        end = len(raw) if end < 0 else end
         line_no += 1
-        line = text[pos:end].strip()
+        line = _decode(raw[pos:end], where).strip()
         pos = end + 1
         if line and not line.startswith("#"):
             return line_no, [h.strip().strip('"').strip() for h in line.split(",")], pos
     raise InputError(f"{where}: empty file: no header; allowed: {_allowed_text()}")
 
 
-def _read_fast(path: Path, text: str, start: int, end: int, skip: int, width: int):
+def _read_fast(path: Path, raw: bytes, start: int, end: int, skip: int, width: int):
     """The data rows by numpy's C reader straight from the file, or None when the file is
-    not a plain table (a bad value, a blank line, a row of another length): then the
-    line-by-line reader says which row and why."""
-    rows = text.count("\n", start, end) + 1
-    if text.find("\n\n", start, end) >= 0:
-        return None
+    not a plain table (a bad value, a row of another length, not UTF-8, a blank line: numpy
+    skips those, so the rows would not match the lines): then the line-by-line reader says
+    which row and why."""
+    rows = raw.count(b"\n", start, end) + 1
     try:
         data = np.loadtxt(path, delimiter=",", comments=None, dtype=float, ndmin=2,
                           skiprows=skip, encoding="utf-8")  # fmt: skip
-    except ValueError:
+    except (ValueError, UnicodeDecodeError):
         return None
     return data if data.shape == (rows, width) else None
 
@@ -571,7 +576,8 @@ def _solver_reason(motion: Motion, i: int) -> str:
     )
     text = f"{given}: {status.reason}"
     if status == Status.RAIL_OUT_OF_TRAVEL:
-        lo, hi = geometry().rail_limits
+        travel = motion.info.coordinates[11]  # q12, rail 1: all three rails have its travel
+        lo, hi = travel.lower, travel.upper
         rails = motion.q[i, 11:14] if rec.source == ANATOMICAL else rec.values[i, 2:5]
         shown = ", ".join(f"l{k + 1} = {v:.6g} m" for k, v in enumerate(rails) if np.isfinite(v))
         text += f" ({shown}; travel {lo:g} .. {hi:g} m)"
@@ -653,13 +659,13 @@ def _exact_positional(value: float) -> str:
 def _plan(column: np.ndarray, delimiter: str) -> _Column:
     if column.size == 0:
         return _Column(delimiter, constant=b"")
-    if not np.all(np.isfinite(column)):
+    lowest, highest = float(column.min()), float(column.max())  # NaN propagates
+    if not (math.isfinite(lowest) and math.isfinite(highest)):
         raise ValueError("format_rows: NaN or infinite value")
-    first = column[0]
-    if np.all(column == first):  # e.g. a passive coordinate: exact, written once
-        text = (delimiter + _exact_positional(float(first))).encode("ascii")
+    if lowest == highest:  # e.g. a passive coordinate: exact, written once
+        text = (delimiter + _exact_positional(lowest)).encode("ascii")
         return _Column(delimiter, constant=text.ljust(-(-len(text) // 4) * 4, b"\0"))
-    top = float(np.max(np.abs(column)))
+    top = max(-lowest, highest)
     if top < 9.5:  # rint(x 1e12) keeps the units digit below 10
         return _Column(delimiter)
     for decimals in (12, 8, 4, 0):
@@ -670,15 +676,13 @@ def _plan(column: np.ndarray, delimiter: str) -> _Column:
 
 
 def _split(values: np.ndarray, power: float) -> tuple[np.ndarray, np.ndarray]:
-    """(values // power, values % power) of non-negative integers below 2**53 held as
-    doubles: exact, and much faster than int64 division."""
+    """(values // power, values % power) for non-negative integers held as doubles, exact
+    and much faster than int64 division. Exact because (values // power + 1) * power stays
+    below 2**53 (``_plan`` chooses the decimals so): a remainder r >= 1 keeps the quotient
+    at least 1/power above an integer, more than the division's rounding error; r = 0
+    divides exactly."""
     high = np.floor(values / power)
-    low = values - high * power
-    under = low < 0  # a quotient rounded up (cannot happen below 2**53: kept as a guard)
-    if under.any():
-        high[under] -= 1.0
-        low[under] += power
-    return high, low
+    return high, values - high * power
 
 
 def _column_into(out: np.ndarray, column: np.ndarray, plan: _Column) -> None:
@@ -692,7 +696,7 @@ def _column_into(out: np.ndarray, column: np.ndarray, plan: _Column) -> None:
     groups = plan.decimals // 4
     zero_after = np.ones(column.shape[0], dtype=bool)  # all later groups zero: strip zeros
     for k in range(groups - 1, -1, -1):  # least significant group first
-        rest, group = _split(rest, float(GROUP)) if k else (None, rest)
+        rest, group = _split(rest, float(GROUP)) if k else (rest, rest)
         index = group.astype(np.intp)
         out[:, plan.width - groups + k] = _DIGITS.take(index + GROUP * zero_after)
         zero_after &= index == 0
@@ -703,9 +707,8 @@ def _column_into(out: np.ndarray, column: np.ndarray, plan: _Column) -> None:
     out[:, 0] = np.where(neg, *_words([plan.delimiter + "-", plan.delimiter]))
     zero_before = np.ones(column.shape[0], dtype=bool)  # all earlier groups zero
     for k in range(plan.int_words):
-        rest, group = _split(integer, float(GROUP) ** (plan.int_words - 1 - k))
-        integer = group
-        index = rest.astype(np.intp)  # the quotient: this group's digits
+        digits, integer = _split(integer, float(GROUP) ** (plan.int_words - 1 - k))
+        index = digits.astype(np.intp)
         if k < plan.int_words - 1:
             word = np.where(zero_before, _LEADING.take(index + GROUP * (index == 0)),
                             _DIGITS.take(index))  # fmt: skip
@@ -794,6 +797,14 @@ def write_mot(
 # The whole conversion.
 
 
+def _check_output(path: Path) -> None:
+    """Refuse an output that cannot be written before any work is done."""
+    if path.is_dir():
+        raise InputError(f"-o {path}: is a folder; give the .mot file to write")
+    if not path.parent.is_dir():
+        raise InputError(f"-o {path}: the folder {path.parent} does not exist")
+
+
 @dataclass(frozen=True, eq=False)
 class Conversion:
     """What :func:`convert` did: the file, the frames written and the rows left out."""
@@ -817,6 +828,7 @@ def convert(
     A bad row raises InputError naming its row, line and reason, unless ``skip_bad``: then
     it is left out (see :attr:`Conversion.motion` ``.bad_rows()``).
     """
+    _check_output(Path(out_path))
     info = model if isinstance(model, ModelInfo) else load_model_info(model)
     recording = read_recording(csv_path, source)
     motion = solve_motion(recording, info, params, progress)

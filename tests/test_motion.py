@@ -139,8 +139,9 @@ def recording(values: np.ndarray, source: str = motion.ENCODERS, time=None) -> m
 
 @pytest.mark.parametrize("arm", ["right", "left"])
 def test_mot_loads_in_opensim_and_its_frames_close_the_wrist_loops(builds, tmp_path, arm):
-    osim = pytest.importorskip("opensim")
+    pytest.importorskip("opensim")
     engine_module = pytest.importorskip("meii_model.engines.opensim_engine")
+    osim = engine_module.opensim_module()  # no opensim.log in the working directory
     s = session()
     out = tmp_path / "trial.mot"
     result = run("motion", encoder_csv(tmp_path / "trial.csv", s), "--model", builds[arm],
@@ -584,3 +585,19 @@ def test_windows_line_ends_and_a_byte_order_mark_read_the_same(builds, tmp_path)
     assert a.source == b.source == motion.ENCODERS
     assert np.array_equal(a.values, b.values) and np.array_equal(a.time, b.time)
     assert np.array_equal(a.lines, b.lines)
+
+
+def test_a_file_that_is_not_utf8_is_an_error(builds, tmp_path):
+    src = encoder_csv(tmp_path / "latin.csv", session(5))
+    src.write_bytes(src.read_bytes() + b"0.9,\xe9,0,0,0,0\n")
+    with pytest.raises(InputError, match="not a UTF-8 text file"):
+        motion.convert(src, builds["right"], tmp_path / "x.mot")
+
+
+def test_an_output_that_cannot_be_written_is_refused_first(builds, tmp_path):
+    src = encoder_csv(tmp_path / "trial.csv", session(5))
+    result = run("motion", src, "--model", builds["right"], "-o", tmp_path / "no" / "t.mot")
+    assert result.exit_code == 2 and "does not exist" in result.stderr
+    assert result.stderr.startswith("meii-model: error: -o ")
+    with pytest.raises(InputError, match="is a folder"):
+        motion.convert(src, builds["right"], tmp_path)

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from meii_model.build import ALL_FORMATS, MESH_URIS, build, run_validation
+from meii_model.build import ALL_FORMATS, MESH_URIS, build
 from meii_model.writers._format import WriteOptions
 
 _DEFAULTS = WriteOptions()
@@ -78,10 +78,10 @@ _DEFAULTS = WriteOptions()
 @click.option(
     "--samples",
     type=click.IntRange(min=1),
-    default=100,
+    default=200,
     show_default=True,
     metavar="N",
-    help="Number of random configurations --validate checks (seed 0).",
+    help="Number of seeded configurations --validate checks (seed 0), as meii-model validate.",
 )
 def command(
     arm: str, config: Path | None, out: Path | None, formats: str, mesh_uri: str,
@@ -108,5 +108,7 @@ def command(
     if meshes:
         click.echo(f"  {options.mesh_dir}/ ({len(meshes)} meshes)")
     if do_validate:
-        run_validation(result.out_dir, samples=samples, seed=0)
-        click.echo(f"validation passed ({samples} samples): {result.out_dir}")
+        from meii_model.validate import validate_build
+        from meii_model_cli.commands.validate import show
+
+        show(validate_build(result.out_dir, samples, seed=0, progress=True), result.out_dir)

@@ -45,6 +45,11 @@ def command(build_dir: Path, samples: int, seed: int, json_path: Path | None, pr
     from meii_model.validate import validate_build
 
     report = validate_build(build_dir, samples, seed, progress=progress, json_path=json_path)
+    show(report, build_dir)
+
+
+def show(report, build_dir: Path) -> None:
+    """Print the report's table and failures; raise ValidationFailed (exit 1) if any."""
     click.echo(report.table())
     if not report.passed:
         click.echo("failures:")

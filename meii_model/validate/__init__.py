@@ -73,33 +73,39 @@ def _progress(length: int, enabled: bool) -> Iterator:
         yield bar
 
 
-def _crashed(name: str, exc: BaseException) -> CheckResult:
-    """A check that raised: a failure of the validation, not a crash of the command."""
+def _crashed(group: str, step: str, exc: BaseException) -> CheckResult:
+    """A step that raised: a failure of the validation, not a crash of the command."""
     where = traceback.extract_tb(exc.__traceback__)[-1]
-    message = (f"check {name} could not run: {type(exc).__name__}: {first_line(exc)} "
+    message = (f"{step} could not run: {type(exc).__name__}: {first_line(exc)} "
                f"({Path(where.filename).name}:{where.lineno})")  # fmt: skip
-    return CheckResult(f"{name}: could not run", name, float("inf"), 0.0, "",
-                       (Failure("(validator)", name, message),))  # fmt: skip
+    return CheckResult(f"{step}: could not run", group, float("inf"), 0.0, "",
+                       (Failure("(validator)", step, message),))  # fmt: skip
 
 
 def _steps(ctx: Context, results: list[CheckResult]) -> list[tuple[str, Callable[[], None]]]:
-    """The work, in order: hashes, parsing, engines, poses, then the checks."""
+    """The work, in order: hashes, parsing, engines, poses, then the checks. A step that
+    raises becomes a failed row, so that the report is always complete."""
 
-    def check(name: str, run: Callable[[Context], list[CheckResult]]):
+    def guard(name: str, group: str, work: Callable[[], list[CheckResult] | None]):
         def step() -> None:
             try:
-                results.extend(run(ctx))
+                results.extend(work() or [])
             except Exception as exc:  # noqa: BLE001 - reported as a failed check
-                results.append(_crashed(name, exc))
+                results.append(_crashed(group, name, exc))
 
-        return (f"check {name}", step)
+        return (name, step)
 
-    steps = [check("hashes", hashes.run), ("parse files", lambda: loading.parse_files(ctx))]
+    steps = [guard("check hashes", "hashes", lambda: hashes.run(ctx)),
+             guard("parse files", "load", lambda: loading.parse_files(ctx))]  # fmt: skip
     specs = loading.engines_for(ctx)
-    steps += [(f"load {s.key}", lambda s=s: loading.load_engine(ctx, s)) for s in specs]
+    steps += [guard(f"load {s.key}", "load", lambda s=s: loading.load_engine(ctx, s))
+              for s in specs]  # fmt: skip
     keys = [REFERENCE] + [s.key for s in specs]
-    steps += [(f"poses {k}", lambda k=k: loading.compute_poses(ctx, k)) for k in keys]
-    steps += [check(name, run) for name, run in CHECKS.items()]
+    steps += [guard(f"poses {k}", "poses", lambda k=k: loading.compute_poses(ctx, k))
+              for k in keys]  # fmt: skip
+    steps += [
+        guard(f"check {name}", name, lambda run=run: run(ctx)) for name, run in CHECKS.items()
+    ]
     return steps
 
 

@@ -68,7 +68,8 @@ def parse_files(ctx: Context) -> None:
                 ctx.trees["xacro"] = tree
 
 
-def _load(ctx: Context, spec: EngineSpec):
+def open_engine(ctx: Context, spec: EngineSpec):
+    """The engine of ``spec`` on this build's file (raises what the engine raises)."""
     module = _engine_module(spec.engine)
     if spec.role == "xacro":
         return module.from_bytes(
@@ -92,7 +93,7 @@ def load_engine(ctx: Context, spec: EngineSpec) -> None:
     if spec.role != "xacro" and not ctx.path(spec.role).is_file():
         ctx.fail_load(ctx.files[spec.role], f"{ctx.files[spec.role]}: missing from the build")
         return
-    engine = guarded(ctx, ctx.files[spec.role], spec.engine, lambda: _load(ctx, spec))
+    engine = guarded(ctx, ctx.files[spec.role], spec.engine, lambda: open_engine(ctx, spec))
     if engine is not None:
         ctx.engines[spec.key] = engine
         ctx.sources[spec.key] = PoseSource(spec.key, ctx.files[spec.role], spec.engine)
@@ -122,4 +123,7 @@ def compute_poses(ctx: Context, key: str) -> None:
         ))  # fmt: skip
 
 
-__all__ = ["ENGINES", "EngineSpec", "compute_poses", "engines_for", "load_engine", "parse_files"]
+__all__ = [
+    "ENGINES", "EngineSpec", "compute_poses", "engines_for", "load_engine", "open_engine",
+    "parse_files",
+]  # fmt: skip

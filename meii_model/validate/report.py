@@ -119,7 +119,11 @@ class ValidationReport:
         return [f for c in self.checks for f in c.failures]
 
     def check(self, name: str) -> CheckResult:
-        return next(c for c in self.checks if c.name == name)
+        """The row called ``name``; KeyError when there is none."""
+        for c in self.checks:
+            if c.name == name:
+                return c
+        raise KeyError(f"no check {name!r}; the report has {[c.name for c in self.checks]}")
 
     def summary(self) -> str:
         """One line: passed, or how many checks failed and the first failure."""

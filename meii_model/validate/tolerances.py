@@ -19,8 +19,8 @@ POSE_ROTATION = 1e-9
 CLOSURE = 1e-9
 #: OpenSim's assembler with the rails locked vs our forward solution (rad for q9-q11 and
 #: q15-q17; the others are locked). The assembler stops at a constraint error of
-#: ``ASSEMBLY_ACCURACY`` = 1e-10 and the wrist's forward kinematics amplifies that (the
-#: forward problem is ill-conditioned near the workspace edge, hardware facts), so 1e-7.
+#: ``ASSEMBLY_ACCURACY`` = 1e-10 and the forward problem amplifies that by up to its
+#: condition number (<= ASSEMBLY_MAX_CONDITION): at most ~2e-8; measured 5e-10.
 ASSEMBLY = 1e-7
 #: How many configurations go through OpenSim's assembler (1-4 ms each).
 ASSEMBLY_SAMPLES = 10
@@ -28,7 +28,8 @@ ASSEMBLY_SAMPLES = 10
 #: cond(psi_q') of Eq. 8 with the rails given at most this. There the assembler's error is
 #: at most about cond * ASSEMBLY_ACCURACY = 2e-8, below ASSEMBLY; nearer a forward
 #: singularity two assembly modes approach each other and the assembler, started from the
-#: neutral pose, may land on the other one (measured: none up to 200, 4 of 149 up to 300).
+#: neutral pose, may land on the other one (seed 0: none of 124 samples up to 200, 4 of 149
+#: up to 300, off by up to 0.49 rad with the loops closed).
 ASSEMBLY_MAX_CONDITION = 200.0
 #: Mass, centre of mass and inertia (relative): exact. Every writer prints the paper's
 #: values with the shortest repr that reads back as the same double, so a parsed number that

@@ -9,8 +9,6 @@ folder behind.
 from __future__ import annotations
 
 import json
-import sys
-import types
 from pathlib import Path
 
 import pytest
@@ -162,54 +160,28 @@ def test_debug_shows_the_traceback(tmp_path):
 # --validate.
 
 
-def _fake_validation(monkeypatch, passed: bool) -> list:
-    calls = []
-
-    def validate_build(out_dir, samples, seed):
-        calls.append((Path(out_dir), samples, seed))
-        return types.SimpleNamespace(passed=passed, summary=lambda: "closure residual 2e-3 m")
-
-    module = types.ModuleType("meii_model.validate")
-    module.validate_build = validate_build
-    monkeypatch.setitem(sys.modules, "meii_model.validate", module)
-    return calls
-
-
-def test_validate_passing_exits_0(tmp_path, monkeypatch):
-    calls = _fake_validation(monkeypatch, passed=True)
-    out = tmp_path / "right"
-    result = run("build", "--out", str(out), "--formats", "srdf", "--validate", "--samples", "7")
-    assert result.exit_code == 0, result.stderr
-    assert calls == [(out, 7, 0)]
-    assert "validation passed" in result.output
-
-
-def test_validate_failing_exits_1_and_keeps_the_build(tmp_path, monkeypatch):
-    _fake_validation(monkeypatch, passed=False)
-    out = tmp_path / "right"
-    result = run("build", "--out", str(out), "--formats", "srdf", "--validate")
-    line = one_line_error(result, exit_code=1)
-    assert "validation of" in line and "closure residual 2e-3 m" in line
-    assert (out / "manifest.json").is_file()  # kept, to be inspected
-
-
-def test_validate_without_the_module_is_a_clear_error(tmp_path, monkeypatch):
-    # None in sys.modules: importing it raises ModuleNotFoundError, as if it were not installed.
-    monkeypatch.setitem(sys.modules, "meii_model.validate", None)
-    result = run("build", "--out", str(tmp_path / "right"), "--formats", "srdf", "--validate")
-    line = one_line_error(result, exit_code=2)
-    assert "--validate: meii_model.validate is not part of this installation" in line
-
-
 def test_samples_must_be_positive(tmp_path):
     result = run("build", "--out", str(tmp_path / "r"), "--validate", "--samples", "0")
     assert result.exit_code == 2
     assert listing(tmp_path) == []
 
 
-def test_validate_with_the_real_validation(tmp_path):
-    pytest.importorskip("meii_model.validate")
+def test_validate_passing_exits_0_and_prints_the_table(tmp_path):
     out = tmp_path / "left"
     result = run("build", "--arm", "left", "--out", str(out), "--validate", "--samples", "5")
     assert result.exit_code == 0, result.stderr
-    assert "validation passed (5 samples)" in result.output
+    assert "pass" in result.output and "tolerance" in result.output
+    report = json.loads((out / "validation.json").read_text())
+    assert report["samples"] == 5 and report["seed"] == 0
+
+
+def test_validate_failing_exits_1_and_keeps_the_build(tmp_path, monkeypatch):
+    # A URDF that MuJoCo cannot load (no mass bounds for the massless links) must fail.
+    from meii_model.writers import urdf
+
+    monkeypatch.setattr(urdf, "MUJOCO_COMPILER", {"fusestatic": "false"})
+    out = tmp_path / "right"
+    result = run("build", "--out", str(out), "--validate", "--samples", "3")
+    assert result.exit_code == 1
+    assert "validation of" in result.stderr and "meii_exo.urdf" in result.output
+    assert (out / "manifest.json").is_file()  # kept, to be inspected

@@ -53,6 +53,15 @@ def rename(new_name: str):
     return change
 
 
+def retag(new_tag: str):
+    """A change that misspells an element's tag (OpenSim drops unknown elements silently)."""
+
+    def change(element: etree._Element) -> None:
+        element.tag = new_tag
+
+    return change
+
+
 def rehash(build_dir: Path) -> None:
     """Update the manifest's SHA-256 of every file to match the (tampered) files."""
     path = build_dir / manifest_writer.MANIFEST_NAME

@@ -7,15 +7,18 @@ passes); without, the hash check catches it too.
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 
 import pytest
 from click.testing import CliRunner
+from lxml import etree
 
 from meii_model.validate import validate_build
+from meii_model.writers import manifest as manifest_writer
 from meii_model_cli.main import cli
 
-from .tamper import copy_build, edit_xml, rehash, rename, shift
+from .tamper import copy_build, edit_xml, rehash, rename, retag, shift
 
 HASH_CHECK = "file hashes (SHA-256) vs manifest.json"
 
@@ -31,6 +34,14 @@ class Tamper:
     @property
     def named_file(self) -> str:
         return self.reported_file or self.file
+
+
+def _add_inertial(link) -> None:
+    """Frame 12 is massless (errata 16): give it 10 g."""
+    inertial = etree.SubElement(link, "inertial")
+    etree.SubElement(inertial, "mass", value="0.01")
+    etree.SubElement(inertial, "inertia", ixx="1e-6", iyy="1e-6", izz="1e-6", ixy="0",
+                     ixz="0", iyz="0")  # fmt: skip
 
 
 TAMPERS = {
@@ -67,6 +78,13 @@ TAMPERS = {
     "urdf joint limit": Tamper(
         "meii_exo.urdf", "joint[@name='rail2_translation']/limit", shift("upper", 0, 1e-6),
         "rail2_translation",
+    ),
+    "osim misspelled element": Tamper(
+        "meii_exo.osim", "//Coordinate[@name='rail1_translation']/clamped", retag("clampd"),
+        "clampd",
+    ),
+    "urdf link given mass": Tamper(
+        "meii_exo.urdf", "link[@name='bearing_housing1']", _add_inertial, "bearing_housing1",
     ),
     "srdf group_state value": Tamper(
         "meii_exo.srdf", "group_state/joint[@name='slider1_rotation']", shift("value", 0, 1e-6),
@@ -136,3 +154,17 @@ def test_the_pose_failure_points_at_the_first_wrong_frame(builds, tmp_path):
     check = report.check("poses position: reference ~ urdf/pinocchio")
     assert check.details["frames"]["3"]["worst"] < 1e-12
     assert check.details["frames"]["4"]["worst"] == pytest.approx(1e-4, rel=1e-6)
+
+
+def test_an_edited_manifest_is_caught_against_the_model(builds, tmp_path):
+    """The manifest carries no hash of itself: its content is checked against the model."""
+    copy = copy_build(builds["right"], tmp_path / "build")
+    path = copy / "manifest.json"
+    data = json.loads(path.read_text(encoding="utf-8"))
+    entry = next(c for c in data["coordinates"] if c["name"] == "elbow_flexion")
+    entry["range"][1] += 0.01
+    path.write_bytes(manifest_writer.to_bytes(data))
+    report = validate_build(copy, samples=4)
+    failures = report.check("coordinates & names: manifest.json").failures
+    assert len(failures) == 1 and "elbow_flexion" in failures[0].message
+    assert failures[0].file == "manifest.json"

@@ -6,6 +6,7 @@ import json
 
 import pytest
 
+from meii_model.build import build
 from meii_model.errors import InputError
 from meii_model.kinematics.serial import FRAMES
 from meii_model.validate import tolerances as tol
@@ -40,12 +41,15 @@ def test_every_pair_of_sources_is_compared_on_every_frame(clean_reports, arm):
 
 
 @pytest.mark.parametrize("arm", ARMS)
-def test_the_closure_residue_is_the_one_of_errata_11(clean_reports, arm):
-    """Every rail meets the ring to ~4.5e-10 m: a7, a8 of 12_13T carry 9 digits, so frame 13
-    sits that far from the ring centre of the RPS solution (docs/kinematics.md)."""
-    check = clean_reports[arm].check("closures: reference")
-    for rail in ("rail1", "rail2", "rail3"):
-        assert 1e-11 < check.details[f"{rail}_ring_closure"]["worst"] < tol.CLOSURE
+def test_the_loops_close_exactly_and_the_ring_centre_carries_errata_11(clean_reports, arm):
+    """The closure points sit on the bearing triangle, so the loops close to round-off; the
+    ring centre is 4.5e-10 m off the RPS solution's: a7, a8 of 12_13T carry 9 digits."""
+    report = clean_reports[arm]
+    for check in report.checks:
+        if check.group == "closures" and "ring centre" not in check.name:
+            assert check.worst < 1e-14, check.name
+    residue = report.check("closures: reference ring centre vs RPS (errata 11)")
+    assert 3e-10 < residue.worst < tol.CLOSURE
 
 
 def test_only_the_left_build_has_the_mirror_check(clean_reports):
@@ -111,3 +115,11 @@ def test_a_folder_that_is_not_a_build_is_an_input_error(tmp_path):
 def test_bad_arguments_are_input_errors(builds, samples, seed, key):
     with pytest.raises(InputError, match=key):
         validate_build(builds["right"], samples=samples, seed=seed)
+
+
+def test_a_build_of_some_formats_checks_what_it_has(tmp_path):
+    out = build("right", out=tmp_path / "urdf_only", formats="urdf").out_dir
+    report = validate_build(out, samples=3)
+    assert report.passed, "\n".join(report.failure_lines())
+    names = " ".join(c.name for c in report.checks)
+    assert "urdf/pinocchio" in names and "osim" not in names and "xacro" not in names

@@ -1,9 +1,10 @@
 """The wrist's loop closures in every format, at every configuration.
 
-- Reference kinematics: rail i's bearing centre B_i (the origin of frame 9+i-1) and the
-  ring's point ``13b_i`` placed by frame 13 coincide, for all three rails. Rail 1 too: frame
-  13 hangs from B_1 through ``12_13T``, whose 9-digit a7, a8 put the ring centre 4.5e-10 m
-  off the one the RPS solution has (errata 11), and every rail shows that residue.
+- Reference kinematics: the bearing centres B_2, B_3 (origins of frames 10, 11) lie where the
+  ring's bearing triangle puts them, ``B_1 + 5R13 (13b_i - 13b_1)`` (B_1 the origin of frame
+  12), which is where the model anchors its closure points (docs/kinematics.md, Precision);
+  and the ring centre (frame 13's origin, hung from B_1 through ``12_13T``) lies within the
+  4.5e-10 m of errata 11 of the RPS solution's (xc, yc, zc): a7, a8 carry 9 digits.
 - URDF and expanded xacro, in each engine: the closure frame links the manifest lists
   (``rail<i>_tip`` on the rail, ``wrist_ring_b<i>`` on the ring) coincide.
 - OpenSim: ``State.getQErr()`` of the PointConstraints at each configuration, and of the
@@ -15,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from meii_model.kinematics.serial import LINK_FRAME, ring_attachment_points
+from meii_model.kinematics.serial_map import rps_from_serial
 from meii_model.model import MIRROR
 from meii_model.params import DEFAULT
 from meii_model.validate import tolerances
@@ -23,7 +25,7 @@ from meii_model.validate.report import CheckResult, Failure
 
 GROUP = "closures"
 OPENSIM = "osim/opensim"
-#: The rails whose bearing must meet the ring (rail 1's through 12_13T, see above).
+#: The rails; B_2 and B_3 must meet the ring, B_1 carries it.
 RAILS = ("rail1", "rail2", "rail3")
 
 
@@ -50,23 +52,31 @@ def _result(ctx, name, file, distances: dict[str, np.ndarray], describe, extra=(
     return CheckResult(name, GROUP, worst, tolerances.CLOSURE, "m", tuple(failures), details)
 
 
-def reference_closures(ctx: Context) -> CheckResult:
-    """Rail bearing centres vs the ring's points in the reference kinematics."""
+def reference_closures(ctx: Context) -> list[CheckResult]:
+    """The bearing triangle and the ring centre in the reference kinematics."""
     poses = ctx.link_poses[REFERENCE]
-    ring = ring_attachment_points(DEFAULT.kin)
-    if ctx.arm == "left":
-        ring = ring @ MIRROR
-    ring_frame = LINK_FRAME["wrist_ring"]
+    mirror = MIRROR if ctx.arm == "left" else np.eye(3)  # body-frame vectors of the left arm
+    ring = ring_attachment_points(DEFAULT.kin) @ mirror
+    ring_pose, bearing1 = poses[LINK_FRAME["wrist_ring"]], poses[LINK_FRAME["bearing_housing1"]]
     distances = {}
-    for i, rail in enumerate(RAILS):
-        point = poses[ring_frame][:, :3, :3] @ ring[i] + poses[ring_frame][:, :3, 3]
+    for i, rail in enumerate(RAILS[1:], start=1):
+        point = bearing1[:, :3, 3] + ring_pose[:, :3, :3] @ (ring[i] - ring[0])
         distances[f"{rail}_ring_closure"] = np.linalg.norm(
             poses[LINK_FRAME[rail]][:, :3, 3] - point, axis=-1
         )
-    return _result(
+    triangle = _result(
         ctx, "closures: reference", "reference kinematics", distances,
-        lambda name: f"reference kinematics: {name} (bearing B_i of the rail vs 13b_i)",
+        lambda name: f"reference kinematics: {name} (B_i vs B_1 + 5R13 (13b_i - 13b_1))",
     )  # fmt: skip
+    centre_5 = rps_from_serial(ctx.q[:, 8:17])[:, 9:12] @ mirror  # (xc, yc, zc) in frame 5
+    wrist_base = poses[LINK_FRAME["wrist_base"]]
+    centre = np.einsum("nij,nj->ni", wrist_base[:, :3, :3], centre_5) + wrist_base[:, :3, 3]
+    offset = {"ring centre": np.linalg.norm(ring_pose[:, :3, 3] - centre, axis=-1)}
+    residue = _result(
+        ctx, "closures: reference ring centre vs RPS (errata 11)", "reference kinematics",
+        offset, lambda name: "reference kinematics: frame 13's origin vs the RPS (xc, yc, zc)",
+    )  # fmt: skip
+    return [triangle, residue]
 
 
 def urdf_closures(ctx: Context, key: str) -> CheckResult:
@@ -146,7 +156,7 @@ def opensim_closures(ctx: Context) -> list[CheckResult]:
 def run(ctx: Context) -> list[CheckResult]:
     results = []
     if REFERENCE in ctx.link_poses:
-        results.append(reference_closures(ctx))
+        results.extend(reference_closures(ctx))
     for key in ctx.link_poses:
         if key.startswith(("urdf/", "xacro/")) and key in ctx.sources:
             results.append(urdf_closures(ctx, key))
