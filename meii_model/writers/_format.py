@@ -44,10 +44,18 @@ class WriteOptions:
         return f"{self.mesh_dir}/{filename}"
 
 
-def write_xml(root: etree._Element, path: Path, doctype: str | None = None) -> Path:
-    """Write an element tree as pretty-printed UTF-8 XML with a declaration and final newline."""
-    data = etree.tostring(
-        root, pretty_print=True, xml_declaration=True, encoding="UTF-8", doctype=doctype
+def xml_bytes(root: etree._Element) -> bytes:
+    """The document of ``root`` (with the comments before it) as pretty-printed UTF-8 XML with
+    a declaration: the same element tree always gives the same bytes."""
+    return etree.tostring(
+        root.getroottree(), pretty_print=True, xml_declaration=True, encoding="UTF-8"
     )
-    Path(path).write_bytes(data)
-    return Path(path)
+
+
+def write_file(out_dir: Path, filename: str, data: bytes) -> list[Path]:
+    """Write ``data`` to ``out_dir/filename`` (the folder created if needed); [the path]."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = out_dir / filename
+    path.write_bytes(data)
+    return [path]

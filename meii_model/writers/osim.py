@@ -29,7 +29,7 @@ from meii_model.errors import InputError
 from meii_model.kinematics.rotations import rot_x, rot_y, rot_z, xyz_body_fixed_from_matrix
 from meii_model.kinematics.serial import FIXED, PRISMATIC, REVOLUTE, JointSpec
 from meii_model.model import ACTUATED, DEPENDENT, Body, CoordinateSpec, RobotModel
-from meii_model.writers._format import WriteOptions, fmt, fmt_vec, write_xml
+from meii_model.writers._format import WriteOptions, fmt, fmt_vec, write_file, xml_bytes
 
 #: ``OpenSimDocument Version`` of OpenSim 4.6 (older versions load with an update message).
 DOCUMENT_VERSION = "40600"
@@ -341,9 +341,7 @@ def to_element(model: RobotModel, options: WriteOptions | None = None) -> etree.
 
 def write(model: RobotModel, out_dir: Path, options: WriteOptions | None = None) -> list[Path]:
     """Write ``out_dir/meii_exo.osim``; returns the written paths."""
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    return [write_xml(to_element(model, options), out_dir / f"{model.name}.osim")]
+    return write_file(out_dir, f"{model.name}.osim", xml_bytes(to_element(model, options)))
 
 
 __all__ = [

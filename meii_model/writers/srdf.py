@@ -24,7 +24,7 @@ from lxml import etree
 from meii_model.kinematics.serial import DEPENDENT, FIXED, PASSIVE
 from meii_model.model import RobotModel
 from meii_model.writers import urdf
-from meii_model.writers._format import WriteOptions, fmt
+from meii_model.writers._format import WriteOptions, fmt, write_file, xml_bytes
 
 FILENAME = "meii_exo.srdf"
 GROUP = "arm"
@@ -137,16 +137,9 @@ def to_element(model: RobotModel, options: WriteOptions | None = None) -> etree.
 
 def to_bytes(model: RobotModel, options: WriteOptions | None = None) -> bytes:
     """The file's bytes: the same model always gives the same bytes."""
-    return etree.tostring(
-        to_element(model, options).getroottree(),
-        pretty_print=True, xml_declaration=True, encoding="UTF-8",
-    )  # fmt: skip
+    return xml_bytes(to_element(model, options))
 
 
 def write(model: RobotModel, out_dir: Path, options: WriteOptions | None = None) -> list[Path]:
     """Write ``meii_exo.srdf`` into ``out_dir`` (created if needed)."""
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    path = out_dir / FILENAME
-    path.write_bytes(to_bytes(model, options))
-    return [path]
+    return write_file(out_dir, FILENAME, to_bytes(model, options))

@@ -29,7 +29,7 @@ from lxml import etree
 from meii_model.kinematics.rotations import rpy_from_matrix
 from meii_model.kinematics.serial import FIXED, PRISMATIC, REVOLUTE, JointSpec
 from meii_model.model import Body, CoordinateSpec, Inertial, LoopClosure, RobotModel
-from meii_model.writers._format import WriteOptions, fmt, fmt_vec
+from meii_model.writers._format import WriteOptions, fmt, fmt_vec, write_file, xml_bytes
 
 FILENAME = "meii_exo.urdf"
 
@@ -208,16 +208,9 @@ def to_element(model: RobotModel, options: WriteOptions | None = None) -> etree.
 
 def to_bytes(model: RobotModel, options: WriteOptions | None = None) -> bytes:
     """The file's bytes: the same model and options always give the same bytes."""
-    root = to_element(model, options)
-    return etree.tostring(
-        root.getroottree(), pretty_print=True, xml_declaration=True, encoding="UTF-8"
-    )
+    return xml_bytes(to_element(model, options))
 
 
 def write(model: RobotModel, out_dir: Path, options: WriteOptions | None = None) -> list[Path]:
     """Write ``meii_exo.urdf`` into ``out_dir`` (created if needed)."""
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    path = out_dir / FILENAME
-    path.write_bytes(to_bytes(model, options))
-    return [path]
+    return write_file(out_dir, FILENAME, to_bytes(model, options))

@@ -30,7 +30,7 @@ from lxml import etree
 from meii_model.kinematics.serial import PASSIVE
 from meii_model.model import MIRROR, Inertial, RobotModel, mirror_axis, mirror_transform
 from meii_model.writers import urdf
-from meii_model.writers._format import WriteOptions, fmt
+from meii_model.writers._format import WriteOptions, fmt, write_file, xml_bytes
 
 FILENAME = "meii_exo.urdf.xacro"
 #: The committed template: generated from the right-arm default model, checked by a test.
@@ -280,19 +280,12 @@ def to_element(model: RobotModel, options: WriteOptions | None = None) -> etree.
 
 def to_bytes(model: RobotModel, options: WriteOptions | None = None) -> bytes:
     """The template's bytes: the same model and options always give the same bytes."""
-    return etree.tostring(
-        to_element(model, options).getroottree(),
-        pretty_print=True, xml_declaration=True, encoding="UTF-8",
-    )  # fmt: skip
+    return xml_bytes(to_element(model, options))
 
 
 def write(model: RobotModel, out_dir: Path, options: WriteOptions | None = None) -> list[Path]:
     """Write ``meii_exo.urdf.xacro`` into ``out_dir`` (created if needed)."""
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    path = out_dir / FILENAME
-    path.write_bytes(to_bytes(model, options))
-    return [path]
+    return write_file(out_dir, FILENAME, to_bytes(model, options))
 
 
 def template_bytes() -> bytes:
