@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import enum
 import functools
-import json
 import math
 import os
 from collections.abc import Callable, Iterator, Sequence
@@ -143,53 +142,37 @@ def model_info(model) -> ModelInfo:
 
 
 def load_model_info(path: str | Path) -> ModelInfo:
-    """The coordinates of a build folder (or of its ``manifest.json`` given directly).
+    """The coordinates of a build folder (or of its ``manifest.json`` given directly), read
+    with :func:`meii_model.writers.manifest.read_manifest`."""
+    from meii_model.writers.manifest import read_manifest
 
-    Tolerant of the manifest's spelling: ``type`` or ``kind``; ``range`` as ``[lo, hi]`` or
-    ``{"lower", "upper"}`` (or ``lower``/``upper`` keys); the column name from
-    ``osim_coordinate`` when present, else ``name``. Only ``coordinates`` is required.
-    """
     path = Path(path)
-    manifest = path / MANIFEST_NAME if path.is_dir() else path
-    if not path.exists():
-        raise InputError(f"--model {path}: no such build folder")
+    folder = path.parent if path.name == MANIFEST_NAME and path.is_file() else path
     try:
-        data = json.loads(manifest.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError(
-            f"--model {path}: no {MANIFEST_NAME}; expected a folder made by meii-model build"
-        ) from None
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise InputError(f"--model {manifest}: not valid JSON ({exc})") from None
-    entries = data.get("coordinates") if isinstance(data, dict) else None
+        data = read_manifest(folder)
+    except InputError as exc:
+        raise InputError(f"--model {exc}") from None
+    manifest = folder / MANIFEST_NAME
+    entries = data["coordinates"]
     if not isinstance(entries, list):
-        raise InputError(f"--model {manifest}: no 'coordinates' list (q1..q18 expected)")
+        raise InputError(f"--model {manifest}: 'coordinates' is not a list (q1..q18 expected)")
     coords = tuple(sorted((_coordinate_entry(e, manifest) for e in entries), key=lambda c: c.q))
-    arm = data.get("arm")
-    robot = data.get("robot_name") or (f"meii_exo_{arm}" if isinstance(arm, str) else None)
-    return _checked(ModelInfo(coords, arm, robot, str(manifest)))
+    return _checked(ModelInfo(coords, data["arm"], data.get("robot_name"), str(manifest)))
 
 
 def _coordinate_entry(entry, manifest: Path) -> CoordinateInfo:
-    if not isinstance(entry, dict):
-        where = f"--model {manifest}: coordinate {entry!r}"
-        raise InputError(f"{where}: expected an object with q, name, type, range, default, role")
-    where = f"--model {manifest}: coordinate q{entry.get('q', '?')}"
-    rng = entry.get("range", [entry.get("lower"), entry.get("upper")])
-    if isinstance(rng, dict):
-        rng = [rng.get("lower"), rng.get("upper")]
+    q = entry.get("q", "?") if isinstance(entry, dict) else "?"
+    where = f"--model {manifest}: coordinate q{q}"
     try:
-        lower, upper = (float(v) for v in rng)
+        lower, upper = (float(v) for v in entry["range"])
         return CoordinateInfo(
-            q=int(entry["q"]),
-            name=str(entry.get("osim_coordinate") or entry["name"]),
-            kind=str(entry.get("type", entry.get("kind"))),
-            role=str(entry["role"]),
-            lower=lower, upper=upper, default=float(entry["default"]),
+            q=int(entry["q"]), name=str(entry["osim_coordinate"]), kind=str(entry["type"]),
+            role=str(entry["role"]), lower=lower, upper=upper, default=float(entry["default"]),
         )  # fmt: skip
     except (KeyError, TypeError, ValueError) as exc:
         raise InputError(
-            f"{where}: {exc!r} (each needs q, name, type, range [lo, hi], default, role)"
+            f"{where}: {exc!r} (each needs q, osim_coordinate, type, range [lo, hi], default, "
+            "role)"
         ) from None
 
 

@@ -534,17 +534,6 @@ def _subject(folder: Path):
     return SubjectSettings(**data)
 
 
-def test_a_minimal_manifest_in_other_spellings_is_accepted(tmp_path):
-    model = build_model("right")
-    entries = [{"q": c.q, "name": c.name, "kind": c.kind, "role": c.role,
-                "range": {"lower": c.lower, "upper": c.upper}, "default": c.default}
-               for c in reversed(model.coordinates)]  # fmt: skip
-    (tmp_path / "manifest.json").write_text(json.dumps({"coordinates": entries}))
-    info = motion.load_model_info(tmp_path)
-    assert info.coordinates == motion.model_info(model).coordinates
-    assert info.arm is None and motion.load_model_info(tmp_path / "manifest.json") == info
-
-
 TAMPERED = {
     "role": (lambda e: e[5].update(role="passive"), "q6 elbow_flexion is passive revolute"),
     "kind": (lambda e: e[11].update(type="revolute"), "q12 rail1_translation is actuated rev"),
@@ -566,7 +555,7 @@ def test_a_manifest_that_does_not_match_table_6_is_refused(builds, tmp_path, cas
 
 def test_a_folder_without_manifest_is_an_error(tmp_path):
     result = run("motion", write_csv(tmp_path / "x.csv", {"time": [0.0]}), "--model", tmp_path)
-    assert result.exit_code == 2 and "no manifest.json" in result.stderr
+    assert result.exit_code == 2 and "no manifest" in result.stderr
 
 
 def test_the_motion_columns_follow_table_6():
