@@ -11,11 +11,11 @@ Run: ``python -m benchmarks motion``.
 from __future__ import annotations
 
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
 
+from benchmarks._timing import best_of
 from meii_model import motion
 from meii_model.kinematics.rps import FORWARD, solve_rps
 from meii_model.kinematics.serial_map import serial_from_rps
@@ -41,15 +41,6 @@ def session(frames: int = FRAMES) -> dict[str, np.ndarray]:
     }
 
 
-def _best(fn, repeats: int = REPEATS) -> tuple[float, object]:
-    best, result = float("inf"), None
-    for _ in range(repeats):
-        start = time.perf_counter()
-        result = fn()
-        best = min(best, time.perf_counter() - start)
-    return best, result
-
-
 def _write_csv(path: Path, header: str, columns) -> None:
     with open(path, "wb") as fh:
         fh.write((header + "\n").encode("ascii"))
@@ -73,7 +64,7 @@ def run() -> None:
         assert np.all(inverse.ok), "the benchmark session must stay within the rails' travel"
         rails = inverse.q[:, 3:6]
         encoders = tmp / "session_encoders.csv"
-        csv_seconds, _ = _best(lambda: _write_csv(
+        csv_seconds, _ = best_of(lambda: _write_csv(
             encoders, "time,elbow_rad,forearm_rad,l1_m,l2_m,l3_m",
             [s["time"], s["elbow"], s["forearm"], rails[:, 0], rails[:, 1], rails[:, 2]]), 1)
         anatomical = tmp / "session_anatomical.csv"
@@ -81,22 +72,22 @@ def run() -> None:
                    [s["time"], s["elbow"], s["forearm"], s["alpha"], s["beta"], s["xc"]])
         out = tmp / "session.mot"
 
-        read_seconds, recording = _best(lambda: motion.read_recording(encoders))
-        solve_seconds, solved = _best(lambda: motion.solve_motion(recording, info))
-        raw_seconds, _ = _best(lambda: serial_from_rps(solve_rps(rails, FORWARD).q))
-        write_seconds, _ = _best(lambda: motion.write_mot(out, recording.time, solved.q,
+        read_seconds, recording = best_of(lambda: motion.read_recording(encoders))
+        solve_seconds, solved = best_of(lambda: motion.solve_motion(recording, info))
+        raw_seconds, _ = best_of(lambda: serial_from_rps(solve_rps(rails, FORWARD).q))
+        write_seconds, _ = best_of(lambda: motion.write_mot(out, recording.time, solved.q,
                                                           info.names))  # fmt: skip
-        total_seconds, result = _best(lambda: motion.convert(encoders, info, out))
+        total_seconds, result = best_of(lambda: motion.convert(encoders, info, out))
         assert result.frames == FRAMES and result.skipped == 0
-        anatomical_seconds, _ = _best(lambda: motion.convert(anatomical, info, out))
+        anatomical_seconds, _ = best_of(lambda: motion.convert(anatomical, info, out))
 
-        loadtxt_seconds, _ = _best(lambda: np.loadtxt(encoders, delimiter=",", skiprows=1), 1)
+        loadtxt_seconds, _ = best_of(lambda: np.loadtxt(encoders, delimiter=",", skiprows=1), 1)
         table = np.column_stack([recording.time, solved.q])
         part = table[:BASELINE_ROWS]
-        savetxt_seconds, _ = _best(lambda: np.savetxt(tmp / "b.txt", part, fmt="%.12g",
+        savetxt_seconds, _ = best_of(lambda: np.savetxt(tmp / "b.txt", part, fmt="%.12g",
                                                       delimiter="\t"), 1)  # fmt: skip
         line = "\t".join(["%.12g"] * table.shape[1]) + "\n"
-        percent_seconds, _ = _best(lambda: (line * BASELINE_ROWS) % tuple(part.ravel()), 1)
+        percent_seconds, _ = best_of(lambda: (line * BASELINE_ROWS) % tuple(part.ravel()), 1)
         scale = FRAMES / BASELINE_ROWS
         mot_mb = out.stat().st_size / 1e6
         csv_mb = encoders.stat().st_size / 1e6

@@ -10,32 +10,22 @@ time (12x12 Newton-Raphson on psi, Eq. 13, from the lab's fixed initial guess, t
 from __future__ import annotations
 
 import os
-import time
 
 import numpy as np
 
+from benchmarks._timing import best_of
 from meii_model.kinematics import rps
 from meii_model.kinematics.rps import FORWARD, INVERSE, Status, solve_rps
 from meii_model.params import DEFAULT
 
 N_POSES = 100_000
 N_BASELINE = 1_000
-REPEATS = 5
 
 
 def trajectory(n: int = N_POSES) -> np.ndarray:
     t = np.linspace(0.0, 10.0, n)
     return np.stack([0.4 * np.sin(2 * np.pi * t), 0.3 * np.sin(2 * np.pi * 1.3 * t),
                      0.095 + 0.01 * np.sin(2 * np.pi * 0.7 * t)], axis=1)  # fmt: skip
-
-
-def _best_of(fn, repeats: int = REPEATS) -> tuple[float, object]:
-    best, result = float("inf"), None
-    for _ in range(repeats):
-        start = time.perf_counter()
-        result = fn()
-        best = min(best, time.perf_counter() - start)
-    return best, result
 
 
 def baseline_one_at_a_time(values: np.ndarray, given) -> tuple[np.ndarray, np.ndarray]:
@@ -65,14 +55,14 @@ def _row(label: str, n: int, seconds: float, worst: float, note: str = "") -> st
 def run() -> None:
     poses = trajectory()
     cores = os.cpu_count() or 1
-    t_inv, inv = _best_of(lambda: solve_rps(poses))
-    t_inv1, _ = _best_of(lambda: rps._solve_batch(poses, INVERSE, None, DEFAULT))
+    t_inv, inv = best_of(lambda: solve_rps(poses))
+    t_inv1, _ = best_of(lambda: rps._solve_batch(poses, INVERSE, None, DEFAULT))
     rails = inv.q[:, 3:6]
-    t_fwd, fwd = _best_of(lambda: solve_rps(rails, given=FORWARD))
-    t_fwd1, _ = _best_of(lambda: rps._solve_batch(rails, FORWARD, None, DEFAULT))
+    t_fwd, fwd = best_of(lambda: solve_rps(rails, given=FORWARD))
+    t_fwd1, _ = best_of(lambda: rps._solve_batch(rails, FORWARD, None, DEFAULT))
     sl = slice(0, N_POSES, N_POSES // N_BASELINE)
-    t_base_inv, (q_bi, r_bi) = _best_of(lambda: baseline_one_at_a_time(poses[sl], INVERSE), 1)
-    t_base_fwd, (q_bf, r_bf) = _best_of(lambda: baseline_one_at_a_time(rails[sl], FORWARD), 1)
+    t_base_inv, (q_bi, r_bi) = best_of(lambda: baseline_one_at_a_time(poses[sl], INVERSE), 1)
+    t_base_fwd, (q_bf, r_bf) = best_of(lambda: baseline_one_at_a_time(rails[sl], FORWARD), 1)
 
     ok_inv = inv.status == Status.OK
     solved = inv.status != Status.UNREACHABLE
