@@ -172,3 +172,27 @@ def test_cli_errors(tmp_path, capsys):
         main(["--out", str(tmp_path / "dist"), str(tmp_path)])
     assert info.value.code == 2
     assert "exactly one of" in capsys.readouterr().err
+
+
+def test_real_builds_give_the_same_archive_twice(tmp_path, monkeypatch):
+    """What `make artifacts` packs: both arms built and validated, twice from scratch in
+    different folders, give the same tarball bytes."""
+    from meii_model.build import build
+    from meii_model.validate import validate_build
+
+    monkeypatch.delenv("SOURCE_DATE_EPOCH", raising=False)
+    archives = []
+    for run in ("first", "second"):
+        dirs = []
+        for arm in ("right", "left"):
+            out = build(arm, out=tmp_path / run / "build" / arm).out_dir
+            assert validate_build(out, samples=5, seed=0).passed
+            dirs.append(out)
+        archives.append(make_artifacts(dirs, tmp_path / run / "dist", __version__).read_bytes())
+    assert archives[0] == archives[1]
+    with tarfile.open(fileobj=io.BytesIO(archives[0]), mode="r:gz") as tar:
+        names = tar.getnames()
+    top = f"meii-model-models-{__version__}"
+    for arm in ("right", "left"):
+        for name in ("manifest.json", "validation.json", "meii_exo.urdf", "meii_exo.osim"):
+            assert f"{top}/{arm}/{name}" in names
