@@ -57,7 +57,7 @@ SCHEMA: dict[str, dict[str, tuple[str, Range]]] = {
         "cart_rotation_deg": ("cart_rotation", Range(-180.0, 180.0, "deg")),
         "cart_x_m": ("cart_x", Range(-2.0, 2.0, "m")),
         "cart_z_m": ("cart_z", Range(-2.0, 2.0, "m")),
-        "slide_height_m": ("slide_height", Range(-0.3, 0.3, "m")),
+        "slide_height_m": ("slide_height", Range(0.0, 0.6, "m")),
         "shoulder_abduction_deg": ("shoulder_abduction", Range(-90.0, 90.0, "deg")),
         "counterweight_m": ("counterweight", Range(0.0, 0.15, "m")),
         "handle_position_m": ("handle_position", Range(-0.05, 0.05, "m")),

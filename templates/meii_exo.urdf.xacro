@@ -37,7 +37,7 @@
   <xacro:property name="cart_z" value="$(arg cart_z)"/>
   <xacro:unless value="${-2 &lt;= float(cart_z) &lt;= 2}">${xacro.fatal('cart_z:=' + str(cart_z) + ': outside the allowed range -2 .. 2 m')}</xacro:unless>
   <xacro:property name="slide_height" value="$(arg slide_height)"/>
-  <xacro:unless value="${-0.3 &lt;= float(slide_height) &lt;= 0.3}">${xacro.fatal('slide_height:=' + str(slide_height) + ': outside the allowed range -0.3 .. 0.3 m')}</xacro:unless>
+  <xacro:unless value="${0 &lt;= float(slide_height) &lt;= 0.6}">${xacro.fatal('slide_height:=' + str(slide_height) + ': outside the allowed range 0 .. 0.6 m')}</xacro:unless>
   <xacro:property name="shoulder_abduction" value="$(arg shoulder_abduction)"/>
   <xacro:unless value="${-1.5707963267948966 &lt;= float(shoulder_abduction) &lt;= 1.5707963267948966}">${xacro.fatal('shoulder_abduction:=' + str(shoulder_abduction) + ': outside the allowed range -1.5707963267948966 .. 1.5707963267948966 rad')}</xacro:unless>
   <xacro:property name="counterweight" value="$(arg counterweight)"/>
@@ -168,7 +168,7 @@
     <child link="base_block"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-0.3" upper="0.3" effort="0" velocity="0"/>
+    <limit lower="0" upper="0.6" effort="0" velocity="0"/>
   </joint>
   <link name="upper_arm">
     <inertial>

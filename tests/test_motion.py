@@ -40,7 +40,7 @@ DEG = math.pi / 180.0
 SUBJECT = """\
 [passive]
 cart_x_m = 0.12
-slide_height_m = -0.05
+slide_height_m = 0.25
 shoulder_abduction_deg = 30.0
 counterweight_m = 0.04
 handle_position_m = 0.01

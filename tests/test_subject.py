@@ -151,7 +151,7 @@ def test_default_xc_is_the_neutral_rails():
 
 @settings(max_examples=10, deadline=None)
 @given(
-    st.floats(-180, 180), st.floats(-0.3, 0.3), st.floats(0.0, 0.15),
+    st.floats(-180, 180), st.floats(0.0, 0.6), st.floats(0.0, 0.15),
     st.floats(-91.5, 3.0), st.floats(-99.0, 108.0), st.floats(-20.0, 20.0), st.floats(-20.0, 20.0),
 )  # fmt: skip
 def test_settings_reach_the_model_defaults(rot, height, weight, elbow, forearm, alpha, beta):

@@ -100,7 +100,7 @@ BAD_SUBJECTS = {
     "nan": ("[neutral]\nwrist_flexion_deg = nan\n",
             ["neutral.wrist_flexion_deg = nan", "finite", "-32.5 .. 32.5 deg"]),
     "inf": ("[passive]\nslide_height_m = inf\n",
-            ["passive.slide_height_m = inf", "finite", "-0.3 .. 0.3 m"]),
+            ["passive.slide_height_m = inf", "finite", "0 .. 0.6 m"]),
     "-inf": ("[neutral]\nxc_m = -inf\n", ["neutral.xc_m = -inf", "0 .. 0.13 m"]),
     "above range": ("[neutral]\nforearm_pronation_deg = 108.5\n",
                     ["neutral.forearm_pronation_deg = 108.5", "-99 .. 108 deg"]),
