@@ -44,12 +44,16 @@ class PoseTable:
 
 
 def read_poses(path: Path) -> PoseTable:
+    """The poses of a CSV file; bad input names the line, the column and the value."""
     path = Path(path)
     try:
         with path.open(newline="", encoding="utf-8") as fh:
-            header = [h.strip() for h in next(csv.reader(fh), [])]
+            rows = list(csv.reader(fh))
     except FileNotFoundError:
         raise InputError(f"--input {path}: no such file") from None
+    except UnicodeDecodeError as exc:
+        raise InputError(f"--input {path}: not UTF-8 text ({exc.reason})") from None
+    header = [h.strip() for h in rows[0]] if rows else []
     columns = [h for h in header if h != "time"]
     layout = next((key for key in LAYOUTS if sorted(key) == sorted(columns)), None)
     if layout is None:
@@ -58,17 +62,32 @@ def read_poses(path: Path) -> PoseTable:
             f"--input {path}: header {','.join(header) or '(empty)'} is not one of: {allowed} "
             "(each optionally with a time column)"
         )
+    data = [_parse_row(path, line, row, header)
+            for line, row in enumerate(rows[1:], start=2) if row]  # fmt: skip
+    if not data:
+        raise InputError(f"--input {path}: no data rows after the header (line 1)")
+    table = np.array(data, dtype=float)
     given, factors = LAYOUTS[layout]
-    try:
-        data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2, dtype=float)
-    except ValueError as exc:
-        raise InputError(f"--input {path}: a value is not a number ({exc})") from None
-    if data.shape[0] and data.shape[1] != len(header):
-        raise InputError(f"--input {path}: rows have {data.shape[1]} values, header {len(header)}")
-    values = np.stack([data[:, header.index(c)] * f for c, f in zip(layout, factors, strict=True)],
-                      axis=1) if data.size else np.zeros((0, 3))  # fmt: skip
-    time = data[:, header.index("time")] if "time" in header and data.size else None
+    values = np.stack([table[:, header.index(c)] * f for c, f in zip(layout, factors, strict=True)],
+                      axis=1)  # fmt: skip
+    time = table[:, header.index("time")] if "time" in header else None
     return PoseTable(given, values, time)
+
+
+def _parse_row(path: Path, line: int, row: list[str], header: list[str]) -> list[float]:
+    if len(row) != len(header):
+        raise InputError(
+            f"--input {path}, line {line}: {len(row)} values, the header has {len(header)}"
+        )
+    out = []
+    for name, text in zip(header, row, strict=True):
+        try:
+            out.append(float(text))
+        except ValueError:
+            raise InputError(
+                f"--input {path}, line {line}, column {name}: {text.strip()!r} is not a number"
+            ) from None
+    return out
 
 
 def solution_rows(sol: RPSSolution) -> tuple[list[str], list[list[str]]]:
@@ -86,9 +105,8 @@ def solution_rows(sol: RPSSolution) -> tuple[list[str], list[list[str]]]:
 def solve_file(src: Path, dst: Path) -> RPSSolution:
     """Solve every pose of ``src`` and write ``dst``; rows keep their order and time."""
     table = read_poses(src)
-    sol = solve_rps(table.values, given=table.given) if len(table.values) else None
-    header, rows = solution_rows(sol) if sol is not None else (
-        [*RPS_COLUMNS, *SERIAL_COLUMNS, "iterations", "residual", "status"], [])  # fmt: skip
+    sol = solve_rps(table.values, given=table.given)
+    header, rows = solution_rows(sol)
     if table.time is not None:
         header = ["time", *header]
         rows = [[repr(float(t)), *row] for t, row in zip(table.time, rows, strict=True)]

@@ -274,7 +274,7 @@ def model_for_folder(directory: Path, arm: str | None = None):
 
     A folder with ``manifest.json`` gives its arm and subject settings and its meshes; ``arm``,
     when given, must agree. A folder without one (e.g. made by ``meii-model meshes``) gives the
-    default model of ``arm`` (right when None) with the folder's ``meshes/`` if it has one."""
+    default model of ``arm``, which must then be given, with the folder's ``meshes/``."""
     from meii_model.model import build_model
     from meii_model.subject import SubjectSettings, settings_fields
     from meii_model.writers.manifest import MANIFEST_NAME, MESH_ROLE_PREFIX, read_manifest
@@ -283,8 +283,13 @@ def model_for_folder(directory: Path, arm: str | None = None):
     if not directory.is_dir():
         raise InputError(f"DIR {str(directory)!r}: not found or not a folder")
     if not (directory / MANIFEST_NAME).is_file():
+        if arm is None:  # a mistyped build folder must not draw the default model silently
+            raise InputError(
+                f"DIR {str(directory)!r}: no {MANIFEST_NAME}; give a build folder (meii-model "
+                "build), or --arm to draw that arm's default model with DIR's meshes/"
+            )
         mesh_dir = directory / "meshes"
-        return build_model(arm or "right"), (mesh_dir if mesh_dir.is_dir() else None)
+        return build_model(arm), (mesh_dir if mesh_dir.is_dir() else None)
     manifest = read_manifest(directory)
     if arm is not None and arm != manifest["arm"]:
         raise InputError(f"--arm {arm}: the build in {directory} is the {manifest['arm']} arm")

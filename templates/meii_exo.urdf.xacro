@@ -46,7 +46,7 @@
   <xacro:unless value="${-0.05 &lt;= float(handle_position) &lt;= 0.05}">${xacro.fatal('handle_position:=' + str(handle_position) + ': outside the allowed range -0.05 .. 0.05 m')}</xacro:unless>
   <xacro:attribute name="name" value="meii_exo_${arm}"/>
   <mujoco>
-    <compiler meshdir="meshes" fusestatic="false" inertiafromgeom="false" boundmass="1e-9" boundinertia="1e-12"/>
+    <compiler meshdir="meshes" strippath="true" fusestatic="false" inertiafromgeom="false" boundmass="1e-9" boundinertia="1e-12"/>
   </mujoco>
   <!-- One slider/rail unit of the 3-RPS wrist (frames 6-11) -->
   <xacro:property name="slider_com" value="0 0 ${-0.0086891*s}"/>

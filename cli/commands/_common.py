@@ -43,3 +43,27 @@ def parse_key_floats(text: str, name: str, allowed: tuple[str, ...]) -> dict[str
             raise InputError(f"{name}: key '{key}' given twice")
         result[key] = _float(value.strip(), f"{name} {key}")
     return result
+
+
+def output_file(path, option: str, suffix: str | None = None):
+    """Check a file to write: its folder exists (nothing is created silently) and, when
+    ``suffix`` is given, its name ends with it."""
+    from pathlib import Path
+
+    path = Path(path)
+    if not path.parent.is_dir():
+        raise InputError(f"{option} {path}: the folder {path.parent} does not exist")
+    if suffix is not None and path.suffix.lower() != suffix:
+        raise InputError(f"{option} {path}: expected a {suffix} file name")
+    return path
+
+
+def output_folder(path, option: str):
+    """Check a folder to write into: no part of its path is an existing file."""
+    from pathlib import Path
+
+    path = Path(path)
+    for part in (path, *path.parents):
+        if part.exists() and not part.is_dir():
+            raise InputError(f"{option} {path}: {part} is a file, not a folder")
+    return path

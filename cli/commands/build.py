@@ -7,6 +7,7 @@ from pathlib import Path
 import click
 
 from meii_model.build import ALL_FORMATS, MESH_URIS, build
+from meii_model.errors import InputError
 from meii_model.writers._format import WriteOptions
 
 _DEFAULTS = WriteOptions()
@@ -55,10 +56,9 @@ _DEFAULTS = WriteOptions()
 )
 @click.option(
     "--package-name",
-    default=_DEFAULTS.package_name,
-    show_default=True,
+    default=None,
     metavar="NAME",
-    help="ROS package name used by --mesh-uri package.",
+    help=f"ROS package name for --mesh-uri package (default {_DEFAULTS.package_name}).",
 )
 @click.option(
     "--mesh-dir",
@@ -95,7 +95,9 @@ def command(
 
     Example: meii-model build --arm left --config subject.toml --out build/left --force
     """
-    options = WriteOptions(mesh_uri=mesh_uri, package_name=package_name)
+    if package_name is not None and mesh_uri != "package":
+        raise InputError(f"--package-name {package_name}: goes with --mesh-uri package")
+    options = WriteOptions(mesh_uri=mesh_uri, package_name=package_name or _DEFAULTS.package_name)
     result = build(
         arm, subject_path=config, out=out,
         formats=formats, options=options, mesh_dir=mesh_dir, force=force,

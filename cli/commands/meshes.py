@@ -8,6 +8,7 @@ import click
 
 from meii_model.meshes import committed_mesh_dir, write_meshes
 from meii_model.model import ARMS, build_model
+from meii_model_cli.commands._common import output_folder
 
 
 @click.command(name="meshes")
@@ -21,7 +22,7 @@ from meii_model.model import ARMS, build_model
 )
 def command(out: Path | None) -> None:
     """Write every body's visual and collision mesh (binary STL) for the right and left arm."""
-    root = out if out is not None else committed_mesh_dir("right").parent
+    root = output_folder(out, "--out") if out is not None else committed_mesh_dir("right").parent
     for arm in ARMS:
         written = write_meshes(build_model(arm), root / arm)
         click.echo(f"{len(written)} meshes -> {root / arm}")

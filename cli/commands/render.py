@@ -8,7 +8,7 @@ from pathlib import Path
 import click
 
 from meii_model.errors import InputError
-from meii_model_cli.commands._common import parse_key_floats
+from meii_model_cli.commands._common import output_file, parse_key_floats
 
 _SIZE = re.compile(r"^\s*(\d+)\s*[xX]\s*(\d+)\s*$")
 
@@ -27,8 +27,8 @@ def parse_size(text: str) -> tuple[int, int]:
     "--arm",
     type=click.Choice(["right", "left"]),
     default=None,
-    help="Arm to draw when DIR has no manifest.json (default right); with a manifest it must "
-    "agree with the build's arm.",
+    help="Arm to draw when DIR is not a build folder (e.g. made by meii-model meshes: its "
+    "meshes/ are used); with a build folder's manifest.json it must agree with its arm.",
 )
 @click.option(
     "--pose",
@@ -64,6 +64,7 @@ def command(directory, arm, pose, size_text, frames, output):
 
     values = parse_key_floats(pose, "--pose", POSE_KEYS)
     size = parse_size(size_text)
+    output_file(output, "-o", suffix=".png")
     model, mesh_dir = model_for_folder(directory, arm)
     render_pose(model, values, output, size=size, show_frames=frames, mesh_dir=mesh_dir)
     click.echo(f"{model.robot_name} -> {output}")

@@ -8,12 +8,15 @@ import math
 import click
 
 from meii_model.errors import InputError
+from meii_model_cli.commands._common import output_file
 
 
 @click.command("solve")
-@click.option("--alpha", type=float, help="Wrist flexion/extension alpha, in degrees.")
-@click.option("--beta", type=float, help="Wrist radial/ulnar deviation beta, in degrees.")
-@click.option("--xc", type=float, help="Ring position xc along the forearm, in m.")
+@click.option("--alpha", type=float, metavar="DEG",
+              help="Wrist flexion/extension alpha, in degrees.")
+@click.option("--beta", type=float, metavar="DEG",
+              help="Wrist radial/ulnar deviation beta, in degrees.")
+@click.option("--xc", type=float, metavar="M", help="Ring position xc along the forearm, in m.")
 @click.option("--rails", type=float, nargs=3, metavar="L1 L2 L3",
               help="Rail lengths l1 l2 l3, in m (forward kinematics).")
 @click.option("--input", "input_path", type=click.Path(dir_okay=False),
@@ -57,10 +60,8 @@ def _solve_csv(input_path, output_path):
 
     if output_path is None:
         raise InputError("--input needs --output FILE")
+    output_file(output_path, "--output")
     sol = solve_file(input_path, output_path)
-    if sol is None:
-        click.echo(f"{input_path}: no poses", err=True)
-        return
     bad = int((sol.status != Status.OK).sum())
     worst = sol.residual[sol.ok].max(initial=0.0)
     click.echo(f"solved {len(sol)} poses into {output_path}: {len(sol) - bad} ok, {bad} not ok "

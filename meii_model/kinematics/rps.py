@@ -479,7 +479,10 @@ def _solve_batch(arr, names, guess, params: Params, start=None) -> RPSSolution:
     rails = qp[:, 3:6]
     with np.errstate(invalid="ignore"):
         outside = (rails.min(axis=1) < lo - 1e-12) | (rails.max(axis=1) > hi + 1e-12)
-    status[(status == Status.OK) & outside] = Status.RAIL_OUT_OF_TRAVEL
+    # A rail outside its travel is the concrete reason, also for a pose in another mode.
+    status[((status == Status.OK) | (status == Status.OTHER_MODE)) & outside] = (
+        Status.RAIL_OUT_OF_TRAVEL
+    )
     if set(names) & set(FORWARD):  # a given rail outside travel is the input's fault
         status[finite & outside & (status != Status.INVALID_INPUT)] = Status.RAIL_OUT_OF_TRAVEL
     unusable = (status != Status.OK) & (status != Status.OTHER_MODE)

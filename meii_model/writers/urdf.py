@@ -174,11 +174,14 @@ def closure_elements(closure: LoopClosure, style: Style) -> list[etree._Element]
 def mujoco_element(options: WriteOptions) -> etree._Element:
     """``<mujoco><compiler .../></mujoco>``: keep fixed-joint links, no mass from meshes.
 
-    ``meshdir`` lets MuJoCo find the meshes next to the file (its URDF import keeps only
-    the file name of each mesh reference).
+    ``strippath="true"`` with ``meshdir`` lets MuJoCo find the meshes next to the file for
+    relative and ``package://`` references alike (it keeps each reference's file name and
+    looks in ``meshdir``); strippath is written out because its URDF default changed
+    between MuJoCo versions.
     """
     el = etree.Element("mujoco")
-    etree.SubElement(el, "compiler", meshdir=options.mesh_dir, **MUJOCO_COMPILER)
+    etree.SubElement(el, "compiler", meshdir=options.mesh_dir, strippath="true",
+                     **MUJOCO_COMPILER)  # fmt: skip
     return el
 
 

@@ -209,3 +209,25 @@ def test_missing_files_and_missing_joints_are_refused(tmp_path, urdf_paths):
 def test_the_xacro_expansion_moves_like_the_reference(arm, q):
     engine = xacro_engine.load(xacro_writer.TEMPLATE, {"arm": arm})
     assert max(frame_errors(engine, q, arm).values()) < TOLERANCE
+
+
+@pytest.mark.parametrize("mesh_uri", ["relative", "package"])
+def test_a_real_build_opens_as_written_with_every_mesh(tmp_path, mesh_uri):
+    """No loader rewriting: MuJoCo's from_xml_path and yourdfpy read the built URDF itself
+    and find every generated mesh (MuJoCo's URDF import keeps the collision geometry)."""
+    import mujoco
+    import yourdfpy
+
+    from meii_model.build import build
+    from meii_model.writers import WriteOptions
+
+    out = build("left", out=tmp_path / "left", options=WriteOptions(mesh_uri=mesh_uri)).out_dir
+    model = build_model("left")
+    with_mesh = [b for b in model.bodies if b.mesh]
+    compiled = mujoco.MjModel.from_xml_path(str(out / "meii_exo.urdf"))
+    assert compiled.nmesh == len(with_mesh)
+    if mesh_uri == "relative":
+        robot = yourdfpy.URDF.load(str(out / "meii_exo.urdf"), load_meshes=True,
+                                   build_scene_graph=True)  # fmt: skip
+        assert len(robot.scene.geometry) == len(with_mesh)
+        assert all(len(g.faces) > 0 for g in robot.scene.geometry.values())

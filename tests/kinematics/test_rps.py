@@ -191,15 +191,20 @@ def test_bad_inputs_give_clear_errors_or_statuses():
         solve_rps([0.0, 0.0, 0.125])
     with pytest.raises(SolverError, match="outside its travel"):
         solve_rps([0.1, 0.12, 0.2], given=FORWARD)
-    with pytest.raises(SolverError, match="cannot reach|did not converge|singular"):
-        solve_rps([80 * DEG, 80 * DEG, 0.1])
+    with pytest.raises(SolverError, match=r"outside its travel \(l1=0\.1312 m.*l3=0\.1572 m"):
+        solve_rps([80 * DEG, 80 * DEG, 0.1])  # the rails' reason wins over the mode's
+    with pytest.raises(SolverError, match="cannot reach this pose"):
+        solve_rps([180 * DEG, 0.0, 0.1])  # no gamma closes the loops
+    with pytest.raises(SolverError, match="another assembly mode"):
+        solve_rps([0.5, -0.5, 0.078])  # rails in travel, beyond the forward singularity
     with pytest.raises(InputError, match="three distinct variables"):
         solve_rps([0, 0, 0], given=("alpha", "alpha", "xc"))
     with pytest.raises(InputError, match="expected"):
         solve_rps(np.zeros((2, 4)))
-    batch = solve_rps(np.array([[0, 0, 0.1], [math.nan, 0, 0.1], [0, 0, 0.125], [1.4, 1.4, 0.1]]))
-    assert list(batch.status[:3]) == [Status.OK, Status.INVALID_INPUT, Status.RAIL_OUT_OF_TRAVEL]
-    assert batch.status[3] != Status.OK
+    batch = solve_rps(np.array([[0, 0, 0.1], [math.nan, 0, 0.1], [0, 0, 0.125], [math.pi, 0, 0.1],
+                                [0.5, -0.5, 0.078]]))  # fmt: skip
+    assert list(batch.status) == [Status.OK, Status.INVALID_INPUT, Status.RAIL_OUT_OF_TRAVEL,
+                                  Status.UNREACHABLE, Status.OTHER_MODE]  # fmt: skip
     assert np.isnan(batch.q[1]).all() and np.isfinite(batch.q[0]).all()
 
 
