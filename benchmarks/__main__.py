@@ -1,7 +1,9 @@
 """Run every ``benchmarks/bench_*.py`` module that has a ``run()`` function, in sorted order.
 
 Usage (from the repo root): ``python -m benchmarks [NAME ...]``; a NAME keeps only the modules
-whose name contains it. Exits 1 if any benchmark raised, after running the others.
+whose name contains it. A ``run()`` may return its targets as ``[(description, met), ...]``;
+they are listed at the end. Exits 1 if any benchmark raised or missed a target, after running
+the others.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ def main(argv: list[str] | None = None) -> int:
         print("no benchmarks found (benchmarks/bench_*.py)")
         return 0
     failed: list[str] = []
+    targets: list[tuple[str, str, bool]] = []  # (benchmark, target, met)
     for name in names:
         print(f"=== {name} ===", flush=True)
         start = time.perf_counter()
@@ -40,13 +43,19 @@ def main(argv: list[str] | None = None) -> int:
             if not callable(run):
                 print(f"skipped: {name} has no run() function")
                 continue
-            run()
+            for target, met in run() or ():
+                targets.append((name, target, met))
         except Exception:
             traceback.print_exc()
             failed.append(name)
         print(f"--- {name}: {time.perf_counter() - start:.2f} s ---", flush=True)
-    if failed:
-        print(f"failed: {', '.join(failed)}", file=sys.stderr)
+    if targets:
+        print("=== targets ===")
+        for name, target, met in targets:
+            print(f"  {'met    ' if met else 'NOT MET'}  {name}: {target}")
+    missed = [f"{name}: {target}" for name, target, met in targets if not met]
+    if failed or missed:
+        print(f"failed: {', '.join(failed + missed)}", file=sys.stderr)
         return 1
     return 0
 

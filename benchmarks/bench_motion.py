@@ -54,7 +54,7 @@ def _build(folder: Path) -> Path:
     return build("right", out=folder / "model", formats="osim").out_dir
 
 
-def run() -> None:
+def run() -> list[tuple[str, bool]]:
     s = session()
     with tempfile.TemporaryDirectory(prefix="bench_motion_") as tmp:
         tmp = Path(tmp)
@@ -117,6 +117,11 @@ def run() -> None:
           f"(target < {TARGET_SECONDS:g} s: "
           f"{'met' if total_seconds < TARGET_SECONDS else 'NOT met'})")
     print(f"forward solve vs closed-form inverse, q9..q17: max |difference| {error:.2e}")
+    return [
+        (f"600,000 frames end to end in < {TARGET_SECONDS:g} s ({total_seconds:.2f} s)",
+         total_seconds < TARGET_SECONDS),
+        (f"end to end <= {TARGET_RATIO:g}x the batch solve ({ratio:.2f}x)", ratio <= TARGET_RATIO),
+    ]  # fmt: skip
 
 
 if __name__ == "__main__":

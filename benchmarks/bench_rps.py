@@ -52,7 +52,12 @@ def _row(label: str, n: int, seconds: float, worst: float, note: str = "") -> st
     return f"  {label:<44} {n / seconds:>14,.0f} poses/s   worst residual {worst:.1e} m  {note}"
 
 
-def run() -> None:
+TARGET_INVERSE = 3_000_000  # poses/s (issue 3)
+TARGET_FORWARD = 500_000
+TARGET_RESIDUAL = 1e-12  # m
+
+
+def run() -> list[tuple[str, bool]]:
     poses = trajectory()
     cores = os.cpu_count() or 1
     t_inv, inv = best_of(lambda: solve_rps(poses))
@@ -74,12 +79,12 @@ def run() -> None:
     print("(rails outside 0.050..0.133 m are reported per pose, and solved all the same)")
     print("inverse kinematics (alpha, beta, xc given):")
     print(_row(f"meii-model closed form, {cores} threads", N_POSES, t_inv, worst_inv,
-               "target >= 3,000,000"))
+               f"target >= {TARGET_INVERSE:,}"))
     print(_row("meii-model closed form, 1 thread", N_POSES, t_inv1, worst_inv))
     print(_row("baseline: 12x12 Newton, one pose at a time", len(q_bi), t_base_inv, r_bi.max()))
     print("forward kinematics (l1, l2, l3 given):")
     print(_row(f"meii-model Newton on theta, {cores} threads", N_POSES, t_fwd, worst_fwd,
-               f"target >= 500,000; max iterations {fwd.iterations.max()}"))
+               f"target >= {TARGET_FORWARD:,}; max iterations {fwd.iterations.max()}"))
     print(_row("meii-model Newton on theta, 1 thread", N_POSES, t_fwd1, worst_fwd))
     print(_row("baseline: 12x12 Newton, one pose at a time", len(q_bf), t_base_fwd, r_bf.max()))
     agree = np.abs(fwd.q[ok_inv] - inv.q[ok_inv]).max()
@@ -88,6 +93,15 @@ def run() -> None:
     speed_inv = (t_base_inv / len(q_bi)) / (t_inv / N_POSES)
     speed_fwd = (t_base_fwd / len(q_bf)) / (t_fwd / N_POSES)
     print(f"  speed-up over the baseline: inverse {speed_inv:,.0f}x, forward {speed_fwd:,.0f}x")
+    inverse_rate, forward_rate = N_POSES / t_inv, N_POSES / t_fwd
+    return [
+        (f"inverse >= {TARGET_INVERSE:,} poses/s ({inverse_rate:,.0f})",
+         inverse_rate >= TARGET_INVERSE),
+        (f"forward >= {TARGET_FORWARD:,} poses/s ({forward_rate:,.0f})",
+         forward_rate >= TARGET_FORWARD),
+        (f"worst residual <= {TARGET_RESIDUAL:g} m ({max(worst_inv, worst_fwd):.1e})",
+         max(worst_inv, worst_fwd) <= TARGET_RESIDUAL),
+    ]  # fmt: skip
 
 
 if __name__ == "__main__":

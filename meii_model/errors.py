@@ -41,7 +41,7 @@ def require(module: str, extra: str):
 
     try:
         return importlib.import_module(module)
-    except ImportError as exc:  # pragma: no cover - depends on the environment
+    except ImportError as exc:
         raise MissingExtra(
             f"the '{module}' package is needed here; install it with "
             f"pip install 'meii-model[{extra}]'"

@@ -181,7 +181,7 @@ class ActuatedLimit:
 
 
 def _deg(x: float) -> float:
-    return x * math.pi / 180.0
+    return math.radians(x)
 
 
 #: The five actuated joints (hardware facts), keyed by coordinate name.

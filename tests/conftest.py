@@ -58,9 +58,24 @@ def configurations(draw, model=None):
     assume(False)
 
 
+def reference_text(name: str) -> str:
+    """A file of shared/reference/ (beside the clone). Skipped where it is absent, except in
+    CI, where it must be there: the tests against the printed tables must not vanish."""
+    import os
+
+    path = SHARED_REFERENCE / name
+    if not path.exists():
+        if os.environ.get("CI"):
+            pytest.fail(f"{path} is missing: CI runs with shared/ beside the clone")
+        pytest.skip(f"{path} is absent")
+    return path.read_text(encoding="utf-8")
+
+
 @pytest.fixture(scope="session")
 def paper_text() -> str:
-    path = SHARED_REFERENCE / "meii-kinematics-and-dynamics.md"
-    if not path.exists():
-        pytest.skip(f"the paper is not at {path}")
-    return path.read_text(encoding="utf-8")
+    return reference_text("meii-kinematics-and-dynamics.md")
+
+
+@pytest.fixture(scope="session")
+def hardware_text() -> str:
+    return reference_text("hardware-facts.md")
