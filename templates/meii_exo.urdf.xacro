@@ -216,7 +216,7 @@
     <child link="forearm"/>
     <origin xyz="0.13335 -0.0762 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-1.5969762655748114" upper="0.05235987755982988" effort="10" velocity="4.363323129985823"/>
+    <limit lower="-1.5969762655748114" upper="0.05235987755982989" effort="10" velocity="4.363323129985824"/>
     <dynamics damping="0.1215" friction="0.9491"/>
   </joint>
   <link name="counterweight">
@@ -265,7 +265,7 @@
     <child link="wrist_base"/>
     <origin xyz="0.159385 0 0" rpy="0 0 0"/>
     <axis xyz="${s} 0 0"/>
-    <limit lower="-1.7278759594743864" upper="1.8849555921538759" effort="10" velocity="5.235987755982989"/>
+    <limit lower="-1.7278759594743862" upper="1.8849555921538759" effort="10" velocity="5.235987755982989"/>
     <dynamics damping="0.0167" friction="0.139"/>
   </joint>
   <xacro:slider_rail_unit index="1" xyz="0 0.10149061454744565 ${0.036640418394196995*s}" rpy="${0.09451666500000001*s} 0 0"/>
