@@ -19,7 +19,9 @@ SHARED_REFERENCE = REPO.parent / "shared" / "reference"
 DEG = math.pi / 180.0
 #: The wrist poses the tests sample: alpha, beta within +-30 deg, xc across its range.
 ALPHA_BETA = st.floats(-30 * DEG, 30 * DEG, allow_nan=False)
-XC = st.floats(0.07, 0.115, allow_nan=False)
+#: xc up to the top of the rails (0.1226 m at alpha = beta = 0); below ~0.04 m the ring nears
+#: the forward singularity at xc = 0, where the working mode meets its mirror image.
+XC = st.floats(0.04, 0.1226, allow_nan=False)
 
 
 def configuration(values: dict[str, float], wrist: tuple[float, float, float]) -> np.ndarray | None:

@@ -465,7 +465,9 @@ def _solve_batch(arr, names, guess, params: Params, start=None) -> RPSSolution:
             qp, iterations, converged, singular = solve_newton(arr, names, params, guess)
         status[finite & ~converged] = Status.NO_CONVERGENCE
         status[singular] = Status.SINGULAR
-        status[_other_branch(qp, params) & (status == Status.OK)] = Status.OTHER_MODE
+        status[_other_mode(qp, params) & (status == Status.OK)] = Status.OTHER_MODE
+        if guess is None and set(names) == set(FORWARD):
+            _continue_from_level_wrist(lengths, qp, iterations, status, finite, params)
         if guess is None and np.any(status[finite] != Status.OK):
             _continue_along_trajectory(arr, names, qp, iterations, status, params, start)
         residual, det = rps_fast.check(kernel(params), qp)
@@ -525,6 +527,32 @@ def _neutral_det_sign(params: Params) -> float:
             np.sign(rps_fast.side_jacobian_det(kernel(params), neutral_pose(params)[None])[0])
         )
     return _NEUTRAL_SIGN[key]
+
+
+#: Steps of the rail-space continuation from the level wrist (forward kinematics).
+CONTINUATION_STEPS = 8
+
+
+def _continue_from_level_wrist(lengths, qp, iterations, status, finite, params) -> None:
+    """Re-solve failed forward poses by continuation from the level wrist with the same mean
+    rail: the rails move in straight steps from (l, l, l) to the target, each Newton solve
+    warm-started from the step before. The working mode is the one continuous with the
+    neutral pose; this follows it (vectorized over the failed poses)."""
+    failed = np.nonzero(finite & (status != Status.OK))[0]
+    if failed.size == 0:
+        return
+    target = lengths[failed]
+    level = np.repeat(target.mean(axis=1, keepdims=True), 3, axis=1)
+    guess = np.zeros((failed.size, 12))
+    guess[:, 0:3] = _neutral_theta(level[:, 0], params)
+    total = np.zeros(failed.size, dtype=np.int64)
+    for step in np.linspace(1.0 / CONTINUATION_STEPS, 1.0, CONTINUATION_STEPS):
+        guess, its, converged, _ = solve_forward(level + step * (target - level), params, guess)
+        total += its
+    good = converged & ~_other_mode(guess, params)
+    qp[failed[good]] = guess[good]
+    iterations[failed[good]] += total[good]
+    status[failed[good]] = Status.OK
 
 
 def _continue_along_trajectory(arr, names, qp, iterations, status, params, start=None):

@@ -173,9 +173,11 @@ def test_loops_close_where_the_rps_solver_says_and_not_elsewhere(engines, arm, q
 def test_assembler_with_rails_locked_finds_our_forward_solution(engines, models, arm,
                                                                  rails, proximal):  # fmt: skip
     """OpenSim's AssemblySolver (accuracy 1e-10) with the rails locked: the free coordinates
-    equal our forward RPS solution to 1e-7."""
+    equal our forward RPS solution to 1e-7. Both solvers start from the same place, the level
+    wrist with the mean rail (where ours starts): rails have several assemblies, and near a
+    forward singularity a start elsewhere (the default pose) can lead OpenSim to another."""
     engine, model = engines[arm], models[arm]
-    guess = model.default_q.copy()
+    guess = forward_rps_q(model, np.full(3, np.mean(rails)))
     guess[[COORDINATE_INDEX["elbow_flexion"], COORDINATE_INDEX["forearm_pronation"]]] = proximal
     q = engine.assemble_with_rails_locked(rails, guess)
     expected = forward_rps_q(model, rails)
