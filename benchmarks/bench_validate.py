@@ -4,7 +4,8 @@ Builds both arms into a temporary folder, then times:
 
 - ``meii-model validate DIR`` as a user runs it (a fresh process: imports included);
 - :func:`meii_model.validate.validate_build` in this process, per step (loading each
-  engine once, posing all 200 configurations in one call per engine, each check);
+  engine once, posing all 200 configurations in one call per engine, each check; the
+  dynamics check per source, M(q) and g(q) at its ``DYNAMICS_SAMPLES`` configurations);
 - beside it, the baseline: what validation costs when every configuration loads the files
   again (timed on a few configurations, per configuration).
 """
@@ -21,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from meii_model.build import build
-from meii_model.validate import validate_build
+from meii_model.validate import tolerances, validate_build
 from meii_model.validate.context import FORMAT_ROLES, Context
 from meii_model.validate.loading import ENGINES, open_engine, parse_files
 from meii_model.validate.sampling import sample_configurations
@@ -61,7 +62,8 @@ def _steps(report, prefix: str) -> dict[str, float]:
     return {k[len(prefix) :]: v for k, v in report.timings.items() if k.startswith(prefix)}
 
 
-def run() -> None:
+def run() -> list[tuple[str, bool]]:
+    targets = []
     with tempfile.TemporaryDirectory() as tmp:
         folders = {arm: build(arm, out=Path(tmp) / arm).out_dir for arm in ("right", "left")}
         for arm, folder in folders.items():
@@ -70,6 +72,9 @@ def run() -> None:
             report = validate_build(folder, samples=SAMPLES)
             warm_s = time.perf_counter() - start
             verdict = "passed" if report.passed else "FAILED"
+            targets.append((f"{arm} arm: meii-model validate, {SAMPLES} configurations, passes "
+                            f"in < {TARGET_S:.0f} s ({cli_s:.2f} s)",
+                            code == 0 and cli_s < TARGET_S))  # fmt: skip
             print(f"{arm} arm, {SAMPLES} configurations, {len(report.checks)} checks: {verdict}")
             print(f"  meii-model validate (fresh process) {cli_s:7.2f} s   exit {code}   "
                   f"target < {TARGET_S:.0f} s")  # fmt: skip
@@ -88,14 +93,21 @@ def run() -> None:
                 )
             checks = _steps(report, "check ")
             other = {k: v for k, v in report.timings.items() if not k.startswith(
-                ("load ", "poses ", "check "))}  # fmt: skip
+                ("load ", "poses ", "check ", "dynamics "))}  # fmt: skip
             print("  checks: " + ", ".join(f"{k} {v:.3f} s" for k, v in checks.items()))
+            dynamics = _steps(report, "dynamics ")
+            count = min(SAMPLES, tolerances.DYNAMICS_SAMPLES)
+            print(f"  dynamics check {checks.get('dynamics', np.nan):.3f} s, M(q) and g(q) at "
+                  f"{count} configurations: " + ", ".join(
+                      f"{k} {v / count * 1e3:.3f} ms" for k, v in dynamics.items())
+                  + " per configuration")  # fmt: skip
             print("  other: " + ", ".join(f"{k} {v:.3f} s" for k, v in other.items()))
             estimate = sum(baseline.values()) * SAMPLES
             print(
                 f"  baseline for {SAMPLES} configurations (reload per configuration): "
                 f"~{estimate:.0f} s"
             )
+    return targets
 
 
 if __name__ == "__main__":

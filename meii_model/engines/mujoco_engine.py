@@ -11,7 +11,10 @@ in MuJoCo as written (docs/urdf.md).
 Meshes are used when every referenced file exists, with absolute paths (MuJoCo's URDF import
 would otherwise keep only each file's name); otherwise visual and collision elements are
 dropped before compiling. ``link_poses`` writes qpos through ``jnt_qposadr`` by joint name,
-runs ``mj_kinematics`` and reads ``xpos``/``xmat`` of every body.
+runs ``mj_kinematics`` and reads ``xpos``/``xmat`` of every body. ``dynamics`` runs
+``mj_forward`` with qvel = 0 and reads the mass matrix (``mj_fullM``) and the bias force
+``qfrc_bias`` (gravity and Coriolis, on the left side of M qacc + qfrc_bias = forces: at
+qvel = 0 it is the gravity generalized force g(q), with the same sign as Pinocchio's).
 """
 
 from __future__ import annotations
@@ -65,6 +68,39 @@ class MujocoEngine:
                 out[link][k, :3, :3] = self.data.xmat[body].reshape(3, 3)
                 out[link][k, :3, 3] = self.data.xpos[body]
         return out
+
+
+    def dynamics(self, q, gravity) -> tuple[np.ndarray, np.ndarray]:
+        """M (N, 18, 18) and g (N, 18) of the tree at coordinates q (N, 18), rows and columns
+        q1..q18; ``gravity`` (3,) m/s^2 in the world frame (set in ``opt.gravity``: a URDF
+        carries none and MuJoCo's default is (0, 0, -9.81)). The massless links carry the
+        compiler's ``boundmass``/``boundinertia`` (:data:`MASS_BOUNDS`)."""
+        mujoco = _mujoco()
+        q = as_q(q)
+        model, data = self.model, self.data
+        model.opt.gravity[:] = np.asarray(gravity, dtype=float)
+        dofs = [int(model.jnt_dofadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n)])
+                for n in COORDINATE_NAMES]  # fmt: skip
+        full = np.zeros((model.nv, model.nv))
+        mass = np.empty((q.shape[0], 18, 18))
+        force = np.empty((q.shape[0], 18))
+        for k, row in enumerate(q):
+            data.qpos[list(self.qpos_index)] = row
+            data.qvel[:] = 0.0
+            mujoco.mj_forward(model, data)
+            _full_mass(mujoco, model, data, full)
+            mass[k] = full[np.ix_(dofs, dofs)]
+            force[k] = data.qfrc_bias[dofs]
+        return mass, force
+
+
+def _full_mass(mujoco, model, data, out: np.ndarray) -> None:
+    """The dense mass matrix into ``out``: ``mj_fullM(m, d, dst)`` (MuJoCo 4); MuJoCo 3
+    took the sparse matrix instead, ``mj_fullM(m, dst, d.qM)``."""
+    try:
+        mujoco.mj_fullM(model, data, out)
+    except TypeError:  # pragma: no cover - MuJoCo 3
+        mujoco.mj_fullM(model, out, data.qM)
 
 
 def prepare(tree: etree._ElementTree, base_dir: Path, meshes: bool) -> bytes:

@@ -11,6 +11,10 @@ the default pose), capturing every warning and error OpenSim logs meanwhile in
   errors, 3 per PointConstraint (m).
 - :meth:`OpenSimEngine.assemble_with_rails_locked`: OpenSim's own assembler with the rails
   locked at given lengths: OpenSim's forward kinematics of the wrist.
+- :meth:`OpenSimEngine.dynamics`: the mass matrix (``calcM``) and the gravity generalized
+  force (the residual of the gravity body forces, ``calcResidualForceIgnoringConstraints``)
+  of the open tree, constraints ignored, with the file's gravity, rows and columns in the
+  order q1..q18 (:attr:`OpenSimEngine.speed_index` maps OpenSim's u order to them).
 
 :func:`reprint_differences` loads a file, prints it back with ``printToXML`` and lists every
 value of the file that did not survive: OpenSim drops unknown or misspelled elements
@@ -28,6 +32,7 @@ console).
 from __future__ import annotations
 
 import contextlib
+import functools
 import tempfile
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -120,6 +125,63 @@ class OpenSimEngine:
                 out[3, 3] = 1.0
         poses[GROUND_NAME] = np.broadcast_to(np.eye(4), (n, 4, 4)).copy()
         return poses
+
+    @functools.cached_property
+    def speed_index(self) -> tuple[int, ...]:
+        """The u slot of q1..q18 in OpenSim's state, probed with unit speeds: each
+        Coordinate's ``setSpeedValue(1)`` on zero speeds must set one u slot and give
+        qdot = u slot for slot, so that calcM's u order is the coordinates' rates (true of
+        CustomJoints; a BallJoint's speeds are angular velocity). Raises ValueError if not."""
+        osim = opensim_module()
+        state = osim.State(self.state)
+        out = []
+        for name, coordinate in zip(COORDINATE_NAMES, self.coordinates, strict=True):
+            state.updU().setToZero()
+            coordinate.setSpeedValue(state, 1.0)
+            self.model.realizeVelocity(state)
+            u, qdot = state.getU().to_numpy(), state.getQDot().to_numpy()
+            slots = np.flatnonzero(u)
+            if len(slots) != 1 or u[slots[0]] != 1.0 or not np.array_equal(qdot, u):
+                raise ValueError(f"coordinate {name}: its speed is not one u slot with "
+                                 "qdot = u, so OpenSim's M is not in coordinate rates")  # fmt: skip
+            out.append(int(slots[0]))
+        if len(set(out)) != len(out):
+            raise ValueError("two coordinates share one u slot")
+        return tuple(out)
+
+    @property
+    def gravity(self) -> np.ndarray:
+        """The model's gravity (3,) m/s^2 in ground, as the file sets it."""
+        return self.model.getGravity().to_numpy().copy()
+
+    def dynamics(self, q) -> tuple[np.ndarray, np.ndarray]:
+        """M (N, 18, 18) and g (N, 18) of the open tree (constraints ignored) at coordinates
+        q (N, 18), rows and columns q1..q18, with the file's gravity; speeds zero.
+
+        g is the residual ``calcResidualForceIgnoringConstraints`` of the gravity body forces
+        alone at zero speeds and accelerations: the generalized force that holds the tree
+        against gravity, the sign of Pinocchio's ``computeGeneralizedGravity``."""
+        osim = opensim_module()
+        q = as_q(q)
+        slots = list(self.speed_index)
+        matter = self.model.getMatterSubsystem()
+        nu = self.state.getNU()
+        none, zero_udot = osim.Vector(nu, 0.0), osim.Vector(nu, 0.0)
+        matrix, residual = osim.Matrix(), osim.Vector()
+        mass = np.empty((q.shape[0], 18, 18))
+        force = np.empty((q.shape[0], 18))
+        for k, row in enumerate(q):
+            self._set(self.state, row)
+            self.state.updU().setToZero()
+            self.model.realizeVelocity(self.state)
+            matter.calcM(self.state, matrix)
+            mass[k] = matrix.to_numpy()[np.ix_(slots, slots)]
+            gravity = self.model.getGravityBodyForces(self.state)
+            matter.calcResidualForceIgnoringConstraints(
+                self.state, none, gravity, zero_udot, residual
+            )
+            force[k] = residual.to_numpy()[slots]
+        return mass, force
 
     def constraint_errors(self, q) -> np.ndarray:
         """``State.getQErr()`` (N, k) at coordinates ``q`` (N, 18): k = 3 per PointConstraint,

@@ -3,7 +3,9 @@
 Every joint of the model is one-dof (revolute with limits, prismatic), so Pinocchio's
 configuration has nq = 18 entries, placed by joint name (``idx_q``), not by position.
 ``link_poses`` runs ``forwardKinematics`` + ``updateFramePlacements`` and reads ``oMf`` of
-each link's BODY frame (links behind fixed joints stay frames of their own).
+each link's BODY frame (links behind fixed joints stay frames of their own). ``dynamics``
+gives the joint-space mass matrix (``crba``) and the gravity generalized force
+(``computeGeneralizedGravity``) of the tree, in the order q1..q18.
 """
 
 from __future__ import annotations
@@ -59,6 +61,23 @@ class PinocchioEngine:
             for link, frame in self.body_frames.items():
                 out[link][k] = self.data.oMf[frame].homogeneous
         return out
+
+    def dynamics(self, q, gravity) -> tuple[np.ndarray, np.ndarray]:
+        """M (N, 18, 18) and g (N, 18) of the open tree at coordinates q (N, 18), rows and
+        columns q1..q18; ``gravity`` (3,) m/s^2 in the world frame, which a URDF does not
+        carry (it is set on the model: Pinocchio's default is (0, 0, -9.81))."""
+        pin = _pin()
+        q = as_q(q)
+        self.model.gravity.linear = np.asarray(gravity, dtype=float)
+        v = [self.model.joints[self.model.getJointId(n)].idx_v for n in COORDINATE_NAMES]
+        mass = np.empty((q.shape[0], 18, 18))
+        force = np.empty((q.shape[0], 18))
+        for k, row in enumerate(q):
+            q_pin = self.to_pinocchio(row)
+            upper = np.triu(pin.crba(self.model, self.data, q_pin))  # crba fills the upper half
+            mass[k] = (upper + np.triu(upper, 1).T)[np.ix_(v, v)]
+            force[k] = pin.computeGeneralizedGravity(self.model, self.data, q_pin)[v]
+        return mass, force
 
     def collision_model(self, package_dirs: list[Path] | None = None):
         """Pinocchio's collision GeometryModel of the URDF (needs the mesh files)."""

@@ -5,7 +5,8 @@
 checks (:mod:`.checks`): file hashes; loading; every Table 7 frame's pose in every pair of
 sources (reference kinematics, URDF in yourdfpy / Pinocchio / MuJoCo, expanded xacro,
 .osim in OpenSim); the loop closures; OpenSim's assembler with the rails locked; mass
-properties against the paper and their physical validity; coordinate names, limits,
+properties against the paper and their physical validity; the mass matrix and gravity
+force of every engine (and the model); coordinate names, limits,
 defaults and roles; and, for a left build, the mirror relation to the right arm.
 
 Every tolerance and its reason: :mod:`.tolerances` and docs/validation.md.
@@ -25,6 +26,7 @@ from meii_model.validate.checks import (
     assembly,
     closures,
     coordinates,
+    dynamics,
     hashes,
     inertia,
     load,
@@ -50,7 +52,8 @@ from meii_model.writers.manifest import read_manifest
 DEFAULT_SAMPLES = 200
 CHECKS = {
     "load": load.run, "poses": poses.run, "closures": closures.run, "assembly": assembly.run,
-    "inertia": inertia.run, "coordinates": coordinates.run, "mirror": mirror.run,
+    "inertia": inertia.run, "dynamics": dynamics.run, "coordinates": coordinates.run,
+    "mirror": mirror.run,
 }  # fmt: skip
 
 

@@ -63,7 +63,7 @@ class CheckResult:
     """
 
     name: str
-    group: str  # hashes, load, poses, closures, assembly, inertia, coordinates, mirror
+    group: str  # hashes, load, poses, closures, assembly, inertia, dynamics, coordinates, ...
     worst: float
     tolerance: float
     unit: str

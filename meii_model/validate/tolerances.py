@@ -42,6 +42,30 @@ TRIANGLE_SLACK = 1e-12
 #: Joint limits, defaults, efforts, damping in every file: exact, for the same reason as
 #: MASS_RELATIVE (SI values written with exact round-trip numbers).
 COORDINATE_VALUES = 0.0
+#: How many configurations the dynamics check computes M(q) and g(q) at (the first ones;
+#: ~0.3 ms each for the four sources together).
+DYNAMICS_SAMPLES = 20
+#: M(q) and g(q) between Pinocchio, OpenSim and the model's own reference (relative to
+#: max|M|, max|g| at each configuration): the same exact inertias through different but
+#: exact algorithms (CRBA, Simbody's operator, Jacobians) differ by round-off only,
+#: measured 8e-16. Rotating any Section 4 inertia by 0.3 rad changes M by 6e-9 (the 60 g
+#: sliders) to 3e-4 (upper arm), a COM moved 1 mm by 5e-6 or more: all far above 1e-12.
+DYNAMICS = 1e-12
+#: Pairs with MuJoCo: its compiler's ``boundmass`` = 1e-9 kg and ``boundinertia`` = 1e-12
+#: kg m^2 (the URDF's <mujoco><compiler>) give the 11 massless bodies (helper, frame and
+#: closure links) a mass the other engines do not have: + 11e-9 kg on the cart and slide
+#: entries of M (max|M| ~13 kg: 8.5e-10 relative, measured) and + 8e-9 kg on the slide's
+#: gravity load (6.2e-10 relative, measured). 1e-8 is that perturbation with a margin of
+#: 12 (the rotation entries add boundmass r^2 with lever arms r < 1 m, less than the cart's
+#: 11e-9 kg). It sees a 0.3 rad rotation of every inertia but the sliders' (6e-9 .. 2e-8),
+#: which the 1e-12 pairs (Pinocchio, OpenSim, reference) catch.
+DYNAMICS_MUJOCO = 1e-8
+#: max|M - M^T| / max|M|: OpenSim computes every entry (measured 7e-16); Pinocchio's and
+#: MuJoCo's are symmetric by construction.
+DYNAMICS_SYMMETRY = 1e-12
+#: Positive definite beyond round-off: the smallest eigenvalue of M above this fraction of
+#: the largest (eigvalsh's round-off is ~1e-16 of it; measured ratio >= 3.6e-5).
+DYNAMICS_DEFINITE = 1e-12
 #: A rotation block's determinant must be +1 within this (a reflection gives -1): the test
 #: that the left arm's frames are right-handed.
 DETERMINANT = 1e-12
@@ -49,5 +73,6 @@ DETERMINANT = 1e-12
 
 __all__ = [
     "ASSEMBLY", "ASSEMBLY_MAX_CONDITION", "ASSEMBLY_SAMPLES", "CLOSURE", "COORDINATE_VALUES",
-    "DETERMINANT", "MASS_RELATIVE", "POSE_POSITION", "POSE_ROTATION", "TRIANGLE_SLACK",
+    "DETERMINANT", "DYNAMICS", "DYNAMICS_DEFINITE", "DYNAMICS_MUJOCO", "DYNAMICS_SAMPLES",
+    "DYNAMICS_SYMMETRY", "MASS_RELATIVE", "POSE_POSITION", "POSE_ROTATION", "TRIANGLE_SLACK",
 ]  # fmt: skip

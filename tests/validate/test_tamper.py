@@ -156,6 +156,65 @@ def test_the_pose_failure_points_at_the_first_wrong_frame(builds, tmp_path):
     assert check.details["frames"]["4"]["worst"] == pytest.approx(1e-4, rel=1e-6)
 
 
+def _dynamics_failures(report) -> dict[str, list]:
+    return {c.name: list(c.failures) for c in report.checks
+            if c.group == "dynamics" and not c.passed}  # fmt: skip
+
+
+@pytest.mark.parametrize("arm", ["right", "left"])
+def test_a_rotated_urdf_inertial_fails_the_dynamics_naming_the_urdf(builds, tmp_path, arm):
+    """The forearm's <inertial><origin rpy> turned by 0.3 rad, its numbers untouched and the
+    hashes updated: the URDF's M(q) differs from the model's and OpenSim's, in the rows of the
+    joints that turn the forearm (q1, q5, q6); its g(q) does not (the COM did not move)."""
+    copy = copy_build(builds[arm], tmp_path / "build")
+    edit_xml(copy / "meii_exo.urdf", "link[@name='forearm']/inertial/origin",
+             shift("rpy", 0, 0.3))  # fmt: skip
+    rehash(copy)
+    report = validate_build(copy, samples=4)
+    assert report.check(HASH_CHECK).passed
+    failed = _dynamics_failures(report)
+    expected = {f"dynamics M(q): {a} ~ {b}" for a, b in (
+        ("reference", "urdf/pinocchio"), ("reference", "urdf/mujoco"),
+        ("urdf/pinocchio", "osim/opensim"), ("urdf/mujoco", "osim/opensim"))}  # fmt: skip
+    if arm == "left":
+        expected |= {f"dynamics mirror M(q): urdf/{e} = right arm" for e in ("pinocchio", "mujoco")}
+    assert set(failed) == expected  # the .osim agrees with the model; no g(q) row fails
+    failure = failed["dynamics M(q): urdf/pinocchio ~ osim/opensim"][0]
+    assert failure.file == "meii_exo.urdf, meii_exo.osim"
+    assert failure.element == "M[cart_rotation, elbow_flexion]"
+    assert "meii_exo.urdf [pinocchio] vs meii_exo.osim [opensim]" in failure.message
+    assert "rows that differ: q1, q5-q6" in failure.message
+    assert failure.configuration is not None and len(failure.q) == 18
+    assert report.check("dynamics M(q): urdf/pinocchio ~ osim/opensim").worst > 1e-5
+
+
+def test_a_moved_osim_mass_center_fails_the_dynamics_naming_the_osim(builds, tmp_path):
+    """The forearm's mass_center 1 mm along y (the mass check sees the number too): M and g
+    of OpenSim differ from the model's and the URDF's; the URDF still agrees with the model."""
+    copy = copy_build(builds["right"], tmp_path / "build")
+    edit_xml(copy / "meii_exo.osim", "//Body[@name='forearm']/mass_center", shift(None, 1, 1e-3))
+    rehash(copy)
+    report = validate_build(copy, samples=4)
+    failed = _dynamics_failures(report)
+    assert set(failed) == {f"dynamics {m}(q): {a} ~ osim/opensim" for m in "Mg"
+                           for a in ("reference", "urdf/pinocchio", "urdf/mujoco")}  # fmt: skip
+    failure = failed["dynamics g(q): reference ~ osim/opensim"][0]
+    assert failure.file == "meii_exo.osim" and failure.element == "g[shoulder_abduction]"
+    assert "rows that differ: q5-q6" in failure.message
+
+
+def test_a_wrong_osim_gravity_is_named_in_the_gravity_failures(builds, tmp_path):
+    copy = copy_build(builds["right"], tmp_path / "build")
+    edit_xml(copy / "meii_exo.osim", "Model/gravity", shift(None, 1, 0.00335))  # -9.8033
+    rehash(copy)
+    report = validate_build(copy, samples=2)
+    failed = _dynamics_failures(report)
+    assert set(failed) == {f"dynamics g(q): {a} ~ osim/opensim"
+                           for a in ("reference", "urdf/pinocchio", "urdf/mujoco")}  # fmt: skip
+    assert all("the .osim's gravity is [0.0, -9.8033" in f.message
+               for failures in failed.values() for f in failures)  # fmt: skip
+
+
 def test_an_edited_manifest_is_caught_against_the_model(builds, tmp_path):
     """The manifest carries no hash of itself: its content is checked against the model."""
     copy = copy_build(builds["right"], tmp_path / "build")

@@ -55,8 +55,42 @@ def test_the_loops_close_exactly_and_the_ring_centre_carries_errata_11(clean_rep
 def test_only_the_left_build_has_the_mirror_check(clean_reports):
     groups = {arm: {c.group for c in r.checks} for arm, r in clean_reports.items()}
     assert "mirror" in groups["left"] and "mirror" not in groups["right"]
-    expected = {"hashes", "load", "poses", "closures", "assembly", "inertia", "coordinates"}
+    expected = {"hashes", "load", "poses", "closures", "assembly", "inertia", "dynamics",
+                "coordinates"}  # fmt: skip
     assert expected <= groups["right"]
+
+
+DYNAMICS_SOURCES = ("reference", "urdf/pinocchio", "urdf/mujoco", "osim/opensim")
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_every_engine_has_the_same_dynamics(clean_reports, arm):
+    """M(q) and g(q) in every pair of the 4 sources: round-off apart, but MuJoCo, whose
+    bounded helper masses (1e-9 kg each) show at ~1e-9 of max|M| and max|g|."""
+    report = clean_reports[arm]
+    pairs = [c for c in report.checks if c.name.startswith(("dynamics M(q): ", "dynamics g(q): "))]
+    assert len(pairs) == 2 * 6
+    for check in pairs:
+        assert check.passed, "\n".join(f.text() for f in check.failures)
+        assert check.details["configurations"] == list(range(min(SAMPLES, tol.DYNAMICS_SAMPLES)))
+        if "urdf/mujoco" in check.name:
+            assert check.tolerance == tol.DYNAMICS_MUJOCO
+            assert 1e-10 < check.worst < check.tolerance / 5, check.name
+        else:
+            assert check.tolerance == tol.DYNAMICS
+            assert check.worst < 1e-14, check.name
+    names = " ".join(c.name for c in pairs)
+    for source in DYNAMICS_SOURCES:
+        assert names.count(source) == 2 * 3
+    validity = report.check("dynamics: M(q) symmetric positive definite (every source)")
+    assert validity.passed and set(validity.details) == set(DYNAMICS_SOURCES)
+    assert all(d["min_eigenvalue"] > 1e-4 for d in validity.details.values())
+
+
+def test_the_left_files_have_the_right_arms_dynamics(clean_reports):
+    mirrored = [c for c in clean_reports["left"].checks if c.name.startswith("dynamics mirror")]
+    assert len(mirrored) == 2 * 3 and all(c.passed for c in mirrored)
+    assert not any(c.name.startswith("dynamics mirror") for c in clean_reports["right"].checks)
 
 
 def test_the_assembler_ran_on_well_conditioned_configurations(clean_reports):

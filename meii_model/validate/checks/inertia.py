@@ -97,6 +97,7 @@ def read_urdf(root: etree._Element) -> dict[str, MassData | None]:
         if np.any(rpy):
             rot = rot_z(rpy[2]) @ rot_y(rpy[1]) @ rot_x(rpy[0])
             local = rot @ local @ rot.T
+            local = (local + local.T) / 2  # symmetric as written, not off by round-off
         out[name] = MassData(mass, xyz, local)
     return out
 

@@ -105,3 +105,15 @@ def test_a_rotated_urdf_inertial_is_turned_into_the_link_frame():
            b"</inertial></link></robot>")  # fmt: skip
     data = read_urdf(etree.fromstring(xml))["a"]
     np.testing.assert_allclose(data.inertia, np.diag([2.0, 1.0, 3.0]), atol=1e-15)
+
+
+def test_a_rotated_urdf_inertial_stays_symmetric():
+    """R I R^T in floating point is asymmetric by round-off; the reader must not make a
+    valid rotated inertial look "not symmetric" to the validity check."""
+    xml = (b'<robot name="r"><link name="a"><inertial>'
+           b'<origin xyz="0 0 0" rpy="0.3 -0.2 0.1"/><mass value="1"/>'
+           b'<inertia ixx="0.02" iyy="0.03" izz="0.04" ixy="0.001" ixz="-0.002" iyz="0.003"/>'
+           b"</inertial></link></robot>")  # fmt: skip
+    data = read_urdf(etree.fromstring(xml))["a"]
+    assert np.array_equal(data.inertia, data.inertia.T)
+    assert physical_problems(data) == []
