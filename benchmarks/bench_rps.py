@@ -61,10 +61,12 @@ def run() -> list[tuple[str, bool]]:
     poses = trajectory()
     cores = os.cpu_count() or 1
     t_inv, inv = best_of(lambda: solve_rps(poses))
-    t_inv1, _ = best_of(lambda: rps._solve_batch(poses, INVERSE, None, DEFAULT))
+    t_inv1, _ = best_of(lambda: rps._solve_in_chunks(poses, INVERSE, None, DEFAULT, workers=1))
+    t_inv_whole, _ = best_of(lambda: rps._solve_batch(poses, INVERSE, None, DEFAULT))
     rails = inv.q[:, 3:6]
     t_fwd, fwd = best_of(lambda: solve_rps(rails, given=FORWARD))
-    t_fwd1, _ = best_of(lambda: rps._solve_batch(rails, FORWARD, None, DEFAULT))
+    t_fwd1, _ = best_of(lambda: rps._solve_in_chunks(rails, FORWARD, None, DEFAULT, workers=1))
+    t_fwd_whole, _ = best_of(lambda: rps._solve_batch(rails, FORWARD, None, DEFAULT))
     sl = slice(0, N_POSES, N_POSES // N_BASELINE)
     t_base_inv, (q_bi, r_bi) = best_of(lambda: baseline_one_at_a_time(poses[sl], INVERSE), 1)
     t_base_fwd, (q_bf, r_bf) = best_of(lambda: baseline_one_at_a_time(rails[sl], FORWARD), 1)
@@ -81,11 +83,14 @@ def run() -> list[tuple[str, bool]]:
     print(_row(f"meii-model closed form, {cores} threads", N_POSES, t_inv, worst_inv,
                f"target >= {TARGET_INVERSE:,}"))
     print(_row("meii-model closed form, 1 thread", N_POSES, t_inv1, worst_inv))
+    print(_row("  the same, one call over the whole batch", N_POSES, t_inv_whole, worst_inv,
+               f"(chunks of {rps.CHUNK_POSES:,} stay in cache)"))
     print(_row("baseline: 12x12 Newton, one pose at a time", len(q_bi), t_base_inv, r_bi.max()))
     print("forward kinematics (l1, l2, l3 given):")
     print(_row(f"meii-model Newton on theta, {cores} threads", N_POSES, t_fwd, worst_fwd,
                f"target >= {TARGET_FORWARD:,}; max iterations {fwd.iterations.max()}"))
     print(_row("meii-model Newton on theta, 1 thread", N_POSES, t_fwd1, worst_fwd))
+    print(_row("  the same, one call over the whole batch", N_POSES, t_fwd_whole, worst_fwd))
     print(_row("baseline: 12x12 Newton, one pose at a time", len(q_bf), t_base_fwd, r_bf.max()))
     agree = np.abs(fwd.q[ok_inv] - inv.q[ok_inv]).max()
     base_agree = np.nanmax(np.abs(q_bi - inv.q[sl]))

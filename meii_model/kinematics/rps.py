@@ -399,10 +399,7 @@ def solve_rps(values, given=INVERSE, guess=None, params: Params = DEFAULT) -> RP
     if arr.ndim != 2 or arr.shape[1] != 3:
         raise InputError(f"values: shape {np.shape(values)}; expected (3,) or (N, 3)")
     names = tuple(VARIABLES[i] for i in idx)
-    if arr.shape[0] >= PARALLEL_MIN_POSES and guess is None:
-        result = _solve_in_threads(arr, names, params)
-    else:
-        result = _solve_batch(arr, names, guess, params)
+    result = _solve_in_chunks(arr, names, guess, params)
     if single and result.status[0] != Status.OK:
         raise SolverError(
             _describe_failure(names, arr[0], Status(int(result.status[0])), result.q[0])
@@ -410,21 +407,32 @@ def solve_rps(values, given=INVERSE, guess=None, params: Params = DEFAULT) -> RP
     return result
 
 
-#: Batches at least this large are split over the machine's cores: numpy's ufuncs release
-#: the GIL, so threads run the kernels in parallel.
+#: Poses per kernel call: arrays this small stay in the CPU's caches, which makes each numpy
+#: pass about twice as fast as over one large batch (measured: benchmarks/bench_rps.py).
+CHUNK_POSES = 16_384
+#: Batches at least this large are spread over the machine's cores: numpy's ufuncs release
+#: the GIL, so threads run the chunks in parallel.
 PARALLEL_MIN_POSES = 20_000
 
 
-def _solve_in_threads(arr: np.ndarray, names, params: Params) -> RPSSolution:
+def _solve_in_chunks(arr: np.ndarray, names, guess, params: Params, workers: int | None = None):
+    n = arr.shape[0]
+    if n <= CHUNK_POSES:
+        return _solve_batch(arr, names, guess, params)
     from concurrent.futures import ThreadPoolExecutor
 
-    workers = min(os.cpu_count() or 1, 8)
-    if workers == 1:
-        return _solve_batch(arr, names, None, params)
-    chunks = np.array_split(arr, workers)
+    starts = range(0, n, CHUNK_POSES)
+    chunks = [arr[i : i + CHUNK_POSES] for i in starts]
+    if guess is None:
+        guesses = [None] * len(chunks)
+    else:
+        full = np.broadcast_to(np.atleast_2d(np.asarray(guess, dtype=float)), (n, 12))
+        guesses = [full[i : i + CHUNK_POSES] for i in starts]
+    if workers is None:
+        workers = min(os.cpu_count() or 1, 8) if n >= PARALLEL_MIN_POSES else 1
     with ThreadPoolExecutor(workers) as pool:
-        parts = list(pool.map(lambda c: _solve_batch(c, names, None, params), chunks))
-    if set(names) == set(FORWARD) or set(names) != set(INVERSE):
+        parts = list(pool.map(lambda c, g: _solve_batch(c, names, g, params), chunks, guesses))
+    if guess is None and set(names) != set(INVERSE):
         parts = _rejoin_trajectory(chunks, parts, names, params)
     return RPSSolution(
         np.concatenate([p.q for p in parts]),
@@ -444,7 +452,9 @@ def _rejoin_trajectory(chunks, parts, names, params):
 
 
 def _rows_finite(x: np.ndarray) -> np.ndarray:
-    return np.isfinite(x.sum(axis=1))
+    """True for rows without NaN or infinity (a matrix-vector product: NaN and inf
+    propagate, and it is far faster than a reduction over a short last axis)."""
+    return np.isfinite(x @ np.ones(x.shape[1]))
 
 
 def _solve_batch(arr, names, guess, params: Params, start=None) -> RPSSolution:

@@ -136,10 +136,20 @@ def _side_det(k: Kernel, rail, st, ct, length) -> np.ndarray:
     bx, by, bz = rail
     lst = length * st
     dbx, dby, dbz = length * ct, k.c * lst, k.s * lst
-    ex, ey, ez = bx - np.roll(bx, -1, 0), by - np.roll(by, -1, 0), bz - np.roll(bz, -1, 0)
-    a = 2.0 * (ex * dbx + ey * dby + ez * dbz)
-    b = -2.0 * (ex * np.roll(dbx, -1, 0) + ey * np.roll(dby, -1, 0) + ez * np.roll(dbz, -1, 0))
+    a, b, _ = _side_jacobian(bx, by, bz, dbx, dby, dbz)
     return a[0] * a[1] * a[2] + b[0] * b[1] * b[2]
+
+
+def _side_jacobian(bx, by, bz, dbx, dby, dbz):
+    """Entries of d(sides)/d(theta) and the side vectors: side i joins bearing i to i+1;
+    ``a[i]`` is its derivative by theta_i, ``b[i]`` by theta_(i+1). Row views, no copies."""
+    a, b, sides = [], [], []
+    for i, j in ((0, 1), (1, 2), (2, 0)):
+        ex, ey, ez = bx[i] - bx[j], by[i] - by[j], bz[i] - bz[j]
+        a.append(2.0 * (ex * dbx[i] + ey * dby[i] + ez * dbz[i]))
+        b.append(-2.0 * (ex * dbx[j] + ey * dby[j] + ez * dbz[j]))
+        sides.append((ex, ey, ez))
+    return a, b, sides
 
 
 def forward(k: Kernel, lengths: np.ndarray, theta0: np.ndarray, tol: float, max_iter: int):
@@ -161,17 +171,14 @@ def forward(k: Kernel, lengths: np.ndarray, theta0: np.ndarray, tol: float, max_
         bx, by, bz = _bearings_from_rails(k, st, ct, length)
         lst = length * st
         dbx, dby, dbz = length * ct, k.c * lst, k.s * lst
-        # sides (0,1), (1,2), (2,0): roll by -1 pairs rail i with rail i+1
-        ex, ey, ez = bx - np.roll(bx, -1, 0), by - np.roll(by, -1, 0), bz - np.roll(bz, -1, 0)
-        res = ex * ex + ey * ey + ez * ez - k.side2
-        converged = np.all(np.abs(res) < tol * k.side2, axis=0)
+        a, b, sides = _side_jacobian(bx, by, bz, dbx, dby, dbz)
+        r0, r1, r2 = (ex * ex + ey * ey + ez * ez - k.side2 for ex, ey, ez in sides)
+        limit = tol * k.side2
+        converged = (np.abs(r0) < limit) & (np.abs(r1) < limit) & (np.abs(r2) < limit)
         if converged.all():
             break
-        a = 2.0 * (ex * dbx + ey * dby + ez * dbz)
-        b = -2.0 * (ex * np.roll(dbx, -1, 0) + ey * np.roll(dby, -1, 0) + ez * np.roll(dbz, -1, 0))
         a0, a1, a2 = a
         b0, b1, b2 = b
-        r0, r1, r2 = res
         det = a0 * a1 * a2 + b0 * b1 * b2
         scale = np.abs(a0 * a1 * a2) + np.abs(b0 * b1 * b2)
         with np.errstate(invalid="ignore"):
