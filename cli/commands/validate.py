@@ -38,7 +38,8 @@ def command(build_dir: Path, samples: int, seed: int, json_path: Path | None, pr
     .osim (OpenSim); then the loop closures, OpenSim's assembler, the mass properties
     against the paper, the joint limits, names and defaults, the file hashes and, for a
     left build, the mirror relation. Prints a table (worst error vs tolerance) and writes
-    validation.json; exit code 0 when everything passes, 1 when anything fails.
+    validation.json; exit code 0 when everything passes, 1 when anything fails, including
+    an engine (OpenSim, Pinocchio, MuJoCo) that is not installed: its checks did not run.
 
     Example: meii-model validate build/right --samples 500 --seed 1
     """

@@ -18,7 +18,9 @@ the default pose), capturing every warning and error OpenSim logs meanwhile in
 
 :func:`reprint_differences` loads a file, prints it back with ``printToXML`` and lists every
 value of the file that did not survive: OpenSim drops unknown or misspelled elements
-silently, even at debug level, so this is the only way to see them.
+silently, even at debug level, so this is the only way to see them. It then loads the
+reprint again (:func:`reload_differences`): no new warning, the loops closed at its default
+pose, every body where the original's default pose puts it.
 
 The engine's working state has every coordinate unlocked (OpenSim refuses ``setValue`` on a
 locked coordinate, and a pose for validation may move the passive ones); the file's locks
@@ -277,35 +279,114 @@ def _reason(exc: Exception) -> str:
 # What OpenSim keeps of a file.
 
 
+#: The reprint's default pose (``initSystem``) must close the loops to this (m, getQErr).
+RELOAD_CONSTRAINT = 1e-9
+#: ... and put every body where the original's default pose does, within this (m for the
+#: position, and for each entry of the rotation matrix): the reprint holds the same doubles
+#: (17 digits), so its default pose is the original's to round-off (measured: 0, bit for bit).
+RELOAD_POSE = 1e-12
+
+
 def reprint_differences(path) -> list[str]:
     """Every value of the ``.osim`` file at ``path`` that OpenSim drops or changes.
 
     OpenSim reads the file and prints it back (``printToXML``); every element of the file
     is looked up in the reprint by its path (tags and ``name`` attributes) and its text
     compared: numbers as floats, exactly (OpenSim prints 17 digits), the rest as words.
-    Returns one line per difference; empty when everything survived.
+    Then the reprint itself is loaded again (``Model`` + ``initSystem``, beside links to the
+    original's folder entries so that its relative mesh paths resolve): it must log nothing
+    the original does not, close its loops at its default pose (getQErr below
+    ``RELOAD_CONSTRAINT``) and put every body where the original's default pose does
+    (``RELOAD_POSE``). Returns one line per difference, ``where: what``; empty when
+    everything survived.
     """
     osim = opensim_module()
     path = Path(path)
     original = etree.parse(str(path)).getroot()
     with tempfile.TemporaryDirectory(prefix="meii-osim-") as tmp:
         reprinted = Path(tmp) / path.name
-        with captured_log():
+        _link_siblings(path, Path(tmp))
+        with captured_log() as sink:
             try:
-                osim.Model(str(path)).printToXML(str(reprinted))
+                model = osim.Model(str(path))
+                model.printToXML(str(reprinted))
+                state = model.initSystem()
             except RuntimeError as exc:
                 raise ValidationFailed(f"{path}: OpenSim cannot load it: {_reason(exc)}") from exc
+            original_log = sink.getString()
         reprint = _elements_by_path(etree.parse(str(reprinted)).getroot())
-    differences = []
-    for key, element in _elements_by_path(original).items():
-        where = "/".join(f"{tag}[{name}]" if name else tag for tag, name, _ in key)
-        if key not in reprint:
-            differences.append(f"{where}: dropped by OpenSim")
-        elif not _same_text(element.text, reprint[key].text) and len(element) == 0:
-            differences.append(
-                f"{where}: wrote {element.text!r}, OpenSim kept {reprint[key].text!r}"
-            )
+        differences = []
+        for key, element in _elements_by_path(original).items():
+            where = "/".join(f"{tag}[{name}]" if name else tag for tag, name, _ in key)
+            if key not in reprint:
+                differences.append(f"{where}: dropped by OpenSim")
+            elif not _same_text(element.text, reprint[key].text) and len(element) == 0:
+                differences.append(
+                    f"{where}: wrote {element.text!r}, OpenSim kept {reprint[key].text!r}"
+                )
+        differences += reload_differences(reprinted, model, state, original_log)
     return differences
+
+
+def reload_differences(reprinted, model, state, original_log: str = "") -> list[str]:
+    """What is wrong with loading ``reprinted`` (OpenSim's reprint of ``model``) again: a
+    load error, a warning that ``original_log`` does not have, a default pose that leaves
+    the loops open or puts a body elsewhere than ``model`` in its default ``state``."""
+    osim = opensim_module()
+    name = Path(reprinted).name
+    with captured_log() as sink:
+        try:
+            again = osim.Model(str(reprinted))
+            again_state = again.initSystem()
+        except RuntimeError as exc:
+            return [f"reprint: OpenSim cannot load its own reprint {name}: {_reason(exc)}"]
+        log = sink.getString()
+    known = {line.strip() for line in original_log.splitlines()}
+    out = [f"reprint log: OpenSim logged on loading the reprint again: {line.strip()}"
+           for line in log.splitlines() if line.strip() and line.strip() not in known]  # fmt: skip
+    errors = again_state.getQErr().to_numpy()
+    worst = float(np.max(np.abs(errors))) if errors.size else 0.0
+    if not worst < RELOAD_CONSTRAINT:
+        out.append(f"reprint getQErr: the reprint's default pose leaves the loops open by "
+                   f"{worst:.3e} m > {RELOAD_CONSTRAINT:g} m (getQErr)")  # fmt: skip
+    bodies, again_bodies = model.getBodySet(), again.getBodySet()
+    for i in range(bodies.getSize()):
+        body = bodies.get(i)
+        label = body.getName()
+        if not again_bodies.contains(label):
+            out.append(f"reprint body {label}: missing from the reprint")
+            continue
+        ours = _transform(body, state)
+        theirs = _transform(again_bodies.get(label), again_state)
+        position = float(np.linalg.norm(ours[:3, 3] - theirs[:3, 3]))
+        rotation = float(np.max(np.abs(ours[:3, :3] - theirs[:3, :3])))
+        if not (position <= RELOAD_POSE and rotation <= RELOAD_POSE):
+            out.append(f"reprint body {label}: at the reprint's default pose it is "
+                       f"{position:.3e} m and {rotation:.3e} (rotation entries) from the "
+                       f"original's (> {RELOAD_POSE:g})")  # fmt: skip
+    return out
+
+
+def _transform(frame, state) -> np.ndarray:
+    """The pose (4, 4) in ground of an OpenSim frame."""
+    transform = frame.getTransformInGround(state)
+    out = np.eye(4)
+    out[:3, 3] = transform.p().to_numpy()
+    rotation = transform.R()
+    for r in range(3):
+        for c in range(3):
+            out[r, c] = rotation.get(r, c)
+    return out
+
+
+def _link_siblings(path: Path, folder: Path) -> None:
+    """Symbolic links in ``folder`` to every entry beside ``path`` (its meshes/ folder),
+    so that a reprint written in ``folder`` finds what the original refers to relatively."""
+    for entry in path.parent.iterdir():
+        if entry.name == path.name:
+            continue
+        with contextlib.suppress(OSError):  # no links (some filesystems): warnings show it
+            (folder / entry.name).symlink_to(entry.resolve(), entry.is_dir())
 
 
 def _elements_by_path(root: etree._Element) -> dict[tuple, etree._Element]:
@@ -337,4 +418,7 @@ def _same_text(ours: str | None, theirs: str | None) -> bool:
         return a == b
 
 
-__all__ = ["OpenSimEngine", "captured_log", "load", "opensim_module", "reprint_differences"]
+__all__ = [
+    "OpenSimEngine", "captured_log", "load", "opensim_module", "reload_differences",
+    "reprint_differences",
+]  # fmt: skip

@@ -147,6 +147,7 @@ def validate_build(
         build_dir=build_dir, arm=ctx.arm, robot_name=ctx.robot_name, samples=int(samples),
         seed=int(seed), configurations=q, checks=tuple(results), timings=dict(ctx.timings),
         json_path=Path(json_path) if json_path is not None else build_dir / VALIDATION_NAME,
+        missing_engines={name: entry.install for name, entry in ctx.missing.items()},
     )  # fmt: skip
     _write(report)
     return report

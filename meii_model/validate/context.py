@@ -3,10 +3,14 @@
 Each file is parsed once and each engine loaded once; a file or engine that fails is
 recorded as a :class:`~meii_model.validate.report.Failure` naming the file (the checks that
 need it then skip it), never an exception out of :func:`meii_model.validate.validate_build`.
+An optional engine that is not installed is recorded in ``Context.missing`` (engine, files,
+the ``pip install`` that installs it): the load check turns each into a failed row, because
+a comparison that did not run is not an agreement.
 """
 
 from __future__ import annotations
 
+import re
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -62,6 +66,24 @@ class PoseSource:
         return f"{self.file} [{self.engine_name}]"
 
 
+@dataclass
+class MissingEngine:
+    """An optional engine that could not be imported, and the files it did not check."""
+
+    engine: str  # "opensim", "pinocchio", "mujoco"
+    message: str  # MissingExtra's message
+    files: list[str] = field(default_factory=list)
+
+    @property
+    def install(self) -> str:
+        """The command that installs it, e.g. ``pip install 'meii-model[opensim]'``."""
+        found = re.search(r"pip install '[^']*'", self.message)
+        return found.group(0) if found else self.message
+
+    def as_dict(self) -> dict:
+        return {"files": sorted(self.files), "install": self.install, "message": self.message}
+
+
 @dataclass(eq=False)
 class Context:
     """The build under validation. ``link_poses[key]``: link -> (N, 4, 4) per pose source."""
@@ -77,7 +99,7 @@ class Context:
     link_poses: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
     expected: RobotModel | None = None
     load_failures: list[Failure] = field(default_factory=list)
-    skipped: dict[str, str] = field(default_factory=dict)  # engine key -> reason
+    missing: dict[str, MissingEngine] = field(default_factory=dict)  # engine -> what it lacks
     timings: dict[str, float] = field(default_factory=dict)
 
     @property
@@ -147,11 +169,14 @@ def first_line(exc: BaseException) -> str:
 
 def guarded(ctx: Context, file: str, what: str, fn: Callable[[], Any]) -> Any:
     """Run ``fn``; a failure becomes a load failure naming ``file`` (None is returned).
-    A missing optional engine is skipped, not failed."""
+    A missing optional engine ``what`` is recorded in ``ctx.missing`` with ``file`` (the load
+    check fails a row for it)."""
     try:
         return fn()
     except MissingExtra as exc:
-        ctx.skipped[what] = first_line(exc)
+        entry = ctx.missing.setdefault(what, MissingEngine(what, first_line(exc)))
+        if file not in entry.files:
+            entry.files.append(file)
     except Exception as exc:  # noqa: BLE001 - any engine error is the file's verdict
         reason = _without_path(first_line(exc), ctx.build_dir / file)
         ctx.fail_load(file, f"{file}: {what} cannot load it: {reason}")
@@ -166,6 +191,6 @@ def _without_path(text: str, path: Path) -> str:
 
 
 __all__ = [
-    "Context", "ENGINE_GROUND", "FORMAT_ROLES", "PoseSource", "REFERENCE", "expected_model",
-    "guarded", "mirror_poses", "parse_xml", "reference_poses",
+    "Context", "ENGINE_GROUND", "FORMAT_ROLES", "MissingEngine", "PoseSource", "REFERENCE",
+    "expected_model", "guarded", "mirror_poses", "parse_xml", "reference_poses",
 ]  # fmt: skip

@@ -23,6 +23,8 @@ from meii_model import __version__
 VALIDATION_NAME = "validation.json"
 #: How many failures the terminal lists (all of them are in validation.json).
 SHOWN_FAILURES = 25
+#: The element of the failure of an engine that is not installed: "engine opensim".
+ENGINE_ELEMENT = "engine "
 
 
 def describe_q(q) -> str:
@@ -109,6 +111,9 @@ class ValidationReport:
     checks: tuple[CheckResult, ...]
     timings: dict[str, float] = field(default_factory=dict)  # seconds; not in the JSON
     json_path: Path | None = None
+    #: Optional engines that are not installed -> the ``pip install`` that installs them;
+    #: each is also a failed row (``engine <name>: not installed``).
+    missing_engines: dict[str, str] = field(default_factory=dict)
 
     @property
     def passed(self) -> bool:
@@ -126,15 +131,21 @@ class ValidationReport:
         raise KeyError(f"no check {name!r}; the report has {[c.name for c in self.checks]}")
 
     def summary(self) -> str:
-        """One line: passed, or how many checks failed and the first failure."""
+        """One line: passed, or how many checks failed, the engines that are not installed
+        and the first other failure."""
         failed = [c for c in self.checks if not c.passed]
         if not failed:
             return f"all {len(self.checks)} checks passed ({self.samples} configurations)"
-        first = failed[0].failures[0].text()
-        return (
-            f"{len(failed)} of {len(self.checks)} checks failed "
-            f"({len(self.failures)} failures); first: {first}"
-        )
+        text = f"{len(failed)} of {len(self.checks)} checks failed ({len(self.failures)} failures)"
+        if self.missing_engines:
+            text += "; engines not installed: " + ", ".join(
+                f"{name} ({install})" for name, install in sorted(self.missing_engines.items())
+            )
+        engine_rows = {ENGINE_ELEMENT + name for name in self.missing_engines}
+        others = [f for f in self.failures if f.element not in engine_rows]
+        if others:
+            text += f"; first: {others[0].text()}"
+        return text
 
     def table(self) -> str:
         """The terminal table: check, worst error, tolerance, pass/fail."""
@@ -174,6 +185,7 @@ class ValidationReport:
             "samples": self.samples,
             "seed": self.seed,
             "passed": self.passed,
+            "missing_engines": dict(sorted(self.missing_engines.items())),
             "summary": self.summary(),
             "checks": [c.as_dict() for c in self.checks],
             "configurations": json_ready(self.configurations),

@@ -19,18 +19,26 @@ POSE_ROTATION = 1e-9
 CLOSURE = 1e-9
 #: OpenSim's assembler with the rails locked vs our forward solution (rad for q9-q11 and
 #: q15-q17; the others are locked). The assembler stops at a constraint error of
-#: ``ASSEMBLY_ACCURACY`` = 1e-10 and the forward problem amplifies that by up to its
-#: condition number (<= ASSEMBLY_MAX_CONDITION): at most ~2e-8; measured 5e-10.
+#: ``opensim_engine.ASSEMBLY_ACCURACY`` = 1e-10 and the forward problem amplifies that by up
+#: to its condition number (<= ASSEMBLY_MAX_CONDITION): at most ~1e-7; measured 3.2e-9 over
+#: the 22286 configurations the filters below keep of seeds 0-24 at N = 1000.
 ASSEMBLY = 1e-7
-#: How many configurations go through OpenSim's assembler (1-4 ms each).
-ASSEMBLY_SAMPLES = 10
-#: Only configurations whose forward problem is well conditioned go through the assembler:
-#: cond(psi_q') of Eq. 8 with the rails given at most this. There the assembler's error is
-#: at most about cond * ASSEMBLY_ACCURACY = 2e-8, below ASSEMBLY; nearer a forward
-#: singularity two assembly modes approach each other and the assembler, started from the
-#: neutral pose, may land on the other one (seed 0: none of 124 samples up to 200, 4 of 149
-#: up to 300, off by up to 0.49 rad with the loops closed).
-ASSEMBLY_MAX_CONDITION = 200.0
+#: At most this many configurations go through OpenSim's assembler (3-5 ms each, about
+#: 0.4 s): the first ones away from a forward singularity.
+ASSEMBLY_SAMPLES = 100
+#: A configuration goes through the assembler only when its forward problem is conditioned
+#: well enough for the assembler's accuracy to meet ASSEMBLY: cond(psi_q') of Eq. 8 with the
+#: rails given at most ASSEMBLY / ASSEMBLY_ACCURACY = 1e-7 / 1e-10. Beyond it the error grows
+#: with the condition (5e-6 at cond 8e6), and at cond 2e3-8e3 (|beta| ~ 27 deg, xc ~ 0.04 m)
+#: OpenSim can close the loops in another assembly mode (13 of 5000 samples, seeds 0-4).
+ASSEMBLY_MAX_CONDITION = 1000.0
+#: ... and only when the ring centre is at least this far (m) in front of the sliders' plane:
+#: at xc = 0 the working mode meets its mirror image, and OpenSim's assembler, started from
+#: the level wrist as our forward solver is, may close the loops in the other mode (0.13-0.62
+#: rad off) or fail: among the samples with cond <= 1000 of seeds 0-24 at N = 1000, 155 did,
+#: all with xc below 0.011 m. 0.02 m is about twice that. Both filters together skip 11% of
+#: the samples.
+ASSEMBLY_MIN_XC = 0.02
 #: Mass, centre of mass and inertia (relative): exact. Every writer prints the paper's
 #: values with the shortest repr that reads back as the same double, so a parsed number that
 #: differs from the paper's in any digit is a wrong file, not round-off.
@@ -72,7 +80,8 @@ DETERMINANT = 1e-12
 
 
 __all__ = [
-    "ASSEMBLY", "ASSEMBLY_MAX_CONDITION", "ASSEMBLY_SAMPLES", "CLOSURE", "COORDINATE_VALUES",
-    "DETERMINANT", "DYNAMICS", "DYNAMICS_DEFINITE", "DYNAMICS_MUJOCO", "DYNAMICS_SAMPLES",
-    "DYNAMICS_SYMMETRY", "MASS_RELATIVE", "POSE_POSITION", "POSE_ROTATION", "TRIANGLE_SLACK",
+    "ASSEMBLY", "ASSEMBLY_MAX_CONDITION", "ASSEMBLY_MIN_XC", "ASSEMBLY_SAMPLES", "CLOSURE",
+    "COORDINATE_VALUES", "DETERMINANT", "DYNAMICS", "DYNAMICS_DEFINITE", "DYNAMICS_MUJOCO",
+    "DYNAMICS_SAMPLES", "DYNAMICS_SYMMETRY", "MASS_RELATIVE", "POSE_POSITION", "POSE_ROTATION",
+    "TRIANGLE_SLACK",
 ]  # fmt: skip

@@ -15,7 +15,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from meii_model.errors import InputError, SolverError, ValidationFailed
-from meii_model.kinematics.rps import solve_rps
+from meii_model.kinematics.rps import psi_jacobian, solve_rps
 from meii_model.kinematics.serial import (
     COORDINATE_INDEX,
     COORDINATES,
@@ -175,8 +175,17 @@ def test_assembler_with_rails_locked_finds_our_forward_solution(engines, models,
     """OpenSim's AssemblySolver (accuracy 1e-10) with the rails locked: the free coordinates
     equal our forward RPS solution to 1e-7. Both solvers start from the same place, the level
     wrist with the mean rail (where ours starts): rails have several assemblies, and near a
-    forward singularity a start elsewhere (the default pose) can lead OpenSim to another."""
+    forward singularity a start elsewhere (the default pose) can lead OpenSim to another.
+
+    Even from that start, where the forward problem is ill conditioned (cond(psi_q') above
+    1000 = 1e-7 / 1e-10, validation's ASSEMBLY_MAX_CONDITION) the error exceeds 1e-7 or
+    OpenSim closes the loops in another mode: at |beta| ~ 27-30 deg and xc ~ 0.04 m (e.g.
+    beta = -0.5 rad, xc = 0.043 m: 0.10 rad off), so those rails are not drawn here
+    (docs/validation.md, "The assembler's configurations")."""
     engine, model = engines[arm], models[arm]
+    expected_qp = solve_rps(rails[None], given=FORWARD)
+    assume(bool(expected_qp.ok[0]))
+    assume(np.linalg.cond(psi_jacobian(expected_qp.q, FORWARD))[0] <= 1000.0)
     guess = forward_rps_q(model, np.full(3, np.mean(rails)))
     guess[[COORDINATE_INDEX["elbow_flexion"], COORDINATE_INDEX["forearm_pronation"]]] = proximal
     q = engine.assemble_with_rails_locked(rails, guess)
@@ -199,3 +208,109 @@ def test_assembler_refuses_bad_rails_and_reports_failure(engines, models):
     q = models["right"].default_q
     np.testing.assert_allclose(engine.link_poses(q)["handle"], models["right"].link_poses(q)[
         "handle"], rtol=0, atol=1e-12)  # fmt: skip
+
+
+# --------------------------------------------------------------------------------------
+# The round trip: OpenSim's reprint loads again and holds the same default pose.
+
+
+def _reprint(engine, folder):
+    """OpenSim's reprint of the engine's file in ``folder`` (beside links to its meshes), the
+    original model and its default state."""
+    osim = opensim_engine.opensim_module()
+    folder.mkdir()
+    (folder / "meshes").symlink_to(engine.path.parent / "meshes", target_is_directory=True)
+    model = osim.Model(str(engine.path))
+    model.printToXML(str(folder / "reprint.osim"))
+    return folder / "reprint.osim", model, model.initSystem()
+
+
+def _edit(path, xpath, change, name):
+    from lxml import etree
+
+    tree = etree.parse(str(path))
+    (element,) = tree.getroot().xpath(xpath)
+    change(element)
+    out = path.with_name(name)
+    tree.write(str(out))
+    return out
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_the_reprint_loads_again_with_the_same_default_pose(engines, arm, tmp_path):
+    """printToXML's output reloads without a warning, its default pose closes the loops and
+    every body sits where the original's default pose puts it, bit for bit."""
+    engine = engines[arm]
+    assert opensim_engine.reprint_differences(engine.path) == []
+    reprinted, model, state = _reprint(engine, tmp_path / "r")
+    assert opensim_engine.reload_differences(reprinted, model, state) == []
+    osim = opensim_engine.opensim_module()
+    with opensim_engine.captured_log() as sink:
+        again = osim.Model(str(reprinted))
+        again_state = again.initSystem()
+        assert sink.getString() == ""
+    assert np.max(np.abs(again_state.getQErr().to_numpy())) < 1e-12
+    bodies = model.getBodySet()
+    for name in ("forearm", "rail2", "wrist_ring", "handle"):
+        np.testing.assert_array_equal(
+            opensim_engine._transform(again.getBodySet().get(name), again_state),
+            opensim_engine._transform(bodies.get(name), state), err_msg=name,
+        )  # fmt: skip
+
+
+def test_a_reprint_that_does_not_reload_the_same_is_caught(engines, tmp_path):
+    """Tamper tests of the reload: a moved default, open loops, a new warning, a broken file."""
+    engine = engines["left"]
+    reprinted, model, state = _reprint(engine, tmp_path / "r")
+
+    def check(path):
+        return opensim_engine.reload_differences(path, model, state)
+
+    def add(delta, index=0):
+        def change(element):
+            values = [float(v) for v in element.text.split()]
+            values[index] += delta
+            element.text = " ".join(map(repr, values))
+
+        return change
+
+    moved = check(_edit(reprinted, "//Coordinate[@name='elbow_flexion']/default_value",
+                        add(1e-3), "moved.osim"))  # fmt: skip
+    assert moved and all(line.startswith("reprint body ") for line in moved)
+    assert any(line.startswith("reprint body forearm: ") for line in moved)
+    assert not any("upper_arm" in line for line in moved)  # before the elbow: unmoved
+
+    def lock(path, name):
+        return _edit(path, f"//Coordinate[@name='{name}']/locked",
+                     lambda e: setattr(e, "text", "true"), name + ".osim")  # fmt: skip
+
+    path = _edit(reprinted, "//PointConstraint[@name='rail3_ring_closure']/location_body_2",
+                 add(0.01, 1), "open.osim")  # fmt: skip
+    for name in ("slider1_rotation", "slider2_rotation", "slider3_rotation", "bearing1_roll",
+                 "bearing1_yaw", "bearing1_pitch"):  # fmt: skip
+        path = lock(path, name)
+    open_loops = check(path)
+    (qerr,) = [line for line in open_loops if line.startswith("reprint getQErr: ")]
+    assert float(qerr.split("open by ")[1].split()[0]) > 1e-3  # of the 0.01 m, relaxed
+    assert any(line.startswith("reprint log: ") and "unable to assemble" in line
+               for line in open_loops)  # fmt: skip
+
+    mesh = check(
+        _edit(
+            reprinted,
+            "(//Mesh/mesh_file)[1]",
+            lambda e: setattr(e, "text", "meshes/nothing.stl"),
+            "mesh.osim",
+        )
+    )
+    assert mesh == ["reprint log: OpenSim logged on loading the reprint again: Couldn't find "
+                    "file 'meshes/nothing.stl'."]  # fmt: skip
+    # ... but a warning the original gives as well is the log check's, not the reload's.
+    assert opensim_engine.reload_differences(
+        tmp_path / "r" / "mesh.osim", model, state, "Couldn't find file 'meshes/nothing.stl'."
+    ) == []  # fmt: skip
+
+    broken = tmp_path / "r" / "broken.osim"
+    broken.write_text("<OpenSimDocument><Model", encoding="utf-8")
+    (line,) = check(broken)
+    assert line.startswith("reprint: OpenSim cannot load its own reprint broken.osim: ")

@@ -46,6 +46,34 @@ def shift(attribute: str, index: int, delta: float):
     return change
 
 
+def negate(attribute: str | None, index: int):
+    """A change that flips the sign of number ``index`` of an attribute (None: the text)."""
+
+    def change(element: etree._Element) -> None:
+        text = element.text if attribute is None else element.get(attribute)
+        values = text.split()
+        values[index] = repr(-float(values[index]))
+        new = " ".join(values)
+        if attribute is None:
+            element.text = new
+        else:
+            element.set(attribute, new)
+
+    return change
+
+
+def replace_text(attribute: str, old: str, new: str):
+    """A change that replaces ``old`` (which must occur once) by ``new`` in an attribute,
+    e.g. an xacro expression."""
+
+    def change(element: etree._Element) -> None:
+        value = element.get(attribute)
+        assert value.count(old) == 1, f"{old!r} in {value!r}"
+        element.set(attribute, value.replace(old, new))
+
+    return change
+
+
 def rename(new_name: str):
     def change(element: etree._Element) -> None:
         element.set("name", new_name)

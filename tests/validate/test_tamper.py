@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass
+from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
@@ -18,7 +19,7 @@ from meii_model.validate import validate_build
 from meii_model.writers import manifest as manifest_writer
 from meii_model_cli.main import cli
 
-from .tamper import copy_build, edit_xml, rehash, rename, retag, shift
+from .tamper import copy_build, edit_xml, negate, rehash, rename, replace_text, retag, shift
 
 HASH_CHECK = "file hashes (SHA-256) vs manifest.json"
 
@@ -30,6 +31,7 @@ class Tamper:
     change: object
     element: str  # what a failure must name besides the file
     reported_file: str = ""  # the file named in the failure, when not ``file``
+    arm: str = "right"  # the build it changes a copy of
 
     @property
     def named_file(self) -> str:
@@ -90,11 +92,25 @@ TAMPERS = {
         "meii_exo.srdf", "group_state/joint[@name='slider1_rotation']", shift("value", 0, 1e-6),
         "slider1_rotation",
     ),
+    # The left arm: the mirror-sign paths (z and the rotations about x change sign).
+    "left xacro mirrored property sign": Tamper(  # the right arm's slider COM in a left build
+        "meii_exo.urdf.xacro", "xacro:property[@name='slider_com']",
+        replace_text("value", "${-0.0086891*s}", "${0.0086891*s}"), "slider1", arm="left",
+    ),
+    "left urdf joint origin z +0.1 mm": Tamper(
+        "meii_exo.urdf", "joint[@name='slider2_rotation']/origin", shift("xyz", 2, 1e-4),
+        "slider2_rotation", arm="left",
+    ),
+    "left osim orientation sign": Tamper(  # the right arm's rotation about x
+        "meii_exo.osim",
+        "//CustomJoint[@name='slider1_rotation']/frames/PhysicalOffsetFrame/orientation",
+        negate(None, 0), "slider1_rotation", arm="left",
+    ),
 }  # fmt: skip
 
 
 def _tampered(builds, tmp_path, tamper: Tamper, update_manifest: bool):
-    copy = copy_build(builds["right"], tmp_path / "build")
+    copy = copy_build(builds[tamper.arm], tmp_path / "build")
     edit_xml(copy / tamper.file, tamper.xpath, tamper.change)
     if update_manifest:
         rehash(copy)
@@ -141,6 +157,24 @@ def test_the_cli_exits_1_and_names_the_change(builds, tmp_path):
     assert "FAIL" in result.stdout and "rail3_ring_closure" in result.stdout
     assert "meii-model: error: validation of" in result.stderr
     assert "rail2_ring_closure open" not in result.stdout  # the other closure is intact
+
+
+@pytest.mark.parametrize("name", ["left xacro mirrored property sign",
+                                  "left urdf joint origin z +0.1 mm", "left osim orientation sign",
+                                  "urdf mass", "osim coordinate renamed"])  # fmt: skip
+def test_the_cli_exits_1_naming_the_file_and_element(builds, tmp_path, name):
+    tamper = TAMPERS[name]
+    copy = _tampered(builds, tmp_path, tamper, True)
+    result = CliRunner().invoke(cli, ["validate", str(copy), "--samples", "4", "--no-progress"])
+    assert result.exit_code == 1, result.output
+    assert "FAILED: " in result.stdout and "PASSED" not in result.stdout
+    failures = result.stdout.split("\nfailures:\n", 1)[1].splitlines()
+    assert any(tamper.named_file in line and tamper.element in line for line in failures), (
+        result.stdout
+    )
+    assert result.stderr.startswith(f"meii-model: error: validation of {copy} failed")
+    data = json.loads((copy / "validation.json").read_text(encoding="utf-8"))
+    assert data["passed"] is False and data["arm"] == tamper.arm
 
 
 def test_the_pose_failure_points_at_the_first_wrong_frame(builds, tmp_path):
@@ -227,3 +261,31 @@ def test_an_edited_manifest_is_caught_against_the_model(builds, tmp_path):
     failures = report.check("coordinates & names: manifest.json").failures
     assert len(failures) == 1 and "elbow_flexion" in failures[0].message
     assert failures[0].file == "manifest.json"
+
+
+def test_a_reprint_that_reloads_differently_fails_the_round_trip_naming_the_osim(
+    builds, tmp_path, monkeypatch
+):
+    """The round trip loads OpenSim's reprint again: a reprint whose default pose moved (here
+    the elbow's default, changed in the reprint only, so the values compared by path still
+    agree) is a failure of the round-trip row naming the .osim and the bodies."""
+    pytest.importorskip("opensim")
+    from meii_model.engines import opensim_engine
+
+    reload = opensim_engine.reload_differences
+
+    def reload_edited(reprinted, *args, **kwargs):
+        edit_xml(Path(reprinted), "//Coordinate[@name='elbow_flexion']/default_value",
+                 shift(None, 0, 1e-3))  # fmt: skip
+        return reload(reprinted, *args, **kwargs)
+
+    copy = copy_build(builds["right"], tmp_path / "build")
+    monkeypatch.setattr(opensim_engine, "reload_differences", reload_edited)
+    report = validate_build(copy, samples=2)
+    check = report.check("load: meii_exo.osim round trip (printToXML, reload)")
+    assert not check.passed
+    assert all(f.file == "meii_exo.osim" for f in check.failures)
+    elements = [f.element for f in check.failures]
+    assert "reprint body forearm" in elements and "reprint body upper_arm" not in elements
+    assert check.failures[0].message.startswith("meii_exo.osim: reprint body ")
+    assert [c.name for c in report.checks if not c.passed] == [check.name]  # nothing else

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import io
 import json
+import sys
 
 import pytest
 
@@ -93,10 +95,28 @@ def test_the_left_files_have_the_right_arms_dynamics(clean_reports):
     assert not any(c.name.startswith("dynamics mirror") for c in clean_reports["right"].checks)
 
 
-def test_the_assembler_ran_on_well_conditioned_configurations(clean_reports):
-    check = next(c for c in clean_reports["right"].checks if c.group == "assembly")
-    assert 1 <= len(check.details["configurations"]) <= tol.ASSEMBLY_SAMPLES
-    assert check.worst <= tol.ASSEMBLY
+@pytest.mark.parametrize("arm", ARMS)
+def test_the_assembler_ran_on_every_configuration_away_from_a_singularity(clean_reports, arm):
+    check = next(c for c in clean_reports[arm].checks if c.group == "assembly")
+    checked, skipped = check.details["configurations"], check.details["skipped_near_singularity"]
+    assert sorted(checked + skipped) == list(range(SAMPLES))  # below the cap: all but those
+    assert len(checked) >= SAMPLES * 3 // 4 and len(check.details["errors"]) == len(checked)
+    assert check.name == (
+        f"assembly: osim/opensim rails locked ({len(checked)} of {SAMPLES} configurations; "
+        f"{len(skipped)} skipped near a singularity)"
+    )
+    assert check.passed and check.worst <= tol.ASSEMBLY
+
+
+def test_the_assembler_count_grows_with_n_to_its_cap(builds, tmp_path):
+    report = validate_build(builds["right"], samples=150, json_path=tmp_path / "v.json")
+    check = next(c for c in report.checks if c.group == "assembly")
+    assert len(check.details["configurations"]) == tol.ASSEMBLY_SAMPLES == 100
+    skipped = len(check.details["skipped_near_singularity"])
+    assert 0 < skipped < 150 - 100
+    assert check.name.startswith("assembly: osim/opensim rails locked (100 of 150 configurations; "
+                                 f"{skipped} skipped")  # fmt: skip
+    assert check.passed and check.worst < 1e-8, "\n".join(f.text() for f in check.failures)
 
 
 def test_validation_json_is_deterministic_and_complete(builds, tmp_path):
@@ -157,3 +177,29 @@ def test_a_build_of_some_formats_checks_what_it_has(tmp_path):
     assert report.passed, "\n".join(report.failure_lines())
     names = " ".join(c.name for c in report.checks)
     assert "urdf/pinocchio" in names and "osim" not in names and "xacro" not in names
+
+
+class _Terminal(io.StringIO):
+    """A stderr that says it is a terminal, as a console's is."""
+
+    def isatty(self) -> bool:
+        return True
+
+
+@pytest.mark.parametrize(
+    ("terminal", "progress", "drawn"),
+    [(True, True, True), (True, False, False), (False, True, False)],
+)
+def test_the_progress_bar_goes_to_a_terminal_stderr_only(builds, tmp_path, monkeypatch,
+                                                         terminal, progress, drawn):  # fmt: skip
+    stderr = _Terminal() if terminal else io.StringIO()
+    monkeypatch.setattr(sys, "stderr", stderr)
+    report = validate_build(builds["right"], samples=2, progress=progress,
+                            json_path=tmp_path / "v.json")  # fmt: skip
+    assert report.passed
+    text = stderr.getvalue()
+    if drawn:
+        assert "validating  [" in text and "check coordinates" in text  # label, bar, step
+        assert "#" in text and "\r" in text  # filled and redrawn in place
+    else:
+        assert text == ""
