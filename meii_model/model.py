@@ -114,6 +114,11 @@ class CoordinateSpec:
     description: str
 
     @property
+    def unit(self) -> str:
+        """SI unit of the value: "rad" (revolute) or "m" (prismatic)."""
+        return "rad" if self.kind == REVOLUTE else "m"
+
+    @property
     def locked(self) -> bool:
         """Passive coordinates are locked at the subject's setting in simulation."""
         return self.role == PASSIVE

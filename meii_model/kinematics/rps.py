@@ -39,6 +39,10 @@ VARIABLES: tuple[str, ...] = (
     "theta1", "theta2", "theta3", "l1", "l2", "l3", "alpha", "beta", "gamma", "xc", "yc", "zc",
 )  # fmt: skip
 VARIABLE_INDEX = {name: i for i, name in enumerate(VARIABLES)}
+#: SI unit of each variable of Eq. 4: the rails and the ring centre are lengths.
+VARIABLE_UNITS: dict[str, str] = {
+    name: "m" if name[0] == "l" or name in ("xc", "yc", "zc") else "rad" for name in VARIABLES
+}
 INVERSE = ("alpha", "beta", "xc")  # set the wrist (errata 5: indices 6, 7, 9)
 FORWARD = ("l1", "l2", "l3")  # the rails, what the encoders measure (indices 3, 4, 5)
 

@@ -34,6 +34,11 @@ class Coordinate:
     role: str  # PASSIVE (subject setting), ACTUATED (motor), DEPENDENT (set by the RPS loop)
     description: str  # Table 6, with errata 13 applied to q3/q4
 
+    @property
+    def unit(self) -> str:
+        """SI unit of the coordinate's value: "rad" (revolute) or "m" (prismatic)."""
+        return "rad" if self.kind == REVOLUTE else "m"
+
 
 COORDINATES: tuple[Coordinate, ...] = (
     Coordinate(1, "cart_rotation", REVOLUTE, PASSIVE, "cart rotation about world y"),
