@@ -1,13 +1,33 @@
 """meii-model: the MAHI Exo-II model toolchain.
 
 Data flow: ``params`` -> ``kinematics`` -> ``model`` -> ``writers/<format>`` -> ``validate``.
+
+The public solver API (``solve_rps``, ``serial_from_rps``, ...) is loaded on first use, so
+that importing the package (and every ``meii-model`` command) stays cheap.
 """
 
 __version__ = "0.1.0"
 
-from meii_model.kinematics.rps import RPSSolution, Status, solve_rps  # noqa: E402
-from meii_model.kinematics.serial_map import rps_from_serial, serial_from_rps  # noqa: E402
+_LAZY = {
+    "RPSSolution": "meii_model.kinematics.rps",
+    "Status": "meii_model.kinematics.rps",
+    "solve_rps": "meii_model.kinematics.rps",
+    "rps_from_serial": "meii_model.kinematics.serial_map",
+    "serial_from_rps": "meii_model.kinematics.serial_map",
+}
 
-__all__ = [
-    "RPSSolution", "Status", "__version__", "rps_from_serial", "serial_from_rps", "solve_rps",
-]
+__all__ = ["__version__", *sorted(_LAZY)]
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'meii_model' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_LAZY])

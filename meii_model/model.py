@@ -217,7 +217,7 @@ def _coordinate_specs(subject: SubjectSettings, dependent_defaults: dict[str, fl
 
 def neutral_coordinates(subject: SubjectSettings, params: Params = DEFAULT) -> dict[str, float]:
     """q6, q8 and q9-q17 of the subject's neutral pose (wrist solved by the RPS solver)."""
-    pose = [subject.wrist_flexion, subject.wrist_deviation, neutral_xc(subject)]
+    pose = [subject.wrist_flexion, subject.wrist_deviation, neutral_xc(subject, params)]
     qp = solve_rps(pose, params=params).q
     q9_17 = serial_from_rps(qp, params)[0]
     names = [c.name for c in COORDINATES[8:17]]
@@ -313,9 +313,10 @@ def _mirror_inertial(inertial: Inertial | None) -> Inertial | None:
 
 
 def mirror_model(model: RobotModel) -> RobotModel:
-    """The left arm: every frame pose becomes M T M for the same coordinate values."""
-    if model.arm != "right":
-        raise ValueError("mirror_model mirrors the right arm")
+    """The other arm: every frame pose becomes M T M for the same coordinate values.
+
+    M is an involution, so this maps the right arm onto the left and the left back onto the
+    right (``mirror_model(mirror_model(m))`` has the numbers of ``m``)."""
     joints = tuple(
         replace(j, origin=mirror_transform(j.origin), axis=mirror_axis(j.kind, j.axis))
         for j in model.joints
@@ -325,7 +326,8 @@ def mirror_model(model: RobotModel) -> RobotModel:
         replace(c, point_1=MIRROR @ c.point_1, point_2=MIRROR @ c.point_2)
         for c in model.closures
     )
-    return replace(model, arm="left", joints=joints, bodies=bodies, closures=closures)
+    other = "left" if model.arm == "right" else "right"
+    return replace(model, arm=other, joints=joints, bodies=bodies, closures=closures)
 
 
 __all__ = [

@@ -196,7 +196,15 @@ ACTUATED: dict[str, ActuatedLimit] = {
 
 @dataclass(frozen=True)
 class SolverConventions:
-    """How the lab solves the RPS mechanism (hardware facts)."""
+    """How the *lab's* code solves the RPS mechanism (hardware facts), kept as facts.
+
+    Used where the lab's convention is the point: the neutral rail setting (the neutral pose),
+    the one-pose-at-a-time baseline of benchmarks/bench_rps.py (fixed guess, tolerance,
+    iteration budget) and the test that Eq. 13 converges from the lab's guess within its
+    budget. meii-model's own solvers set their tolerances in ``kinematics/rps.py`` (the
+    forward solve iterates to 1e-13 relative; every result's residual must be below 1e-10 m).
+    ``rail_hard_stop`` is the lab simulator's; the model's rail limits are ``ACTUATED``'s.
+    """
 
     guess_theta: float = math.pi / 4
     guess_l: float = 0.1305

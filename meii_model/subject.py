@@ -13,6 +13,7 @@ from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
 from meii_model.errors import InputError
+from meii_model.params import DEFAULT, Params
 
 
 @dataclass(frozen=True)
@@ -121,28 +122,31 @@ def settings_from_mapping(data: dict, source: str = "subject") -> SubjectSetting
     return settings
 
 
-def check_neutral_reachable(settings: SubjectSettings, source: str = "subject") -> None:
+def check_neutral_reachable(
+    settings: SubjectSettings, source: str = "subject", params: Params = DEFAULT
+) -> None:
     """Reject a neutral wrist pose that the RPS mechanism cannot reach within rail travel."""
-    from meii_model.kinematics.rps import Status, solve_rps
+    from meii_model.kinematics.rps import Status, rail_limits_text, solve_rps
 
-    pose = [settings.wrist_flexion, settings.wrist_deviation, neutral_xc(settings)]
-    sol = solve_rps([pose])
+    pose = [settings.wrist_flexion, settings.wrist_deviation, neutral_xc(settings, params)]
+    sol = solve_rps([pose], params=params)
     status = Status(int(sol.status[0]))
     if status != Status.OK:
+        detail = f" ({rail_limits_text(sol.q[0])})" if status == Status.RAIL_OUT_OF_TRAVEL else ""
         raise InputError(
             f"{source}: neutral pose wrist_flexion_deg = {math.degrees(pose[0]):.10g}, "
             f"wrist_deviation_deg = {math.degrees(pose[1]):.10g}, xc_m = {_num(pose[2])}: "
-            f"{status.reason} (rails must stay within 0.050 .. 0.133 m)"
+            f"{status.reason}{detail}"
         )
 
 
-def neutral_xc(settings: SubjectSettings) -> float:
+def neutral_xc(settings: SubjectSettings, params: Params = DEFAULT) -> float:
     """xc of the neutral pose: the setting, or the level wrist with all rails at 0.12 m."""
     if settings.xc is not None:
         return settings.xc
     from meii_model.kinematics.rps import neutral_pose
 
-    return float(neutral_pose()[9])
+    return float(neutral_pose(params)[9])
 
 
 def load_subject(path: str | Path | None) -> SubjectSettings:

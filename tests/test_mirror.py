@@ -146,9 +146,17 @@ def test_left_model_of_any_subject_is_the_mirror_of_the_right(subject):
         np.testing.assert_allclose(poses_l[body], M4 @ pose @ M4, atol=TOL, err_msg=body)
 
 
-def test_mirror_model_refuses_to_mirror_twice():
-    with pytest.raises(ValueError):
-        mirror_model(LEFT)
+def test_mirroring_twice_gives_the_arm_back():
+    """M is an involution: the left arm mirrored is the right arm, number for number."""
+    back = mirror_model(LEFT)
+    assert back.arm == "right"
+    for a, b in zip(back.joints, RIGHT.joints, strict=True):
+        np.testing.assert_array_equal(a.origin, b.origin)
+        np.testing.assert_array_equal(a.axis, b.axis)
+    for a, b in zip(back.bodies, RIGHT.bodies, strict=True):
+        if a.inertial is not None:
+            np.testing.assert_array_equal(a.inertial.inertia, b.inertial.inertia)
+            np.testing.assert_array_equal(a.inertial.com, b.inertial.com)
 
 
 # --------------------------------------------------------------------------------------

@@ -222,6 +222,7 @@ def test_dependencies_and_extras(pyproject):
     assert _names(extras["test"]) >= test
     assert "opensim==4.6" in extras["test"]
     assert set(extras["all"]) == set(extras["opensim"]) | set(extras["test"])
+    assert set(extras["engines"]) == {"opensim==4.6", "pin", "mujoco"} <= set(extras["all"])
 
 
 def _package_dirs(folder: Path, name: str) -> set[str]:

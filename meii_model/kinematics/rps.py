@@ -23,6 +23,7 @@ travel and the working assembly mode, and carries a per-pose :class:`Status`.
 from __future__ import annotations
 
 import enum
+import functools
 import math
 import os
 from dataclasses import dataclass
@@ -138,24 +139,17 @@ class Geometry:
         )
 
 
-_GEOMETRY_CACHE: dict[int, Geometry] = {}
+# The tables below depend only on the (frozen, hashable) parameter set: cached by its value.
 
 
+@functools.lru_cache(maxsize=16)
 def geometry(params: Params = DEFAULT) -> Geometry:
-    key = id(params)
-    if key not in _GEOMETRY_CACHE:
-        _GEOMETRY_CACHE[key] = Geometry.from_params(params)
-    return _GEOMETRY_CACHE[key]
+    return Geometry.from_params(params)
 
 
-_KERNEL_CACHE: dict[int, rps_fast.Kernel] = {}
-
-
+@functools.lru_cache(maxsize=16)
 def kernel(params: Params = DEFAULT) -> rps_fast.Kernel:
-    key = id(params)
-    if key not in _KERNEL_CACHE:
-        _KERNEL_CACHE[key] = rps_fast.Kernel(geometry(params))
-    return _KERNEL_CACHE[key]
+    return rps_fast.Kernel(geometry(params))
 
 
 def ring_rotation(alpha, beta, gamma) -> np.ndarray:
@@ -289,16 +283,14 @@ def _neutral_theta(length_mean: np.ndarray, params: Params) -> np.ndarray:
     return np.stack([np.interp(length_mean, table[:, 3], table[:, i]) for i in range(3)], -1)
 
 
-_NEUTRAL_TABLES: dict[int, np.ndarray] = {}
-
-
+@functools.lru_cache(maxsize=16)
 def _neutral_table(params: Params) -> np.ndarray:
-    key = id(params)
-    if key not in _NEUTRAL_TABLES:
-        xc = np.linspace(0.0, 0.2, 2001)
-        zero = np.zeros_like(xc)
-        _NEUTRAL_TABLES[key] = solve_inverse(zero, zero, xc, params)  # l rises with xc
-    return _NEUTRAL_TABLES[key]
+    """Level-wrist solutions over xc in [0, 0.2] m (rails rise with xc): start guesses."""
+    xc = np.linspace(0.0, 0.2, 2001)
+    zero = np.zeros_like(xc)
+    table = solve_inverse(zero, zero, xc, params)
+    table.flags.writeable = False
+    return table
 
 
 def angles_from_ring_rotation(rot: np.ndarray) -> np.ndarray:
@@ -406,7 +398,7 @@ def solve_rps(values, given=INVERSE, guess=None, params: Params = DEFAULT) -> RP
     result = _solve_in_chunks(arr, names, guess, params)
     if single and result.status[0] != Status.OK:
         raise SolverError(
-            _describe_failure(names, arr[0], Status(int(result.status[0])), result.q[0])
+            _describe_failure(names, arr[0], Status(int(result.status[0])), result.q[0], params)
         )
     return result
 
@@ -531,16 +523,11 @@ def _beyond_singularity(qp: np.ndarray, params: Params) -> np.ndarray:
         return np.sign(det) != _neutral_det_sign(params)
 
 
-_NEUTRAL_SIGN: dict[int, float] = {}
-
-
+@functools.lru_cache(maxsize=16)
 def _neutral_det_sign(params: Params) -> float:
-    key = id(params)
-    if key not in _NEUTRAL_SIGN:
-        _NEUTRAL_SIGN[key] = float(
-            np.sign(rps_fast.side_jacobian_det(kernel(params), neutral_pose(params)[None])[0])
-        )
-    return _NEUTRAL_SIGN[key]
+    """Sign of the forward solver's Jacobian at the neutral pose: the working side."""
+    det = rps_fast.side_jacobian_det(kernel(params), neutral_pose(params)[None])
+    return float(np.sign(det[0]))
 
 
 #: Steps of the rail-space continuation from the level wrist (forward kinematics).
@@ -590,14 +577,17 @@ def _continue_along_trajectory(arr, names, qp, iterations, status, params, start
             qp[i], iterations[i], status[i] = q1[0], iterations[i] + it1[0], Status.OK
 
 
-def _describe_failure(names, values, status: Status, qp) -> str:
+def _describe_failure(names, values, status: Status, qp, params: Params = DEFAULT) -> str:
     given = ", ".join(f"{k}={_fmt(k, v)}" for k, v in zip(names, values, strict=True))
-    extra = ""
-    if status == Status.RAIL_OUT_OF_TRAVEL:
-        lo, hi = geometry().rail_limits
-        rails = ", ".join(f"l{i + 1}={qp[3 + i]:.4f} m" for i in range(3))
-        extra = f" ({rails}; allowed {lo:.3f} .. {hi:.3f} m)"
+    extra = f" ({rail_limits_text(qp, params)})" if status == Status.RAIL_OUT_OF_TRAVEL else ""
     return f"cannot solve the wrist for {given}: {status.reason}{extra}"
+
+
+def rail_limits_text(qp, params: Params = DEFAULT) -> str:
+    """'l1=0.1312 m, l2=..., l3=...; allowed 0.050 .. 0.133 m' for a solution q' (12,)."""
+    lo, hi = geometry(params).rail_limits
+    rails = ", ".join(f"l{i + 1}={qp[3 + i]:.4f} m" for i in range(3))
+    return f"{rails}; allowed {lo:.3f} .. {hi:.3f} m"
 
 
 def _fmt(name: str, value: float) -> str:

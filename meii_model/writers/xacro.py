@@ -21,14 +21,14 @@ from __future__ import annotations
 
 import copy
 import re
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from lxml import etree
 
 from meii_model.kinematics.serial import PASSIVE
-from meii_model.model import MIRROR, Inertial, RobotModel, mirror_axis, mirror_transform
+from meii_model.model import RobotModel, mirror_model
 from meii_model.writers import urdf
 from meii_model.writers._format import WriteOptions, fmt, write_file, xml_bytes
 
@@ -66,28 +66,8 @@ class XacroStyle(urdf.Style):
 
 
 def right_arm(model: RobotModel) -> RobotModel:
-    """The right-arm numbers of a model: the left arm mirrored back (M is an involution)."""
-    if model.arm == "right":
-        return model
-
-    def unmirror(inertial: Inertial | None) -> Inertial | None:
-        if inertial is None:
-            return None
-        return Inertial(inertial.mass, MIRROR @ inertial.com, MIRROR @ inertial.inertia @ MIRROR)
-
-    return replace(
-        model,
-        arm="right",
-        joints=tuple(
-            replace(j, origin=mirror_transform(j.origin), axis=mirror_axis(j.kind, j.axis))
-            for j in model.joints
-        ),
-        bodies=tuple(replace(b, inertial=unmirror(b.inertial)) for b in model.bodies),
-        closures=tuple(
-            replace(c, point_1=MIRROR @ c.point_1, point_2=MIRROR @ c.point_2)
-            for c in model.closures
-        ),
-    )
+    """The right-arm numbers of a model: a left arm mirrored back (M is an involution)."""
+    return model if model.arm == "right" else mirror_model(model)
 
 
 def mesh_prefix(model: RobotModel, options: WriteOptions) -> str:

@@ -147,11 +147,12 @@ def test_threaded_batch_equals_one_thread():
 
 def test_general_newton_eq13_agrees_with_the_closed_form():
     qp = _solve(10 * DEG, 5 * DEG, 0.1)
-    lab_guess = np.array([np.pi / 4] * 3 + [0.1305] * 3 + [0, 0, 0, 0.0923, 0, 0])
+    lab = DEFAULT.solver  # the lab's fixed initial guess and iteration budget
+    lab_guess = np.array([lab.guess_theta] * 3 + [lab.guess_l] * 3 + [0, 0, 0, lab.guess_xc, 0, 0])
     for chosen in (INVERSE, ("alpha", "l2", "xc"), ("theta1", "beta", "l3")):
         values = qp[list(rps.selection_indices(chosen))]
         q, iterations, converged, _ = rps.solve_newton(values[None], chosen, guess=lab_guess)
-        assert converged[0] and iterations[0] <= 10  # the lab's 10-iteration budget
+        assert converged[0] and iterations[0] <= lab.max_iterations
         np.testing.assert_allclose(q[0], qp, atol=1e-11)
 
 
@@ -244,3 +245,16 @@ def test_reported_residual_is_the_constraint_vector_of_the_returned_solution():
     bent[:, 10] += rng.normal(0, 1e-6, 300)  # move the ring off its solution
     np.testing.assert_allclose(rps_fast.check(rps.kernel(), bent)[0],
                                np.abs(rps.constraints(bent)).max(axis=1), rtol=1e-8, atol=1e-18)
+
+
+def test_tables_follow_the_parameter_values_not_the_objects():
+    """Caches are keyed by the (frozen) parameter set's value: a new set with other values
+    never gets the tables of one that was garbage-collected at the same address."""
+    from meii_model.params import KinematicParams, Params
+
+    for radius in (0.11, 0.12, 0.13, 0.11):
+        params = Params(kin=KinematicParams(R=radius))
+        assert radius == rps.geometry(params).R and radius == rps.kernel(params).R
+        qp = solve_rps([0.0, 0.0, 0.1], params=params).q
+        assert np.abs(rps.constraints(qp, params)).max() < 1e-15
+        del params
