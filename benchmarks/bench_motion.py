@@ -48,6 +48,10 @@ def _write_csv(path: Path, header: str, columns) -> None:
             fh.write(block)
 
 
+def _no_bar(stage: str, done: int, total: int) -> None:
+    """A progress callback that draws nothing: what the slices cost, without a terminal."""
+
+
 def _build(folder: Path) -> Path:
     from meii_model.build import build
 
@@ -74,6 +78,8 @@ def run() -> list[tuple[str, bool]]:
 
         read_seconds, recording = best_of(lambda: motion.read_recording(encoders))
         solve_seconds, solved = best_of(lambda: motion.solve_motion(recording, info))
+        sliced_seconds, _ = best_of(lambda: motion.solve_motion(recording, info,
+                                                              progress=_no_bar))  # fmt: skip
         raw_seconds, _ = best_of(lambda: serial_from_rps(solve_rps(rails, FORWARD).q))
         write_seconds, _ = best_of(lambda: motion.write_mot(out, recording.time, solved.q,
                                                           info.names))  # fmt: skip
@@ -100,6 +106,8 @@ def run() -> list[tuple[str, bool]]:
         ("read the CSV (600k x 6)", read_seconds, loadtxt_seconds, "np.loadtxt(path)"),
         ("batch solve + checks (600k)", solve_seconds, raw_seconds,
          "one solve_rps + serial_from_rps"),
+        ("  with a progress callback", sliced_seconds, None,
+         f"{motion.solve.SLICES} slices, reported between them"),
         ("write the .mot (600k x 19)", write_seconds, savetxt_seconds * scale,
          f"np.savetxt '%.12g' (x{scale:g} of {BASELINE_ROWS})"),
         ("", None, percent_seconds * scale, f"one '%' on a tuple (x{scale:g})"),

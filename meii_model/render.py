@@ -272,12 +272,17 @@ def _draw_frames(axes, model, poses) -> None:
 def model_for_folder(directory: Path, arm: str | None = None):
     """The model and mesh folder of a build folder: (RobotModel, meshes folder or None).
 
-    A folder with ``manifest.json`` gives its arm and subject settings and its meshes; ``arm``,
-    when given, must agree. A folder without one (e.g. made by ``meii-model meshes``) gives the
+    A folder with ``manifest.json`` gives its model (its arm and subject settings,
+    :func:`~meii_model.writers.manifest.model_from_manifest`) and its meshes; ``arm``, when
+    given, must agree. A folder without one (e.g. made by ``meii-model meshes``) gives the
     default model of ``arm``, which must then be given, with the folder's ``meshes/``."""
     from meii_model.model import build_model
-    from meii_model.subject import SubjectSettings, settings_fields
-    from meii_model.writers.manifest import MANIFEST_NAME, MESH_ROLE_PREFIX, read_manifest
+    from meii_model.writers.manifest import (
+        MANIFEST_NAME,
+        MESH_ROLE_PREFIX,
+        model_from_manifest,
+        read_manifest,
+    )
 
     directory = Path(directory)
     if not directory.is_dir():
@@ -293,14 +298,12 @@ def model_for_folder(directory: Path, arm: str | None = None):
     manifest = read_manifest(directory)
     if arm is not None and arm != manifest["arm"]:
         raise InputError(f"--arm {arm}: the build in {directory} is the {manifest['arm']} arm")
-    known = settings_fields()
-    subject = SubjectSettings(**{k: v for k, v in manifest["subject"].items() if k in known})
     meshes = sorted(
         entry["path"] for role, entry in manifest["files"].items()
         if role.startswith(MESH_ROLE_PREFIX)
     )  # fmt: skip
     mesh_dir = (directory / meshes[0]).parent if meshes else None
-    return build_model(manifest["arm"], subject), mesh_dir
+    return model_from_manifest(manifest), mesh_dir
 
 
 __all__ = [

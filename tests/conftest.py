@@ -2,61 +2,58 @@
 
 from __future__ import annotations
 
-import math
+import functools
 from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import assume
 from hypothesis import strategies as st
 
-from meii_model.kinematics.rps import Status, solve_rps
-from meii_model.kinematics.serial import COORDINATE_INDEX, COORDINATES
-from meii_model.kinematics.serial_map import serial_from_rps
+from meii_model.validate.sampling import assemble_q, free_ranges, wrist_ranges
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED_REFERENCE = REPO.parent / "shared" / "reference"
 
-DEG = math.pi / 180.0
-#: The wrist poses the tests sample: alpha, beta within +-30 deg, xc across its range.
-ALPHA_BETA = st.floats(-30 * DEG, 30 * DEG, allow_nan=False)
-#: xc up to the top of the rails (0.1226 m at alpha = beta = 0); below ~0.04 m the ring nears
-#: the forward singularity at xc = 0, where the working mode meets its mirror image.
-XC = st.floats(0.04, 0.1226, allow_nan=False)
+#: Below this xc (m) the ring nears the forward singularity at xc = 0, where the working mode
+#: meets its mirror image: the tests keep clear of it (validation samples from 0).
+MIN_XC = 0.04
+
+
+@functools.cache
+def _default_model():
+    from meii_model.model import build_model
+
+    return build_model("right")
+
+
+_WRIST = wrist_ranges(_default_model(), min_xc=MIN_XC)
+#: The wrist poses the tests sample: alpha, beta within +-30 deg, xc from MIN_XC up to the
+#: top of the rails (about 0.1226 m at alpha = beta = 0), as validation samples them.
+ALPHA_BETA = st.floats(*_WRIST["alpha"], allow_nan=False)
+XC = st.floats(*_WRIST["xc"], allow_nan=False)
 
 
 def configuration(values: dict[str, float], wrist: tuple[float, float, float]) -> np.ndarray | None:
-    """q (18,) from passive/elbow/forearm values and a wrist pose; None if unreachable."""
-    sol = solve_rps(np.array([wrist]))
-    if sol.status[0] != Status.OK:
-        return None
-    q = np.zeros(18)
-    for name, value in values.items():
-        q[COORDINATE_INDEX[name]] = value
-    q[8:17] = serial_from_rps(sol.q)[0]
-    return q
+    """q (18,) from passive/elbow/forearm values (the others 0) and a wrist pose; None if
+    the default model cannot take it (``meii_model.validate.sampling.assemble_q``)."""
+    return assemble_q(_default_model(), values, wrist)
 
 
 @st.composite
 def configurations(draw, model=None):
     """Hypothesis strategy: a full q (18,) with the wrist solved by the RPS solver.
 
-    Passive, elbow and forearm coordinates are drawn within the model's ranges.
+    The free coordinates (passive, elbow, forearm) are drawn within the model's ranges and
+    assembled like validation's samples (``meii_model.validate.sampling``).
     """
-    from meii_model.model import build_model
-
-    model = model or build_model("right")
-    values = {}
-    for coord in COORDINATES:
-        spec = model.coordinate(coord.name)
-        if spec.role != "dependent" and not coord.name.startswith("rail"):
-            values[coord.name] = draw(st.floats(spec.lower, spec.upper, allow_nan=False))
+    model = model or _default_model()
+    values = {name: draw(st.floats(lower, upper, allow_nan=False))
+              for name, (lower, upper) in free_ranges(model).items()}  # fmt: skip
     for _ in range(20):
-        wrist = (draw(ALPHA_BETA), draw(ALPHA_BETA), draw(XC))
-        q = configuration(values, wrist)
+        q = assemble_q(model, values, (draw(ALPHA_BETA), draw(ALPHA_BETA), draw(XC)))
         if q is not None:
             return q
-    from hypothesis import assume
-
     assume(False)
 
 

@@ -11,6 +11,7 @@
 
 from __future__ import annotations
 
+import importlib
 import json
 import math
 import os
@@ -293,6 +294,25 @@ def test_a_failing_final_rename_restores_the_previous_build(builds, tmp_path, mo
 # The manifest.
 
 
+def _hash_failures(folder: Path) -> list[str]:
+    """The roles whose file fails validation's hash check (validate/checks/hashes.py)."""
+    from meii_model.validate.checks import hashes
+    from meii_model.validate.context import Context
+
+    ctx = Context(Path(folder), manifest_writer.read_manifest(folder), np.zeros((0, 18)))
+    [result] = hashes.run(ctx)
+    return sorted(failure.element for failure in result.failures)
+
+
+def test_the_format_files_are_the_writers_own():
+    """The manifest's roles come from each writer's FILENAME: a renamed file keeps its role."""
+    assert {role: name for name, role in manifest_writer.FORMAT_FILES.items()} == FORMAT_FILES
+    for role, name in FORMAT_FILES.items():
+        module = importlib.import_module(FORMATS[role])
+        assert name == module.FILENAME
+        assert manifest_writer.file_role(name) == role
+
+
 @pytest.mark.parametrize("arm", ["right", "left"])
 def test_manifest_hashes_every_file_and_catches_tampering(builds, tmp_path, arm):
     out = builds[arm].out_dir
@@ -305,14 +325,14 @@ def test_manifest_hashes_every_file_and_catches_tampering(builds, tmp_path, arm)
             assert role == "mesh:" + entry["path"].removeprefix("meshes/")
         else:
             assert FORMAT_FILES[role] == entry["path"]
-    assert manifest_writer.verify_files(out) == []
+    assert _hash_failures(out) == []
 
     copy = tmp_path / "copy"
     shutil.copytree(out, copy)
     urdf = copy / "meii_exo.urdf"
     urdf.write_bytes(urdf.read_bytes().replace(b"0.13335", b"0.13336", 1))
     (copy / "meshes" / "handle.stl").unlink()
-    assert manifest_writer.verify_files(copy) == ["mesh:handle.stl", "urdf"]
+    assert _hash_failures(copy) == ["mesh:handle.stl", "urdf"]
 
 
 @pytest.mark.parametrize("arm", ["right", "left"])

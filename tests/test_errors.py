@@ -9,13 +9,26 @@ import pytest
 from meii_model.errors import MissingExtra, require
 
 
-@pytest.mark.parametrize(("module", "extra"), [("opensim", "opensim"), ("pinocchio", "test"),
-                                               ("mujoco", "test")])  # fmt: skip
+@pytest.mark.parametrize(("module", "extra"), [("opensim", "opensim"),
+                                               ("pinocchio", "engines"),
+                                               ("mujoco", "engines")])  # fmt: skip
 def test_a_missing_engine_names_its_extra(monkeypatch, module, extra):
     monkeypatch.setitem(sys.modules, module, None)  # import now raises ImportError
     with pytest.raises(MissingExtra, match=rf"pip install 'meii-model\[{extra}\]'"):
         require(module, extra)
     assert MissingExtra.exit_code == 2
+
+
+@pytest.mark.parametrize(("module", "engine"), [("pinocchio", "pinocchio_engine"),
+                                                ("mujoco", "mujoco_engine")])  # fmt: skip
+def test_pinocchio_and_mujoco_name_the_engines_extra(monkeypatch, tmp_path, module, engine):
+    """Not the test extra (pytest, ruff, ...): the engines extra installs them."""
+    import importlib
+
+    loader = importlib.import_module(f"meii_model.engines.{engine}")
+    monkeypatch.setitem(sys.modules, module, None)
+    with pytest.raises(MissingExtra, match=r"pip install 'meii-model\[engines\]'"):
+        loader.load(tmp_path / "m.urdf")
 
 
 def test_the_opensim_engine_reports_the_extra(monkeypatch, tmp_path):

@@ -19,17 +19,13 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from meii_model.kinematics.rps import Status, solve_rps
-from meii_model.kinematics.serial import (
-    COORDINATE_INDEX,
-    COORDINATES,
-    PASSIVE,
-    PRISMATIC,
-    REVOLUTE,
-)
+from meii_model.kinematics.serial import COORDINATE_INDEX, PRISMATIC, REVOLUTE
 from meii_model.kinematics.serial_map import serial_from_rps
 from meii_model.model import MIRROR, MIRROR_PLANE_NORMAL, build_model, mirror_model
-from meii_model.params import ACTUATED, MASS_PROPERTIES
+from meii_model.params import MASS_PROPERTIES
 from meii_model.subject import FIELD_RANGES, SubjectSettings
+from tests.conftest import ALPHA_BETA, XC
+from tests.conftest import configurations as configuration
 
 M4 = np.diag([1.0, 1.0, -1.0, 1.0])
 RIGHT = build_model("right")
@@ -37,32 +33,16 @@ LEFT = build_model("left")
 #: The arm's lateral direction in frame 0: the right arm sits on +z (OpenSim's ground).
 LATERAL = {"right": np.array([0.0, 0.0, 1.0]), "left": np.array([0.0, 0.0, -1.0])}
 TOL = 1e-9
-WRIST_LIMIT = math.radians(30.0)
 
 
 def _unit(lo: float, hi: float):
     return st.floats(lo, hi, allow_nan=False, allow_infinity=False)
 
 
-@st.composite
-def configurations(draw, n_max: int = 6) -> np.ndarray:
-    """(N, 18) configurations over the range of motion with the wrist solved (status OK)."""
-    n = draw(st.integers(1, n_max))
-    rows = []
-    for _ in range(n):
-        q = np.zeros(18)
-        for coord in COORDINATES:
-            if coord.role == PASSIVE:
-                q[coord.q - 1] = draw(_unit(*FIELD_RANGES[coord.name]))
-        for name in ("elbow_flexion", "forearm_pronation"):
-            q[COORDINATE_INDEX[name]] = draw(_unit(ACTUATED[name].lower, ACTUATED[name].upper))
-        pose = [draw(_unit(-WRIST_LIMIT, WRIST_LIMIT)), draw(_unit(-WRIST_LIMIT, WRIST_LIMIT)),
-                draw(_unit(0.07, 0.115))]  # fmt: skip
-        sol = solve_rps([pose])
-        assume(sol.status[0] == Status.OK)
-        q[8:17] = serial_from_rps(sol.q)[0]
-        rows.append(q)
-    return np.array(rows)
+def configurations(n_max: int = 6):
+    """(N, 18) configurations over the range of motion with the wrist solved (status OK),
+    drawn like every test's (tests/conftest.py)."""
+    return st.lists(configuration(RIGHT), min_size=1, max_size=n_max).map(np.array)
 
 
 FAST = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -300,7 +280,7 @@ def test_forearm_rotation_has_the_same_anatomical_sense_on_both_arms(q, step):
 
 
 @settings(max_examples=40, deadline=None)
-@given(_unit(-WRIST_LIMIT, WRIST_LIMIT), _unit(-WRIST_LIMIT, WRIST_LIMIT), _unit(0.07, 0.115))
+@given(ALPHA_BETA, ALPHA_BETA, XC)
 def test_wrist_angles_have_the_same_anatomical_sense_on_both_arms(alpha, beta, xc):
     """The wrist ring's long axis x13 seen from the wrist base (frame 5), in each arm's own
     (forward, up, lateral) basis, is (cos a cos b, sin b, -sin a cos b) on both arms

@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import json
 import math
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -28,12 +30,15 @@ from hypothesis import strategies as st
 
 from meii_model import motion
 from meii_model.errors import InputError
+from meii_model.kinematics import rps
 from meii_model.kinematics.rps import FORWARD, Status, solve_rps
 from meii_model.kinematics.serial import COORDINATE_NAMES, COORDINATES, PASSIVE
 from meii_model.kinematics.serial_map import serial_from_rps
 from meii_model.model import build_model
+from meii_model.motion import solve as motion_solve
 from meii_model.writers._format import ZERO_SNAP
 from meii_model_cli.main import cli
+from tests.conftest import REPO
 
 DEG = math.pi / 180.0
 #: A subject whose passive settings are not zero: the passive columns must carry them.
@@ -227,8 +232,13 @@ pose = st.tuples(st.floats(-30 * DEG, 30 * DEG), st.floats(-30 * DEG, 30 * DEG),
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(start=pose, end=pose, frames=st.integers(2, 60), chunk=st.integers(1, 40))
-def test_encoder_solve_equals_the_inverse_solution_for_any_chunking(start, end, frames, chunk):
+@given(start=pose, end=pose, frames=st.integers(2, 60), chunk=st.integers(1, 40),
+       sliced=st.booleans())  # fmt: skip
+def test_encoder_solve_equals_the_inverse_solution_for_any_chunking(
+    start, end, frames, chunk, sliced
+):
+    """Any chunking of the solver (rps.CHUNK_POSES) and, with a progress callback, any
+    slicing of the recording (MIN_SLICE) gives the closed-form inverse solution."""
     s = np.linspace(0.0, 1.0, frames)[:, None]
     wrist = np.array(start) + (np.array(end) - np.array(start)) * s
     inverse = solve_rps(wrist)
@@ -236,33 +246,59 @@ def test_encoder_solve_equals_the_inverse_solution_for_any_chunking(start, end, 
         return
     elbow_forearm = np.column_stack([np.full(frames, -0.3), np.full(frames, 0.2)])
     info = motion.model_info(build_model())
-    old = motion.CHUNK
-    motion.CHUNK = chunk
-    try:
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(rps, "CHUNK_POSES", chunk)
+        patch.setattr(motion_solve, "MIN_SLICE", chunk)
         result = motion.solve_motion(recording(np.hstack([elbow_forearm, inverse.q[:, 3:6]])),
-                                     info)  # fmt: skip
-    finally:
-        motion.CHUNK = old
+                                     info, progress=_ignore if sliced else None)  # fmt: skip
     assert result.bad_count == 0, result.bad_rows()
     assert np.max(np.abs(result.q[:, 8:17] - serial_from_rps(inverse.q))) < 1e-9
 
 
-def test_frames_the_default_start_misses_are_solved_from_their_neighbours():
-    """_retry_from_neighbours: forwards from the frame before, backwards from the one after
-    (the first frames have no frame before them)."""
-    s = session(40)
-    truth = solve_rps(np.stack([s["alpha"], s["beta"], s["xc"]], axis=1))
-    lengths = truth.q[:, 3:6]
-    qp = truth.q.copy()
-    status = np.zeros(40, dtype=np.int8)
-    missed = [0, 1, 2, 17, 18, 39]
-    qp[missed] = np.nan
-    status[missed] = Status.NO_CONVERGENCE
-    status[25] = Status.RAIL_OUT_OF_TRAVEL  # not a solver miss: left alone
-    motion._retry_from_neighbours(lengths, qp, status, motion.DEFAULT)
-    assert status[missed].tolist() == [Status.OK] * len(missed)
-    assert status[25] == Status.RAIL_OUT_OF_TRAVEL
-    assert np.max(np.abs(qp[missed] - truth.q[missed])) < 1e-10
+def _ignore(stage: str, done: int, total: int) -> None:
+    """A progress callback: makes solve_motion solve in slices."""
+
+
+#: A wrist path (alpha, beta, xc) whose frames after the first the level-wrist start (with
+#: its continuation) cannot solve one by one: only the warm start along the recording can.
+HARD_PATH = ((0.4152, 0.3725, -0.0037), (0.4029, 0.3958, -0.0076))
+
+
+@pytest.mark.parametrize("chunk", [16384, 3, 7])
+@pytest.mark.parametrize("sliced", [False, True], ids=["one call", "slices"])
+def test_frames_the_default_start_misses_are_solved_along_the_recording(chunk, sliced):
+    """The forward solve follows the recording frame by frame: within the solver, across its
+    chunks (rps.CHUNK_POSES) and across the slices of a solve with progress (MIN_SLICE)."""
+    start, end = (np.array(p) for p in HARD_PATH)
+    inverse = solve_rps(start + (end - start) * np.linspace(0.0, 1.0, 30)[:, None])
+    assert np.all(inverse.ok)
+    rails = inverse.q[:, 3:6]
+    alone = [solve_rps(rails[i : i + 1], FORWARD).status[0] for i in range(30)]
+    assert alone[0] == Status.OK and sum(s != Status.OK for s in alone) >= 20  # hard indeed
+    elbow_forearm = np.column_stack([np.full(30, -0.3), np.full(30, 0.2)])
+    info = motion.model_info(build_model())
+    calls = []
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(rps, "CHUNK_POSES", chunk)
+        patch.setattr(motion_solve, "MIN_SLICE", 4)
+        progress = (lambda *call: calls.append(call)) if sliced else None
+        result = motion.solve_motion(recording(np.hstack([elbow_forearm, rails])), info,
+                                     progress=progress)  # fmt: skip
+    assert np.all(result.status == Status.OK), np.flatnonzero(result.status)
+    assert np.max(np.abs(result.q[:, 8:17] - serial_from_rps(inverse.q))) < 1e-10
+    if sliced:  # 7 slices of 4 or 5 frames, reported in order
+        assert [c[1] for c in calls] == [4, 8, 12, 17, 21, 25, 30]
+        assert {(c[0], c[2]) for c in calls} == {("solving", 30)}
+
+
+def test_a_long_recording_is_solved_in_slices_that_the_solver_threads():
+    assert motion_solve._slice_bounds(600_000) == [75_000 * k for k in range(9)]
+    assert motion_solve._slice_bounds(rps.PARALLEL_MIN_POSES * 2 - 1) == [0, 39_999]
+    assert motion_solve._slice_bounds(100) == [0, 100]
+    for n in (40_000, 123_457, 10**6):
+        bounds = motion_solve._slice_bounds(n)
+        assert len(bounds) - 1 <= motion_solve.SLICES and bounds[-1] == n
+        assert min(np.diff(bounds)) >= rps.PARALLEL_MIN_POSES
 
 
 def test_degrees_and_radians_give_the_same_coordinates(builds, tmp_path):
@@ -590,3 +626,43 @@ def test_an_output_that_cannot_be_written_is_refused_first(builds, tmp_path):
     assert result.stderr.startswith("meii-model: error: -o ")
     with pytest.raises(InputError, match="is a folder"):
         motion.convert(src, builds["right"], tmp_path)
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="needs a folder no one can write: /proc")
+def test_an_unwritable_output_is_a_one_line_error(builds, tmp_path):
+    src = encoder_csv(tmp_path / "trial.csv", session(5))
+    result = run("motion", src, "--model", builds["right"], "-o", "/proc/trial.mot")
+    assert result.exit_code == 2, result.output
+    message = result.stderr.strip()
+    assert len(message.splitlines()) == 1 and "Traceback" not in result.output
+    assert message.startswith("meii-model: error: -o /proc/trial.mot: cannot write there (")
+
+
+def test_a_conversion_that_fails_while_writing_leaves_nothing(builds, tmp_path):
+    """The .mot goes through files.atomic_write: a failure midway (here the progress
+    callback) leaves neither the file nor a temporary one."""
+    src = encoder_csv(tmp_path / "trial.csv", session(20))
+
+    def progress(stage, done, total):
+        if stage == "writing":
+            raise RuntimeError("interrupted")
+
+    with pytest.raises(RuntimeError, match="interrupted"):
+        motion.convert(src, builds["right"], tmp_path / "t.mot", progress=progress)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["trial.csv"]
+
+
+def test_importing_motion_is_light():
+    """No lxml, no model, no manifest writer and no digit tables at import: they are loaded
+    or built when a conversion needs them."""
+    code = (
+        "import json, sys\n"
+        "from meii_model import motion\n"
+        "from meii_model.motion import mot_format\n"
+        "heavy = ('lxml', 'meii_model.model', 'meii_model.writers.manifest')\n"
+        "print(json.dumps([[m for m in heavy if m in sys.modules],\n"
+        "                  mot_format._digits.cache_info().currsize]))\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=True, cwd=REPO)  # fmt: skip
+    assert json.loads(done.stdout) == [[], 0]

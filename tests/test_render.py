@@ -189,6 +189,29 @@ def test_render_command_on_a_build_folder(tmp_path):
     assert result.exit_code != 0 and "is the left arm" in str(result.exception)
 
 
+def test_a_build_folder_gives_the_model_of_its_manifest(tmp_path):
+    """model_for_folder rebuilds the model like validation does (model_from_manifest): the
+    subject's settings are used, and a key that is no setting is refused, not dropped."""
+    import json
+
+    from meii_model.build import build
+    from meii_model.subject import SubjectSettings
+
+    config = tmp_path / "subject.toml"
+    config.write_text("[passive]\ncart_x_m = 0.25\n", encoding="utf-8")
+    folder = build("right", subject_path=config, out=tmp_path / "right", formats="srdf").out_dir
+    model, _ = model_for_folder(folder)
+    assert model.subject.cart_x == 0.25
+    assert model.subject == SubjectSettings(**json.loads((folder / "manifest.json").read_text(
+        encoding="utf-8"))["subject"])  # fmt: skip
+    path = folder / "manifest.json"
+    data = json.loads(path.read_text(encoding="utf-8"))
+    data["subject"]["knee"] = 0.1
+    path.write_text(json.dumps(data), encoding="utf-8")
+    with pytest.raises(InputError, match="subject: unknown key 'knee'"):
+        model_for_folder(folder)
+
+
 @pytest.mark.parametrize(
     "args, message",
     [

@@ -8,7 +8,6 @@ import math
 import click
 
 from meii_model.errors import InputError
-from meii_model_cli.commands._common import output_file
 
 
 @click.command("solve")
@@ -60,8 +59,7 @@ def _solve_csv(input_path, output_path):
 
     if output_path is None:
         raise InputError("--input needs --output FILE")
-    output_file(output_path, "--output")
-    sol = solve_file(input_path, output_path)
+    sol = solve_file(input_path, output_path)  # checks --output before any work
     bad = int((sol.status != Status.OK).sum())
     worst = sol.residual[sol.ok].max(initial=0.0)
     click.echo(f"solved {len(sol)} poses into {output_path}: {len(sol) - bad} ok, {bad} not ok "
@@ -80,17 +78,19 @@ def _as_dict(sol, serial) -> dict:
 
 
 def _as_text(result: dict) -> str:
+    from meii_model.kinematics.rps import VARIABLE_UNITS
+    from meii_model.kinematics.serial import COORDINATES
+
     lines = ["RPS variables (Eq. 4):"]
-    for name, value in result["rps"].items():
-        if name[0] in "lxyz":
-            lines.append(f"  {name:<7} {value:+.9f} m")
-        else:
-            lines.append(f"  {name:<7} {value:+.9f} rad  ({math.degrees(value):+.6f} deg)")
+    lines += [_line(name, value, VARIABLE_UNITS[name]) for name, value in result["rps"].items()]
     lines.append("Serial coordinates:")
-    for name, value in result["serial"].items():
-        if name in ("q12", "q13", "q14"):
-            lines.append(f"  {name:<7} {value:+.9f} m")
-        else:
-            lines.append(f"  {name:<7} {value:+.9f} rad  ({math.degrees(value):+.6f} deg)")
+    lines += [_line(name, value, COORDINATES[int(name[1:]) - 1].unit)
+              for name, value in result["serial"].items()]  # fmt: skip
     lines.append(f"iterations {result['iterations']}, residual {result['residual']:.3g} m")
     return "\n".join(lines)
+
+
+def _line(name: str, value: float, unit: str) -> str:
+    """One value in its SI unit; an angle also in degrees."""
+    text = f"  {name:<7} {value:+.9f} {unit}"
+    return text + f"  ({math.degrees(value):+.6f} deg)" if unit == "rad" else text

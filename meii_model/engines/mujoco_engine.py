@@ -25,9 +25,15 @@ from pathlib import Path
 import numpy as np
 from lxml import etree
 
+from meii_model.engines._common import (
+    check_size,
+    coordinate_addresses,
+    dynamics_per_configuration,
+    parse_file,
+)
 from meii_model.engines.yourdfpy_engine import check_meshes, meshes_present, resolve_mesh
 from meii_model.errors import InputError, require
-from meii_model.kinematics.serial import COORDINATE_NAMES, as_q
+from meii_model.kinematics.serial import as_q
 from meii_model.writers.urdf import MUJOCO_COMPILER
 
 NAME = "mujoco"
@@ -38,16 +44,17 @@ MASS_BOUNDS = {key: MUJOCO_COMPILER[key] for key in ("boundmass", "boundinertia"
 
 
 def _mujoco():
-    return require("mujoco", "test")
+    return require("mujoco", "engines")
 
 
 @dataclass(frozen=True, eq=False)
 class MujocoEngine:
-    """A compiled MjModel of the URDF and the qpos address of every coordinate."""
+    """A compiled MjModel of the URDF and the qpos and dof address of every coordinate."""
 
     model: object  # mujoco.MjModel
     data: object  # mujoco.MjData
     qpos_index: tuple[int, ...]  # q_k sits at qpos[qpos_index[k - 1]]
+    dof_index: tuple[int, ...]  # and its rate at qvel[dof_index[k - 1]]
     bodies: dict[str, int]  # link name -> body id
     name: str = NAME
 
@@ -69,29 +76,25 @@ class MujocoEngine:
                 out[link][k, :3, 3] = self.data.xpos[body]
         return out
 
-
     def dynamics(self, q, gravity) -> tuple[np.ndarray, np.ndarray]:
         """M (N, 18, 18) and g (N, 18) of the tree at coordinates q (N, 18), rows and columns
         q1..q18; ``gravity`` (3,) m/s^2 in the world frame (set in ``opt.gravity``: a URDF
         carries none and MuJoCo's default is (0, 0, -9.81)). The massless links carry the
         compiler's ``boundmass``/``boundinertia`` (:data:`MASS_BOUNDS`)."""
         mujoco = _mujoco()
-        q = as_q(q)
         model, data = self.model, self.data
         model.opt.gravity[:] = np.asarray(gravity, dtype=float)
-        dofs = [int(model.jnt_dofadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n)])
-                for n in COORDINATE_NAMES]  # fmt: skip
         full = np.zeros((model.nv, model.nv))
-        mass = np.empty((q.shape[0], 18, 18))
-        force = np.empty((q.shape[0], 18))
-        for k, row in enumerate(q):
-            data.qpos[list(self.qpos_index)] = row
+        index = list(self.qpos_index)
+
+        def compute(row):
+            data.qpos[index] = row
             data.qvel[:] = 0.0
             mujoco.mj_forward(model, data)
             _full_mass(mujoco, model, data, full)
-            mass[k] = full[np.ix_(dofs, dofs)]
-            force[k] = data.qfrc_bias[dofs]
-        return mass, force
+            return full, data.qfrc_bias
+
+        return dynamics_per_configuration(q, compute, self.dof_index)
 
 
 def _full_mass(mujoco, model, data, out: np.ndarray) -> None:
@@ -127,16 +130,6 @@ def _bodies(model, mujoco) -> dict[str, int]:
     return {mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, i): i for i in range(model.nbody)}
 
 
-def _qpos_index(model, mujoco, path: Path) -> tuple[int, ...]:
-    index = []
-    for name in COORDINATE_NAMES:
-        joint = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
-        if joint < 0:
-            raise InputError(f"URDF {path}: MuJoCo finds no joint named {name!r}")
-        index.append(int(model.jnt_qposadr[joint]))
-    return tuple(index)
-
-
 def load(path: Path, meshes: bool | None = None) -> MujocoEngine:
     """Compile a URDF file with MuJoCo.
 
@@ -144,16 +137,23 @@ def load(path: Path, meshes: bool | None = None) -> MujocoEngine:
     """
     mujoco = _mujoco()
     path = Path(path)
+    source = f"URDF {path}"
     if not path.is_file():
-        raise InputError(f"URDF {path}: no such file")
-    tree = etree.parse(str(path))
+        raise InputError(f"{source}: no such file")
+    tree = parse_file(path, source)
     if meshes is None:
         meshes = meshes_present(tree.getroot(), path.parent)
     elif meshes:
-        check_meshes(tree.getroot(), path.parent, f"URDF {path}")
+        check_meshes(tree.getroot(), path.parent, source)
     model = mujoco.MjModel.from_xml_string(prepare(tree, path.parent, meshes).decode("utf-8"))
-    if model.nq != len(COORDINATE_NAMES):
-        raise InputError(f"URDF {path}: MuJoCo finds nq = {model.nq}; expected 18")
-    return MujocoEngine(
-        model, mujoco.MjData(model), _qpos_index(model, mujoco, path), _bodies(model, mujoco)
-    )
+    check_size(source, "MuJoCo", model.nq)
+
+    def address(table):
+        def of(name: str):
+            joint = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+            return None if joint < 0 else table[joint]
+
+        return coordinate_addresses(source, "MuJoCo", of)
+
+    return MujocoEngine(model, mujoco.MjData(model), address(model.jnt_qposadr),
+                        address(model.jnt_dofadr), _bodies(model, mujoco))  # fmt: skip

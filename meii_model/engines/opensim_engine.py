@@ -2,7 +2,9 @@
 
 ``load(path)`` reads the model with OpenSim's own parser and ``initSystem`` (which assembles
 the default pose), capturing every warning and error OpenSim logs meanwhile in
-``Engine.log``. The engine then answers:
+``Engine.log``; OpenSim looks for the file's meshes itself (a missing one is a warning in
+that log), so ``load``'s ``meshes`` argument is accepted and ignored. The engine then
+answers:
 
 - :meth:`OpenSimEngine.link_poses`: the pose in ground of every body for coordinates ``q``
   (N, 18), set with ``Coordinate.setValue(state, v, False)`` (no assembly) and read with
@@ -16,11 +18,11 @@ the default pose), capturing every warning and error OpenSim logs meanwhile in
   of the open tree, constraints ignored, with the file's gravity, rows and columns in the
   order q1..q18 (:attr:`OpenSimEngine.speed_index` maps OpenSim's u order to them).
 
-:func:`reprint_differences` loads a file, prints it back with ``printToXML`` and lists every
-value of the file that did not survive: OpenSim drops unknown or misspelled elements
-silently, even at debug level, so this is the only way to see them. It then loads the
-reprint again (:func:`reload_differences`): no new warning, the loops closed at its default
-pose, every body where the original's default pose puts it.
+:func:`reprint_differences` prints a loaded model (or a file it loads) back with
+``printToXML`` and lists every value of the file that did not survive: OpenSim drops
+unknown or misspelled elements silently, even at debug level, so this is the only way to
+see them. It then loads the reprint again (:func:`reload_differences`): no new warning, the
+loops closed at its default pose, every body where the original's default pose puts it.
 
 The engine's working state has every coordinate unlocked (OpenSim refuses ``setValue`` on a
 locked coordinate, and a pose for validation may move the passive ones); the file's locks
@@ -44,6 +46,7 @@ from typing import Any
 import numpy as np
 from lxml import etree
 
+from meii_model.engines._common import SAFE_PARSER, dynamics_per_configuration
 from meii_model.errors import InputError, SolverError, ValidationFailed, require
 from meii_model.kinematics.serial import (
     COORDINATE_INDEX,
@@ -102,6 +105,7 @@ class OpenSimEngine:
     log: str  # warnings and errors logged while loading and assembling the default pose
     default_q: np.ndarray  # (18,) after initSystem's assembly
     default_constraint_errors: np.ndarray  # getQErr() of that state, the file's locks on
+    default_state: Any  # a copy of that state (initSystem's), never modified
     name: str = "opensim"
 
     def _set(self, state, row: np.ndarray) -> None:
@@ -164,26 +168,23 @@ class OpenSimEngine:
         alone at zero speeds and accelerations: the generalized force that holds the tree
         against gravity, the sign of Pinocchio's ``computeGeneralizedGravity``."""
         osim = opensim_module()
-        q = as_q(q)
-        slots = list(self.speed_index)
         matter = self.model.getMatterSubsystem()
         nu = self.state.getNU()
         none, zero_udot = osim.Vector(nu, 0.0), osim.Vector(nu, 0.0)
         matrix, residual = osim.Matrix(), osim.Vector()
-        mass = np.empty((q.shape[0], 18, 18))
-        force = np.empty((q.shape[0], 18))
-        for k, row in enumerate(q):
+
+        def compute(row):
             self._set(self.state, row)
             self.state.updU().setToZero()
             self.model.realizeVelocity(self.state)
             matter.calcM(self.state, matrix)
-            mass[k] = matrix.to_numpy()[np.ix_(slots, slots)]
             gravity = self.model.getGravityBodyForces(self.state)
             matter.calcResidualForceIgnoringConstraints(
                 self.state, none, gravity, zero_udot, residual
             )
-            force[k] = residual.to_numpy()[slots]
-        return mass, force
+            return matrix.to_numpy(), residual.to_numpy()
+
+        return dynamics_per_configuration(q, compute, self.speed_index)
 
     def constraint_errors(self, q) -> np.ndarray:
         """``State.getQErr()`` (N, k) at coordinates ``q`` (N, 18): k = 3 per PointConstraint,
@@ -237,8 +238,12 @@ class OpenSimEngine:
         return np.array([c.getValue(state) for c in self.coordinates])
 
 
-def load(path) -> OpenSimEngine:
-    """Load ``path`` with OpenSim and assemble its default pose (``initSystem``)."""
+def load(path, meshes: bool | None = None) -> OpenSimEngine:
+    """Load ``path`` with OpenSim and assemble its default pose (``initSystem``).
+
+    ``meshes`` is accepted for the common signature and ignored: OpenSim resolves the
+    file's meshes itself and logs a missing one (``OpenSimEngine.log``)."""
+    del meshes
     osim = opensim_module()
     path = Path(path)
     if not path.is_file():
@@ -258,6 +263,7 @@ def load(path) -> OpenSimEngine:
     locked = tuple(bool(c.getLocked(state)) for c in coordinates)
     default_q = np.array([c.getValue(state) for c in coordinates])
     default_errors = state.getQErr().to_numpy().copy()
+    default_state = osim.State(state)
     for coordinate in coordinates:
         coordinate.setLocked(state, False)
     model.realizePosition(state)
@@ -266,6 +272,7 @@ def load(path) -> OpenSimEngine:
     return OpenSimEngine(
         path=path, model=model, state=state, coordinates=coordinates, locked=locked,
         bodies=bodies, log=log, default_q=default_q, default_constraint_errors=default_errors,
+        default_state=default_state,
     )  # fmt: skip
 
 
@@ -287,12 +294,13 @@ RELOAD_CONSTRAINT = 1e-9
 RELOAD_POSE = 1e-12
 
 
-def reprint_differences(path) -> list[str]:
-    """Every value of the ``.osim`` file at ``path`` that OpenSim drops or changes.
+def reprint_differences(source: OpenSimEngine | str | Path) -> list[str]:
+    """Every value of a ``.osim`` file that OpenSim drops or changes.
 
-    OpenSim reads the file and prints it back (``printToXML``); every element of the file
-    is looked up in the reprint by its path (tags and ``name`` attributes) and its text
-    compared: numbers as floats, exactly (OpenSim prints 17 digits), the rest as words.
+    ``source`` is the file loaded by :func:`load` (validation passes the engine it has), or
+    its path (loaded here). OpenSim prints the model back (``printToXML``); every element of
+    the file is looked up in the reprint by its path (tags and ``name`` attributes) and its
+    text compared: numbers as floats, exactly (OpenSim prints 17 digits), the rest as words.
     Then the reprint itself is loaded again (``Model`` + ``initSystem``, beside links to the
     original's folder entries so that its relative mesh paths resolve): it must log nothing
     the original does not, close its loops at its default pose (getQErr below
@@ -300,21 +308,19 @@ def reprint_differences(path) -> list[str]:
     (``RELOAD_POSE``). Returns one line per difference, ``where: what``; empty when
     everything survived.
     """
-    osim = opensim_module()
-    path = Path(path)
-    original = etree.parse(str(path)).getroot()
+    engine = source if isinstance(source, OpenSimEngine) else load(source)
+    path = engine.path
+    original = etree.parse(str(path), SAFE_PARSER).getroot()
     with tempfile.TemporaryDirectory(prefix="meii-osim-") as tmp:
         reprinted = Path(tmp) / path.name
         _link_siblings(path, Path(tmp))
         with captured_log() as sink:
             try:
-                model = osim.Model(str(path))
-                model.printToXML(str(reprinted))
-                state = model.initSystem()
+                engine.model.printToXML(str(reprinted))
             except RuntimeError as exc:
-                raise ValidationFailed(f"{path}: OpenSim cannot load it: {_reason(exc)}") from exc
-            original_log = sink.getString()
-        reprint = _elements_by_path(etree.parse(str(reprinted)).getroot())
+                raise ValidationFailed(f"{path}: OpenSim cannot print it: {_reason(exc)}") from exc
+            print_log = sink.getString()
+        reprint = _elements_by_path(etree.parse(str(reprinted), SAFE_PARSER).getroot())
         differences = []
         for key, element in _elements_by_path(original).items():
             where = "/".join(f"{tag}[{name}]" if name else tag for tag, name, _ in key)
@@ -324,7 +330,9 @@ def reprint_differences(path) -> list[str]:
                 differences.append(
                     f"{where}: wrote {element.text!r}, OpenSim kept {reprint[key].text!r}"
                 )
-        differences += reload_differences(reprinted, model, state, original_log)
+        state = opensim_module().State(engine.default_state)
+        engine.model.realizePosition(state)
+        differences += reload_differences(reprinted, engine.model, state, engine.log + print_log)
     return differences
 
 

@@ -15,14 +15,19 @@ from pathlib import Path
 
 import numpy as np
 
+from meii_model.engines._common import (
+    check_size,
+    coordinate_addresses,
+    dynamics_per_configuration,
+)
 from meii_model.errors import InputError, require
-from meii_model.kinematics.serial import COORDINATE_NAMES, as_q
+from meii_model.kinematics.serial import as_q
 
 NAME = "pinocchio"
 
 
 def _pin():
-    return require("pinocchio", "test")
+    return require("pinocchio", "engines")
 
 
 @dataclass(frozen=True, eq=False)
@@ -33,6 +38,7 @@ class PinocchioEngine:
     data: object  # pinocchio.Data
     path: Path
     q_index: tuple[int, ...]  # q_k sits at Pinocchio q[q_index[k - 1]]
+    v_index: tuple[int, ...]  # and its rate at v[v_index[k - 1]]
     body_frames: dict[str, int]  # link name -> frame id
     name: str = NAME
 
@@ -67,17 +73,15 @@ class PinocchioEngine:
         columns q1..q18; ``gravity`` (3,) m/s^2 in the world frame, which a URDF does not
         carry (it is set on the model: Pinocchio's default is (0, 0, -9.81))."""
         pin = _pin()
-        q = as_q(q)
         self.model.gravity.linear = np.asarray(gravity, dtype=float)
-        v = [self.model.joints[self.model.getJointId(n)].idx_v for n in COORDINATE_NAMES]
-        mass = np.empty((q.shape[0], 18, 18))
-        force = np.empty((q.shape[0], 18))
-        for k, row in enumerate(q):
+
+        def compute(row):
             q_pin = self.to_pinocchio(row)
             upper = np.triu(pin.crba(self.model, self.data, q_pin))  # crba fills the upper half
-            mass[k] = (upper + np.triu(upper, 1).T)[np.ix_(v, v)]
-            force[k] = pin.computeGeneralizedGravity(self.model, self.data, q_pin)[v]
-        return mass, force
+            gravity_force = pin.computeGeneralizedGravity(self.model, self.data, q_pin)
+            return upper + np.triu(upper, 1).T, gravity_force
+
+        return dynamics_per_configuration(q, compute, self.v_index)
 
     def collision_model(self, package_dirs: list[Path] | None = None):
         """Pinocchio's collision GeometryModel of the URDF (needs the mesh files)."""
@@ -86,26 +90,38 @@ class PinocchioEngine:
         return pin.buildGeomFromUrdf(self.model, str(self.path), pin.COLLISION, package_dirs=dirs)
 
 
-def _q_index(model, path: Path) -> tuple[int, ...]:
-    index = []
-    for name in COORDINATE_NAMES:
-        if not model.existJointName(name):
-            raise InputError(f"URDF {path}: no joint named {name!r} (one per coordinate)")
-        joint = model.joints[model.getJointId(name)]
-        if joint.nq != 1:
-            raise InputError(f"URDF {path}: joint {name!r} has {joint.nq} dofs; expected 1")
-        index.append(joint.idx_q)
-    return tuple(index)
+def _joint(model, source: str, name: str):
+    """The one-dof joint of coordinate ``name``, or None when the model has none."""
+    if not model.existJointName(name):
+        return None
+    joint = model.joints[model.getJointId(name)]
+    if joint.nq != 1:
+        raise InputError(f"{source}: joint {name!r} has {joint.nq} dofs; expected 1")
+    return joint
 
 
-def load(path: Path) -> PinocchioEngine:
-    """Build the Pinocchio model of a URDF file (meshes are not needed)."""
+def load(path: Path, meshes: bool | None = None) -> PinocchioEngine:
+    """Build the Pinocchio model of a URDF file.
+
+    ``meshes`` is accepted for the common signature and ignored: the kinematic and dynamic
+    model needs no mesh file (:meth:`PinocchioEngine.collision_model` reads them)."""
+    del meshes
     pin = _pin()
     path = Path(path)
+    source = f"URDF {path}"
     if not path.is_file():
-        raise InputError(f"URDF {path}: no such file")
+        raise InputError(f"{source}: no such file")
     model = pin.buildModelFromUrdf(str(path))
-    if model.nq != len(COORDINATE_NAMES):
-        raise InputError(f"URDF {path}: Pinocchio finds nq = {model.nq}; expected 18")
+    check_size(source, "Pinocchio", model.nq)
+
+    def address(attribute: str):
+        def of(name: str):
+            joint = _joint(model, source, name)
+            return None if joint is None else getattr(joint, attribute)
+
+        return coordinate_addresses(source, "Pinocchio", of)
+
     frames = {f.name: i for i, f in enumerate(model.frames) if f.type == pin.FrameType.BODY}
-    return PinocchioEngine(model, model.createData(), path, _q_index(model, path), frames)
+    return PinocchioEngine(
+        model, model.createData(), path, address("idx_q"), address("idx_v"), frames
+    )

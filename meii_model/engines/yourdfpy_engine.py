@@ -21,6 +21,7 @@ import numpy as np
 import yourdfpy
 from lxml import etree
 
+from meii_model.engines._common import SAFE_PARSER
 from meii_model.errors import InputError
 from meii_model.kinematics.serial import COORDINATE_NAMES, as_q
 
@@ -133,7 +134,7 @@ def from_bytes(
     ``meshes``: None loads them when they all exist, True requires them, False skips them.
     """
     base_dir = Path(base_dir)
-    root = etree.fromstring(data)
+    root = etree.fromstring(data, SAFE_PARSER)
     if meshes is None:
         meshes = meshes_present(root, base_dir)
     elif meshes:

@@ -33,13 +33,7 @@ from meii_model.validate.checks import (
     mirror,
     poses,
 )
-from meii_model.validate.context import (
-    FORMAT_ROLES,
-    REFERENCE,
-    Context,
-    expected_model,
-    first_line,
-)
+from meii_model.validate.context import FORMAT_ROLES, REFERENCE, Context, first_line
 from meii_model.validate.report import (
     VALIDATION_NAME,
     CheckResult,
@@ -47,7 +41,7 @@ from meii_model.validate.report import (
     ValidationReport,
 )
 from meii_model.validate.sampling import sample_configurations
-from meii_model.writers.manifest import read_manifest
+from meii_model.writers.manifest import model_from_manifest, read_manifest
 
 DEFAULT_SAMPLES = 200
 CHECKS = {
@@ -133,7 +127,7 @@ def validate_build(
              if role in FORMAT_ROLES}  # fmt: skip
     ctx = Context(build_dir, manifest, q, files=files)
     try:
-        ctx.expected = expected_model(manifest)
+        ctx.expected = model_from_manifest(manifest)
     except Exception as exc:  # noqa: BLE001 - a manifest the model cannot be rebuilt from
         ctx.fail_load("manifest.json", f"manifest.json: cannot rebuild the model from its arm "
                       f"and subject: {first_line(exc)}")  # fmt: skip

@@ -1,6 +1,8 @@
 """Everything the checks share: the manifest, the parsed files, the engines, the poses.
 
-Each file is parsed once and each engine loaded once; a file or engine that fails is
+Each file is parsed once (the xacro template too: its declared arguments and its
+expansion come from one :class:`~meii_model.engines.xacro_engine.Template`) and each engine
+loaded once; a file or engine that fails is
 recorded as a :class:`~meii_model.validate.report.Failure` naming the file (the checks that
 need it then skip it), never an exception out of :func:`meii_model.validate.validate_build`.
 An optional engine that is not installed is recorded in ``Context.missing`` (engine, files,
@@ -20,22 +22,23 @@ from typing import Any
 import numpy as np
 from lxml import etree
 
+from meii_model.engines._common import SAFE_PARSER
 from meii_model.errors import MissingExtra
 from meii_model.kinematics.serial import FRAMES, frame_poses
-from meii_model.model import MIRROR, RobotModel, build_model
+from meii_model.model import MIRROR, RobotModel
 from meii_model.params import DEFAULT
-from meii_model.subject import SubjectSettings
 from meii_model.validate.report import Failure
-from meii_model.writers.manifest import frame_key
+from meii_model.writers.manifest import FORMAT_FILES, frame_key
 
-#: Format role in the manifest's ``files`` -> what it is, for messages.
-FORMAT_ROLES = ("urdf", "xacro", "srdf", "osim")
+#: The roles in the manifest's ``files`` of the format files validation reads (urdf, xacro,
+#: srdf, osim: the writers' files, ``writers.manifest.FORMAT_FILES``).
+FORMAT_ROLES: tuple[str, ...] = tuple(FORMAT_FILES.values())
 REFERENCE = "reference"
 REFERENCE_LABEL = "reference kinematics (paper_transforms)"
 OSIM_GROUND = "ground"
 ENGINE_GROUND = "world"  # what every engine calls frame 0
-#: A safe parser: no entities, no network.
-PARSER = etree.XMLParser(resolve_entities=False, no_network=True, huge_tree=False)
+#: A safe parser: no entities, no network (the engines' own).
+PARSER = SAFE_PARSER
 
 
 def mirror_poses(poses: np.ndarray) -> np.ndarray:
@@ -93,6 +96,7 @@ class Context:
     q: np.ndarray
     files: dict[str, str] = field(default_factory=dict)  # role -> relative path
     trees: dict[str, etree._Element] = field(default_factory=dict)  # role -> parsed root
+    xacro_template: Any = None  # xacro_engine.Template: the xacro file, parsed once
     expanded_xacro: bytes | None = None
     engines: dict[str, Any] = field(default_factory=dict)  # pose-source key -> engine
     sources: dict[str, PoseSource] = field(default_factory=dict)
@@ -150,12 +154,6 @@ class Context:
         return out, missing
 
 
-def expected_model(manifest: dict) -> RobotModel:
-    """The model the build was written from, rebuilt from the manifest's arm and subject."""
-    subject = SubjectSettings(**manifest["subject"])
-    return build_model(manifest["arm"], subject)
-
-
 def parse_xml(data: bytes | None = None, path: Path | None = None) -> etree._Element:
     if path is not None:
         return etree.parse(str(path), PARSER).getroot()
@@ -192,5 +190,5 @@ def _without_path(text: str, path: Path) -> str:
 
 __all__ = [
     "Context", "ENGINE_GROUND", "FORMAT_ROLES", "MissingEngine", "PoseSource", "REFERENCE",
-    "expected_model", "guarded", "mirror_poses", "parse_xml", "reference_poses",
+    "guarded", "mirror_poses", "parse_xml", "reference_poses",
 ]  # fmt: skip

@@ -4,7 +4,8 @@ Pose sources, each one engine reading one file:
 
 - ``reference``: :func:`meii_model.kinematics.serial.frame_poses` (M T M for a left build);
 - ``urdf/yourdfpy``, ``urdf/pinocchio``, ``urdf/mujoco``: the URDF;
-- ``xacro/yourdfpy``: the build's xacro copy expanded with the manifest's ``xacro_args``;
+- ``xacro/yourdfpy``: the build's xacro copy expanded with the manifest's ``xacro_args``
+  (the template parsed once, :attr:`Context.xacro_template`; yourdfpy reads the expansion);
 - ``osim/opensim``: the ``.osim`` in OpenSim 4.6.
 
 Meshes are not loaded (kinematics does not need them; their hashes are checked).
@@ -49,7 +50,8 @@ def _engine_module(name: str):
 
 
 def parse_files(ctx: Context) -> None:
-    """Parse the URDF, SRDF and .osim as XML and expand the xacro copy (with its args)."""
+    """Parse the URDF, SRDF and .osim as XML; parse the xacro copy once and expand it with
+    the manifest's ``xacro_args``."""
     for role in XML_ROLES:
         if role in ctx.files:
             path = ctx.path(role)
@@ -57,28 +59,28 @@ def parse_files(ctx: Context) -> None:
             if tree is not None:
                 ctx.trees[role] = tree
     if "xacro" in ctx.files:
-        xacro = _engine_module("xacro")
+        xacro, file = _engine_module("xacro"), ctx.files["xacro"]
+        template = guarded(ctx, file, "xacro", lambda: xacro.read_template(ctx.path("xacro")))
+        if template is None:
+            return
+        ctx.xacro_template = template
         args = ctx.manifest.get("xacro_args", {})
-        path = ctx.path("xacro")
-        data = guarded(ctx, ctx.files["xacro"], "xacro", lambda: xacro.expand(path, args))
+        data = guarded(ctx, file, "xacro", lambda: xacro.expand(template, args))
         if data is not None:
             ctx.expanded_xacro = data
-            tree = guarded(ctx, ctx.files["xacro"], "lxml (expanded)", lambda: parse_xml(data))
+            tree = guarded(ctx, file, "lxml (expanded)", lambda: parse_xml(data))
             if tree is not None:
                 ctx.trees["xacro"] = tree
 
 
 def open_engine(ctx: Context, spec: EngineSpec):
-    """The engine of ``spec`` on this build's file (raises what the engine raises)."""
+    """The engine of ``spec`` on this build's file, meshes ignored (raises what the engine
+    raises). The xacro copy's engine reads the expansion :func:`parse_files` made."""
     module = _engine_module(spec.engine)
     if spec.role == "xacro":
-        return module.from_bytes(
-            ctx.expanded_xacro, ctx.path("xacro").parent, meshes=False,
-            source=f"xacro {ctx.files['xacro']}",
-        )  # fmt: skip
-    if spec.engine in ("yourdfpy", "mujoco"):
-        return module.load(ctx.path(spec.role), meshes=False)
-    return module.load(ctx.path(spec.role))
+        return module.from_bytes(ctx.expanded_xacro, ctx.path("xacro").parent, meshes=False,
+                                 source=f"xacro {ctx.files['xacro']}")  # fmt: skip
+    return module.load(ctx.path(spec.role), meshes=False)
 
 
 def engines_for(ctx: Context) -> list[EngineSpec]:

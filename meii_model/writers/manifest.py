@@ -21,7 +21,6 @@ The same model and files give the same bytes: keys sorted, indent 2, numbers as 
 from __future__ import annotations
 
 import hashlib
-import importlib
 import json
 import math
 from pathlib import Path
@@ -30,22 +29,21 @@ import numpy as np
 
 from meii_model import __version__
 from meii_model.errors import InputError
-from meii_model.kinematics.serial import PASSIVE, PRISMATIC
-from meii_model.model import RobotModel
-from meii_model.subject import neutral_xc
-from meii_model.writers._format import ZERO_SNAP, WriteOptions, fmt
+from meii_model.kinematics.serial import PRISMATIC
+from meii_model.model import ARMS, RobotModel, build_model
+from meii_model.subject import SubjectSettings, neutral_xc, settings_fields
+from meii_model.writers import osim, srdf, urdf, xacro
+from meii_model.writers._format import ZERO_SNAP, WriteOptions
 
 MANIFEST_NAME = "manifest.json"
 DEFAULT_OPTIONS = WriteOptions()
 TOOL = "meii-model"
 
-#: File name -> role in ``files``, for the format files a build can hold.
-FORMAT_FILES: dict[str, str] = {
-    "meii_exo.urdf": "urdf",
-    "meii_exo.urdf.xacro": "xacro",
-    "meii_exo.srdf": "srdf",
-    "meii_exo.osim": "osim",
-}
+#: Role in ``files`` -> the writer of that format file (each names its file ``FILENAME``).
+FORMAT_WRITERS = {"urdf": urdf, "xacro": xacro, "srdf": srdf, "osim": osim}
+#: File name -> role in ``files``, for the format files a build can hold: from the writers'
+#: own ``FILENAME``, so that a renamed file keeps its role (and its validation).
+FORMAT_FILES: dict[str, str] = {module.FILENAME: role for role, module in FORMAT_WRITERS.items()}
 MESH_ROLE_PREFIX = "mesh:"
 
 #: Keys every manifest holds; :func:`read_manifest` rejects a file that lacks one.
@@ -55,7 +53,7 @@ REQUIRED_KEYS = (
 )  # fmt: skip
 
 #: Table 5 (m, rad): name in the manifest -> (attribute of KinematicParams, source).
-_TABLE5: dict[str, tuple[str, str]] = {
+TABLE5: dict[str, tuple[str, str]] = {
     **{name: (name, "paper Table 5") for name in (
         "a0", "a2", "a3", "a4", "a5", "a6", "R", "r", "alpha5", "a7", "a8", "a9", "a10",
         "a41", "a42",
@@ -94,7 +92,7 @@ def _parameters(model: RobotModel) -> dict:
     table5 = {
         key: {"value": number(getattr(kin, attr)), "unit": "rad" if key in _ANGLES else "m",
               "source": source}
-        for key, (attr, source) in _TABLE5.items()
+        for key, (attr, source) in TABLE5.items()
     }  # fmt: skip
     for suffix, index in (("prime", 1), ("double_prime", 2)):
         sign = "-" if index == 1 else "+"
@@ -170,29 +168,6 @@ def _subject(model: RobotModel) -> dict[str, float]:
     return {key: number(value) for key, value in settings.items()}
 
 
-def mesh_prefix(options: WriteOptions) -> str:
-    """Where the files look for meshes: ``meshes`` or ``package://<name>/meshes``."""
-    if options.mesh_uri == "package":
-        return f"package://{options.package_name}/{options.mesh_dir}"
-    return options.mesh_dir
-
-
-def xacro_args(model: RobotModel, options: WriteOptions) -> dict[str, str]:
-    """The xacro arguments of this build, from the xacro writer when it provides them."""
-    try:
-        writer = importlib.import_module("meii_model.writers.xacro")
-    except ImportError:
-        writer = None
-    provided = getattr(writer, "xacro_args", None)
-    if provided is not None:
-        return {str(k): str(v) for k, v in provided(model, options).items()}
-    # The template's arguments (docs/urdf.md): the arm, the mesh prefix and the passive
-    # settings by coordinate name, numbers written exactly.
-    args = {"arm": model.arm, "mesh_prefix": mesh_prefix(options)}
-    args.update({c.name: fmt(c.default) for c in model.coordinates if c.role == PASSIVE})
-    return args
-
-
 def file_sha256(path: str | Path) -> str:
     """Hex SHA-256 of a file's bytes."""
     digest = hashlib.sha256()
@@ -251,7 +226,7 @@ def manifest_dict(
         "frames": _frames(model),
         "closures": _closures(model),
         "files": files_entry(out_dir, files, options),
-        "xacro_args": xacro_args(model, options),
+        "xacro_args": xacro.xacro_args(model, options),
     }  # fmt: skip
 
 
@@ -295,19 +270,31 @@ def read_manifest(directory: str | Path) -> dict:
     return data
 
 
-def verify_files(directory: str | Path, manifest: dict | None = None) -> list[str]:
-    """Roles whose file is missing or whose SHA-256 differs from the manifest (empty: intact)."""
-    directory = Path(directory)
-    manifest = read_manifest(directory) if manifest is None else manifest
-    bad = []
-    for role, entry in sorted(manifest["files"].items()):
-        path = directory / entry["path"]
-        if not path.is_file() or file_sha256(path) != entry["sha256"]:
-            bad.append(role)
-    return bad
+def model_from_manifest(data: dict) -> RobotModel:
+    """The model a build was written from, rebuilt from its manifest's ``arm`` and
+    ``subject`` (every field of ``SubjectSettings``, SI); InputError for an unknown arm, a
+    subject key that is missing or unknown, or a value that is not a number."""
+    arm = data.get("arm")
+    if arm not in ARMS:
+        raise InputError(f"{MANIFEST_NAME}: arm = {arm!r}; expected one of {', '.join(ARMS)}")
+    subject = data.get("subject")
+    if not isinstance(subject, dict):
+        raise InputError(f"{MANIFEST_NAME}: subject is not an object of settings")
+    known = settings_fields()
+    unknown = sorted(set(subject) - set(known))
+    missing = [key for key in known if key not in subject]
+    if unknown or missing:
+        parts = [f"unknown key {', '.join(map(repr, unknown))}" if unknown else "",
+                 f"missing key {', '.join(map(repr, missing))}" if missing else ""]  # fmt: skip
+        raise InputError(f"{MANIFEST_NAME} subject: {'; '.join(p for p in parts if p)} "
+                         f"(the settings are {', '.join(known)})")  # fmt: skip
+    for key, value in subject.items():
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise InputError(f"{MANIFEST_NAME} subject: {key} = {value!r} is not a number")
+    return build_model(arm, SubjectSettings(**{key: float(subject[key]) for key in known}))
 
 
 __all__ = [
-    "MANIFEST_NAME", "file_role", "file_sha256", "frame_key", "manifest_dict", "read_manifest",
-    "to_bytes", "verify_files", "write", "xacro_args",
+    "FORMAT_FILES", "MANIFEST_NAME", "file_role", "file_sha256", "frame_key", "manifest_dict",
+    "model_from_manifest", "read_manifest", "to_bytes", "write",
 ]  # fmt: skip

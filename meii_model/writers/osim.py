@@ -31,6 +31,8 @@ from meii_model.kinematics.serial import FIXED, PRISMATIC, REVOLUTE, JointSpec
 from meii_model.model import ACTUATED, DEPENDENT, Body, CoordinateSpec, RobotModel
 from meii_model.writers._format import WriteOptions, fmt, fmt_vec, write_file, xml_bytes
 
+#: The file's name in a build folder (the same for both arms; the arm is in the model's name).
+FILENAME = "meii_exo.osim"
 #: ``OpenSimDocument Version`` of OpenSim 4.6 (older versions load with an update message).
 DOCUMENT_VERSION = "40600"
 #: Standard gravity (m/s^2) along -y: frame 0 has x forward, y up, z lateral.
@@ -340,11 +342,11 @@ def to_element(model: RobotModel, options: WriteOptions | None = None) -> etree.
 
 
 def write(model: RobotModel, out_dir: Path, options: WriteOptions | None = None) -> list[Path]:
-    """Write ``out_dir/meii_exo.osim``; returns the written paths."""
-    return write_file(out_dir, f"{model.name}.osim", xml_bytes(to_element(model, options)))
+    """Write ``out_dir/meii_exo.osim`` (:data:`FILENAME`); returns the written paths."""
+    return write_file(out_dir, FILENAME, xml_bytes(to_element(model, options)))
 
 
 __all__ = [
-    "DOCUMENT_VERSION", "GRAVITY", "OsimJoint", "TransformAxis", "osim_joints", "orientation",
-    "spatial_transform", "to_element", "write",
+    "DOCUMENT_VERSION", "FILENAME", "GRAVITY", "OsimJoint", "TransformAxis", "osim_joints",
+    "orientation", "spatial_transform", "to_element", "write",
 ]  # fmt: skip

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -131,3 +132,29 @@ def test_csv_matches_batch_api(tmp_path):
     np.testing.assert_array_equal(data["l2_m"], expected.q[:, 4])
     back = solve_rps(np.stack([data["l1_m"], data["l2_m"], data["l3_m"]], 1), given=FORWARD)
     np.testing.assert_allclose(back.q, expected.q, atol=1e-11)
+
+
+def test_csv_with_a_byte_order_mark_and_windows_line_ends_reads_the_same(tmp_path):
+    plain, bom = tmp_path / "plain.csv", tmp_path / "bom.csv"
+    _write_csv(plain, ["time", "alpha_deg", "beta_deg", "xc_m"], [[0.0, 10.0, -5.0, 0.1]])
+    plain.write_bytes(plain.read_bytes().replace(b"\r\n", b"\n"))  # csv.writer ends \r\n
+    bom.write_bytes(b"\xef\xbb\xbf" + plain.read_bytes().replace(b"\n", b"\r\n"))
+    outs = []
+    for src in (plain, bom):
+        outs.append(tmp_path / f"{src.stem}.out.csv")
+        result = run("solve", "--input", str(src), "--output", str(outs[-1]))
+        assert result.exit_code == 0, result.output
+        assert "1 ok, 0 not ok" in result.output
+    assert outs[0].read_bytes() == outs[1].read_bytes()
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="needs a folder no one can write: /proc")
+def test_csv_output_that_cannot_be_written_is_one_line_exit_2(tmp_path):
+    src = tmp_path / "p.csv"
+    _write_csv(src, ["l1_m", "l2_m", "l3_m"], [[0.12, 0.12, 0.12]])
+    for out, message in (("/proc/solved.csv", "--output /proc/solved.csv: cannot write there ("),
+                         (str(tmp_path / "no" / "s.csv"), "does not exist")):  # fmt: skip
+        result = run("solve", "--input", str(src), "--output", out)
+        assert result.exit_code == 2, result.output
+        assert len(result.output.strip().splitlines()) == 1 and message in result.output
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["p.csv"]  # no temporary file

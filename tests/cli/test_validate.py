@@ -66,19 +66,21 @@ def test_a_missing_engine_fails_naming_it_and_its_extra(tmp_path):
     rows = [line for line in result.stdout.splitlines() if line.endswith("FAIL")]
     assert [r.split("  ")[0] for r in rows] == [
         "engine opensim: not installed (pip install 'meii-model[opensim]')",
-        "engine pinocchio: not installed (pip install 'meii-model[test]')",
+        "engine pinocchio: not installed (pip install 'meii-model[engines]')",
     ]
     assert "PASSED" not in result.stdout
     summary = ("engines not installed: opensim (pip install 'meii-model[opensim]'), "
-               "pinocchio (pip install 'meii-model[test]')")  # fmt: skip
+               "pinocchio (pip install 'meii-model[engines]')")  # fmt: skip
     assert "FAILED: 2 of " in result.stdout and summary in result.stdout
     assert summary in result.stderr  # the one-line error says it too
     assert "meii_exo.osim: not checked in opensim" in result.stdout
     assert "meii_exo.urdf: not checked in pinocchio" in result.stdout
     data = json.loads((out / "validation.json").read_text(encoding="utf-8"))
     assert data["passed"] is False
-    assert data["missing_engines"] == {"opensim": "pip install 'meii-model[opensim]'",
-                                       "pinocchio": "pip install 'meii-model[test]'"}  # fmt: skip
+    assert data["missing_engines"] == {
+        "opensim": "pip install 'meii-model[opensim]'",
+        "pinocchio": "pip install 'meii-model[engines]'",
+    }
     assert not any("osim/opensim" in c["name"] or "pinocchio ~" in c["name"]
                    for c in data["checks"] if c["group"] == "poses")  # fmt: skip
     # Nothing leaks: the engines are back, and the same build passes.

@@ -242,6 +242,8 @@ def test_the_reprint_loads_again_with_the_same_default_pose(engines, arm, tmp_pa
     every body sits where the original's default pose puts it, bit for bit."""
     engine = engines[arm]
     assert opensim_engine.reprint_differences(engine.path) == []
+    engine.link_poses(np.tile(engine.default_q, (2, 1)) + 0.01)  # a used engine: the same
+    assert opensim_engine.reprint_differences(engine) == []  # what validation passes
     reprinted, model, state = _reprint(engine, tmp_path / "r")
     assert opensim_engine.reload_differences(reprinted, model, state) == []
     osim = opensim_engine.opensim_module()

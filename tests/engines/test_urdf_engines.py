@@ -207,7 +207,7 @@ def test_missing_files_and_missing_joints_are_refused(tmp_path, urdf_paths):
 @settings(max_examples=5, deadline=None)
 @given(q=Q_BATCH)
 def test_the_xacro_expansion_moves_like_the_reference(arm, q):
-    engine = xacro_engine.load(xacro_writer.TEMPLATE, {"arm": arm})
+    engine = xacro_engine.load(xacro_writer.TEMPLATE, args={"arm": arm})
     assert max(frame_errors(engine, q, arm).values()) < TOLERANCE
 
 
@@ -231,3 +231,48 @@ def test_a_real_build_opens_as_written_with_every_mesh(tmp_path, mesh_uri):
                                    build_scene_graph=True)  # fmt: skip
         assert len(robot.scene.geometry) == len(with_mesh)
         assert all(len(g.faces) > 0 for g in robot.scene.geometry.values())
+
+
+def test_the_xacro_template_is_parsed_once_and_safely(tmp_path):
+    """A Template holds the declared arguments and expands like its path, byte for byte, as
+    many times as asked; an entity reference (external or not) is refused, never fetched."""
+    template = xacro_engine.read_template(xacro_writer.TEMPLATE)
+    assert xacro_engine.declared_args(template) == xacro_engine.declared_args(template.path)
+    for args in ({}, {"arm": "left"}, {}):
+        assert xacro_engine.expand(template, args) == xacro_engine.expand(template.path, args)
+    secret = tmp_path / "secret.txt"
+    secret.write_text("do not read", encoding="utf-8")
+    evil = tmp_path / "evil.urdf.xacro"
+    evil.write_text(
+        f'<?xml version="1.0"?>\n<!DOCTYPE robot [<!ENTITY s SYSTEM "file://{secret}">]>\n'
+        '<robot name="r" xmlns:xacro="http://www.ros.org/wiki/xacro">'
+        '<xacro:arg name="arm" default="right"/><link name="a">&s;</link></robot>\n',
+        encoding="utf-8",
+    )  # fmt: skip
+    assert xacro_engine.read_template(evil).args == {"arm": "right"}
+    with pytest.raises(InputError, match="entity reference &s; is not allowed"):
+        xacro_engine.expand(evil)
+    broken = tmp_path / "broken.urdf.xacro"
+    broken.write_text("<robot", encoding="utf-8")
+    with pytest.raises(InputError, match="not well-formed XML"):
+        xacro_engine.read_template(broken)
+
+
+def test_every_engine_loads_with_the_common_signature(urdf_paths):
+    """load(path, meshes=...) for every backend (Pinocchio accepts meshes and ignores it),
+    and xacro's arguments as a keyword."""
+    for load in LOADERS.values():
+        assert load(urdf_paths["right"], meshes=False).link_poses(MODELS["right"].default_q)
+    engine = xacro_engine.load(xacro_writer.TEMPLATE, meshes=False, args={"arm": "left"})
+    assert max(frame_errors(engine, MODELS["left"].default_q[None], "left").values()) < TOLERANCE
+
+
+def test_the_coordinate_addresses_name_the_file_and_the_joint():
+    from meii_model.engines._common import coordinate_addresses
+
+    index = {name: 17 - k for k, name in enumerate(COORDINATE_NAMES)}
+    assert coordinate_addresses("URDF x", "E", index.get) == tuple(range(17, -1, -1))
+    with pytest.raises(InputError, match="URDF x: E finds no joint named 'handle_position'"):
+        coordinate_addresses("URDF x", "E", {**index, "handle_position": None}.get)
+    with pytest.raises(InputError, match="two coordinates at one index"):
+        coordinate_addresses("URDF x", "E", lambda name: 0)

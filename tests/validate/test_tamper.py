@@ -263,6 +263,37 @@ def test_an_edited_manifest_is_caught_against_the_model(builds, tmp_path):
     assert failures[0].file == "manifest.json"
 
 
+@pytest.mark.parametrize("key", ["alpha5_prime", "alpha13_double_prime"])
+def test_a_tampered_derived_table5_value_in_the_manifest_is_caught(builds, tmp_path, key):
+    """The derived Table 5 angles (base -+ 2 pi / 3) are checked like the printed ones."""
+    copy = copy_build(builds["right"], tmp_path / "build")
+    path = copy / "manifest.json"
+    data = json.loads(path.read_text(encoding="utf-8"))
+    data["parameters"]["table5"][key]["value"] += 1e-6
+    path.write_bytes(manifest_writer.to_bytes(data))
+    report = validate_build(copy, samples=2)
+    failures = report.check("coordinates & names: manifest.json").failures
+    assert [f.element for f in failures] == [f"parameter {key}"]
+    assert "2 pi / 3" in failures[0].message and failures[0].file == "manifest.json"
+    assert [c.name for c in report.checks if not c.passed] == [
+        "coordinates & names: manifest.json"
+    ]
+
+
+def test_an_unknown_subject_key_in_the_manifest_is_a_load_failure(builds, tmp_path):
+    """The model is rebuilt from the manifest (model_from_manifest): a key that is no subject
+    setting is named, not passed on to SubjectSettings nor dropped."""
+    copy = copy_build(builds["right"], tmp_path / "build")
+    path = copy / "manifest.json"
+    data = json.loads(path.read_text(encoding="utf-8"))
+    data["subject"]["knee"] = 0.0
+    path.write_bytes(manifest_writer.to_bytes(data))
+    report = validate_build(copy, samples=2)
+    failures = report.check("load: every file in every engine").failures
+    assert [f.file for f in failures] == ["manifest.json"]
+    assert "unknown key 'knee'" in failures[0].message
+
+
 def test_a_reprint_that_reloads_differently_fails_the_round_trip_naming_the_osim(
     builds, tmp_path, monkeypatch
 ):

@@ -35,7 +35,6 @@ GROUP = "assembly"
 OPENSIM = "osim/opensim"
 RAILS = slice(11, 14)  # q12-q14
 WRIST = slice(8, 17)  # q9-q17
-DEPENDENT = [8, 9, 10, 14, 15, 16]  # q9-q11, q15-q17
 XC = VARIABLE_INDEX["xc"]
 
 

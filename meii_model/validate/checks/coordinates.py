@@ -6,7 +6,8 @@ pose solved). Per file:
 
 - manifest.json: every coordinate's q index, type, role, lock, range, default, effort,
   velocity, damping, friction and format names; the frames' link/body names; the closures;
-  the robot name, mirror plane and Table 5 values;
+  the robot name, mirror plane and every Table 5 value, the derived ones (alpha5', alpha5'',
+  alpha13', alpha13'': the base angle -+ 2 pi / 3) recomputed from the paper's base values;
 - URDF and the expanded xacro: one joint per coordinate with its type, ``<limit>`` and
   ``<dynamics>``, and no other movable joint; the xacro's passive arguments and the
   manifest's ``xacro_args``;
@@ -20,23 +21,37 @@ Numbers are compared exactly (``COORDINATE_VALUES`` = 0).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterator
 
 from lxml import etree
 
 from meii_model.kinematics.serial import DEPENDENT, PASSIVE, PRISMATIC, REVOLUTE
 from meii_model.model import ACTUATED, RobotModel
-from meii_model.params import DEFAULT
+from meii_model.params import DEFAULT, KinematicParams
 from meii_model.validate import tolerances
-from meii_model.validate.context import Context, first_line
+from meii_model.validate.context import Context
 from meii_model.validate.report import CheckResult, Failure, count_check
 from meii_model.writers._format import fmt
-from meii_model.writers.manifest import frame_key
+from meii_model.writers.manifest import TABLE5, frame_key
 
 GROUP = "coordinates"
-XACRO_NS = "http://www.ros.org/wiki/xacro"
 #: OpenSim's Coordinate::MotionType.
 OSIM_MOTION = {REVOLUTE: 1, PRISMATIC: 2}
+#: Table 5's angles around the rings, derived from a base angle: key -> (base, offset).
+DERIVED_TABLE5 = {
+    f"{base}_{suffix}": (base, sign * 2.0 * math.pi / 3.0)
+    for base in ("alpha5", "alpha13")
+    for suffix, sign in (("prime", -1.0), ("double_prime", 1.0))
+}
+
+
+def table5_expected(kin: KinematicParams = DEFAULT.kin) -> dict[str, float]:
+    """Every key of the manifest's ``parameters.table5`` and its value: the paper's values,
+    and the derived angles (:data:`DERIVED_TABLE5`) computed here from the base ones."""
+    out = {key: float(getattr(kin, attribute)) for key, (attribute, _) in TABLE5.items()}
+    out.update({key: out[base] + offset for key, (base, offset) in DERIVED_TABLE5.items()})
+    return out
 
 
 def _same(value, expected) -> bool:
@@ -120,10 +135,19 @@ def check_manifest(ctx: Context, model: RobotModel) -> Findings:
                      [closure.frame_1, closure.frame_2])  # fmt: skip
         found.expect(element, "osim_constraint", entry.get("osim_constraint"), closure.name)
     table5 = manifest.get("parameters", {}).get("table5", {})
-    for key, entry in sorted(table5.items()):
-        if hasattr(DEFAULT.kin, key):
-            found.expect(f"parameter {key}", "value", entry.get("value"),
-                         float(getattr(DEFAULT.kin, key)), "paper Table 5")  # fmt: skip
+    expected_table5 = table5_expected()
+    for key in sorted(set(table5) - set(expected_table5)):
+        found.fail(f"parameter {key}", "not a parameter of Table 5")
+    for key, want in expected_table5.items():
+        entry = table5.get(key)
+        if not isinstance(entry, dict):
+            found.fail(f"parameter {key}", "missing")
+            continue
+        source = "paper Table 5"
+        if key in DERIVED_TABLE5:
+            base, offset = DERIVED_TABLE5[key]
+            source += f", {base} {'-' if offset < 0 else '+'} 2 pi / 3"
+        found.expect(f"parameter {key}", "value", entry.get("value"), want, source)
     return found
 
 
@@ -165,13 +189,12 @@ def check_urdf(file: str, root: etree._Element, model: RobotModel) -> Findings:
 
 def check_xacro_args(ctx: Context, model: RobotModel, found: Findings) -> None:
     """The template's passive arguments default to the subject's settings, and the manifest's
-    ``xacro_args`` expand it for this arm."""
-    try:
-        root = etree.parse(str(ctx.path("xacro"))).getroot()
-    except (OSError, etree.XMLSyntaxError) as exc:
-        found.fail("xacro:arg", f"cannot read the template: {first_line(exc)}")
+    ``xacro_args`` expand it for this arm (the template as :func:`loading.parse_files` read
+    it, ``ctx.xacro_template``)."""
+    if ctx.xacro_template is None:
+        found.fail("xacro:arg", "cannot read the template")
         return
-    declared = {el.get("name"): el.get("default") for el in root.iter(f"{{{XACRO_NS}}}arg")}
+    declared = ctx.xacro_template.args
     args = ctx.manifest.get("xacro_args", {})
     found.expect("xacro_args", "arm (manifest.json)", args.get("arm"), model.arm)
     for spec in model.coordinates:

@@ -32,8 +32,7 @@ from itertools import combinations
 import numpy as np
 
 from meii_model.kinematics.serial import COORDINATE_INDEX, COORDINATES, PRISMATIC, REVOLUTE, as_q
-from meii_model.model import RobotModel, build_model
-from meii_model.subject import SubjectSettings
+from meii_model.model import RobotModel, mirror_model
 from meii_model.validate import tolerances
 from meii_model.validate.context import Context, PoseSource, first_line
 from meii_model.validate.report import CheckResult, Failure, count_check
@@ -254,11 +253,11 @@ def _validity(ctx: Context, subset, computed: dict) -> CheckResult:
 
 
 def _mirror(ctx: Context, subset, q, computed: dict) -> list[CheckResult]:
-    """Left build: every file's M and g are the right arm's (computed from the right model)."""
-    if ctx.arm != "left":
+    """Left build: every file's M and g are the right arm's (computed from the right model,
+    the mirror image of the expected one)."""
+    if ctx.arm != "left" or ctx.expected is None:
         return []
-    right = build_model("right", SubjectSettings(**ctx.manifest["subject"]))
-    mass, force = model_dynamics(right, q)
+    mass, force = model_dynamics(mirror_model(ctx.expected), q)
     results = []
     for key, (source, m, g) in computed.items():
         if key == REFERENCE:

@@ -4,9 +4,9 @@ A file that fails to load is a failure naming the file (the other checks skip wh
 on it). OpenSim reports problems it tolerates (a missing mesh, a clamped default) only as
 log warnings, so a clean build must load with an empty log; and it silently drops elements
 it does not know (``<mass_centre>``), so the .osim must survive OpenSim's round trip
-(``printToXML``) value for value (``opensim_engine.reprint_differences``), and the reprint
-must load again in OpenSim without a warning, close its loops at the default pose and put
-the bodies where the original does.
+(``printToXML`` of the model already loaded, ``opensim_engine.reprint_differences``) value
+for value, and the reprint must load again in OpenSim without a warning, close its loops at
+the default pose and put the bodies where the original does.
 
 An optional engine that is not installed (OpenSim, Pinocchio, MuJoCo) is a failed row of its
 own, ``engine <name>: not installed``, naming the files it did not check and the ``pip
@@ -75,7 +75,8 @@ def round_trip(ctx: Context, file: str) -> CheckResult:
     from meii_model.engines.opensim_engine import reprint_differences
 
     try:
-        differences = ctx.timed("opensim round trip", lambda: reprint_differences(ctx.path("osim")))
+        engine = ctx.engines[OPENSIM]
+        differences = ctx.timed("opensim round trip", lambda: reprint_differences(engine))
     except Exception as exc:  # noqa: BLE001 - a file OpenSim cannot reprint fails
         differences = [f"OpenSim cannot read and print it: {first_line(exc)}"]
     failures = [Failure(file, text.split(":", 1)[0], f"{file}: {text}") for text in differences]

@@ -1,0 +1,128 @@
+"""What the CSV tools share (``meii-model solve --input``, ``meii-model motion``).
+
+- reading: :func:`read_bytes`, :func:`decode` (UTF-8, a byte-order mark and Windows or old Mac
+  line ends accepted), :func:`split_header` (comment lines ``#`` and blank lines before the
+  header skipped, names stripped of blanks and quotes);
+- units: every column name ends in its unit, ``_rad``, ``_deg`` or ``_m``
+  (:data:`SUFFIXES`, :func:`si_factor`); the SI unit of each quantity comes from where the
+  quantity is defined (``Coordinate.unit``, ``rps.VARIABLE_UNITS``);
+- one-line errors: :func:`at_line` (line and column), the reasons :func:`not_a_number` and
+  :func:`wrong_width` of a row, and :func:`check_output` for a file about to be written
+  (before any work is done).
+
+Every error is an :class:`~meii_model.errors.InputError` that starts with ``where`` (the
+option and the path, e.g. ``--input poses.csv``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+from meii_model.errors import InputError
+
+BOM = b"\xef\xbb\xbf"  # the UTF-8 byte-order mark, as spreadsheets write it
+
+#: SI unit -> the unit suffixes a column of that quantity may carry.
+SUFFIXES: dict[str, tuple[str, ...]] = {"rad": ("rad", "deg"), "m": ("m",)}
+#: Unit suffix -> factor to SI.
+FACTORS: dict[str, float] = {"rad": 1.0, "deg": math.pi / 180.0, "m": 1.0}
+
+
+def column_names(quantity: str, si_unit: str) -> tuple[str, ...]:
+    """The column names that may give ``quantity`` (SI unit ``si_unit``): elbow_rad, elbow_deg."""
+    return tuple(f"{quantity}_{suffix}" for suffix in SUFFIXES[si_unit])
+
+
+def suffix(column: str) -> str:
+    """The unit suffix of a column name: ``alpha_deg`` -> ``deg``."""
+    return column.rpartition("_")[2]
+
+
+def si_factor(column: str) -> float:
+    """The factor that turns a column's values into SI units (KeyError: no unit suffix)."""
+    return FACTORS[suffix(column)]
+
+
+def in_column_unit(column: str, si_value: float) -> str:
+    """An SI value in the unit of its column, for messages: ``10 deg``, ``0.12 m``."""
+    unit = suffix(column)
+    return f"{si_value / FACTORS.get(unit, 1.0):.12g} {unit}"
+
+
+def read_bytes(path: str | Path, where: str) -> bytes:
+    try:
+        return Path(path).read_bytes()
+    except FileNotFoundError:
+        raise InputError(f"{where}: no such file") from None
+    except IsADirectoryError:
+        raise InputError(f"{where}: is a folder, not a CSV file") from None
+    except OSError as exc:
+        raise InputError(f"{where}: cannot read it ({exc.strerror})") from None
+
+
+def decode(data: bytes, where: str) -> str:
+    """UTF-8 text with ``\\n`` line ends (a byte-order mark at the start is dropped)."""
+    if data.startswith(BOM):
+        data = data[len(BOM) :]
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{where}: not a UTF-8 text file ({exc})") from None
+    return text.replace("\r\n", "\n").replace("\r", "\n") if "\r" in text else text
+
+
+@dataclass(frozen=True)
+class Header:
+    """The header of a CSV file: its 1-based ``line``, its column ``names`` and the byte
+    ``offset`` of the data after it."""
+
+    line: int
+    names: list[str]
+    offset: int
+
+
+def split_header(raw: bytes, where: str, allowed: str) -> Header:
+    """The first line that is neither blank nor a ``#`` comment, split at commas. Only the
+    lines up to the header are decoded: the data can go to a fast reader as it is.
+    ``allowed`` (the headers the tool takes) goes into the error for a file without one."""
+    pos = len(BOM) if raw.startswith(BOM) else 0
+    line_no = 0
+    while pos < len(raw):
+        end = raw.find(b"\n", pos)
+        end = len(raw) if end < 0 else end
+        line_no += 1
+        line = decode(raw[pos:end], where).strip()
+        pos = end + 1
+        if line and not line.startswith("#"):
+            names = [name.strip().strip('"').strip() for name in line.split(",")]
+            return Header(line_no, names, pos)
+    raise InputError(f"{where}: empty file: no header; allowed: {allowed}")
+
+
+def at_line(where: str, line: int, column: str | None = None) -> str:
+    """Where in a file a value is: ``--input p.csv, line 3, column beta_deg``."""
+    return f"{where}, line {line}" + (f", column {column}" if column is not None else "")
+
+
+def not_a_number(column: str, text: str) -> str:
+    """The reason for a value that does not parse: ``l3_m = '' is not a number``."""
+    return f"{column} = {text.strip()!r} is not a number"
+
+
+def wrong_width(values: int, columns: int) -> str:
+    """The reason for a row of the wrong length: ``5 values; the header has 6 columns``."""
+    return f"{values} values; the header has {columns} columns"
+
+
+def check_output(path: str | Path, option: str) -> Path:
+    """Refuse a file to write before any work is done: a folder, or in a folder that does
+    not exist (nothing is created silently). Whether the place is writable shows when the
+    file is written (:func:`meii_model.files.atomic_write`, the same one-line errors)."""
+    path = Path(path)
+    if path.is_dir():
+        raise InputError(f"{option} {path}: is a folder; give the file to write")
+    if not path.parent.is_dir():
+        raise InputError(f"{option} {path}: the folder {path.parent} does not exist")
+    return path

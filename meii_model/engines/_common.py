@@ -1,0 +1,70 @@
+"""What the engines share: a safe XML parser, where q1..q18 sit in an engine's vectors, and
+the loop that evaluates M(q) and g(q) configuration by configuration."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+from lxml import etree
+
+from meii_model.errors import InputError
+from meii_model.kinematics.serial import COORDINATE_NAMES, as_q
+
+#: A safe parser for the files under judgement: no entities, no network, no huge trees.
+SAFE_PARSER = etree.XMLParser(resolve_entities=False, no_network=True, huge_tree=False)
+
+
+def parse_file(path, source: str) -> etree._ElementTree:
+    """``path`` parsed with :data:`SAFE_PARSER`; InputError naming ``source`` if malformed."""
+    try:
+        return etree.parse(str(path), SAFE_PARSER)
+    except etree.XMLSyntaxError as exc:
+        raise InputError(f"{source}: not well-formed XML ({exc})") from None
+
+
+def check_size(source: str, engine: str, nq: int) -> None:
+    """An engine's configuration must have one entry per coordinate (18)."""
+    if nq != len(COORDINATE_NAMES):
+        raise InputError(f"{source}: {engine} finds nq = {nq}; expected {len(COORDINATE_NAMES)}")
+
+
+def coordinate_addresses(
+    source: str, engine: str, address: Callable[[str], int | None]
+) -> tuple[int, ...]:
+    """Where q1..q18 sit in one of an engine's vectors: ``address(joint name)`` gives the
+    index, or None when the engine has no such joint (an InputError naming ``source``)."""
+    index = []
+    for name in COORDINATE_NAMES:
+        found = address(name)
+        if found is None:
+            raise InputError(f"{source}: {engine} finds no joint named {name!r} "
+                             "(one per coordinate)")  # fmt: skip
+        index.append(int(found))
+    if len(set(index)) != len(index):
+        raise InputError(f"{source}: {engine} puts two coordinates at one index ({index})")
+    return tuple(index)
+
+
+def dynamics_per_configuration(
+    q, compute: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], index: Sequence[int]
+) -> tuple[np.ndarray, np.ndarray]:
+    """M (N, 18, 18) and g (N, 18), rows and columns q1..q18, at coordinates q (N, 18):
+    ``compute(row)`` gives the engine's full mass matrix and gravity force at one
+    configuration, in its own order, and ``index`` picks q1..q18 out of them."""
+    q = as_q(q)
+    index = list(index)
+    grid = np.ix_(index, index)
+    mass = np.empty((q.shape[0], 18, 18))
+    force = np.empty((q.shape[0], 18))
+    for k, row in enumerate(q):
+        full_mass, full_force = compute(row)
+        mass[k] = np.asarray(full_mass)[grid]
+        force[k] = np.asarray(full_force)[index]
+    return mass, force
+
+
+__all__ = [
+    "SAFE_PARSER", "check_size", "coordinate_addresses", "dynamics_per_configuration",
+    "parse_file",
+]  # fmt: skip

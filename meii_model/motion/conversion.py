@@ -1,0 +1,71 @@
+"""The whole conversion: a recording CSV to a .mot file for the model of a build folder."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from meii_model import __version__, csv_input
+from meii_model.errors import InputError
+from meii_model.motion.model_info import ModelInfo, load_model_info
+from meii_model.motion.mot_format import Progress, write_mot
+from meii_model.motion.recording import read_recording
+from meii_model.motion.solve import Motion, solve_motion
+from meii_model.params import DEFAULT, Params
+
+#: The option that names the output in messages (``meii-model motion -o``).
+OUTPUT_OPTION = "-o"
+
+
+@dataclass(frozen=True, eq=False)
+class Conversion:
+    """What :func:`convert` did: the file, the frames written and the rows left out."""
+
+    path: Path
+    motion: Motion
+    frames: int
+
+    @property
+    def skipped(self) -> int:
+        return self.motion.bad_count
+
+
+def convert(
+    csv_path: str | Path, model: str | Path | ModelInfo, out_path: str | Path,
+    source: str | None = None, skip_bad: bool = False, params: Params = DEFAULT,
+    progress: Progress | None = None,
+) -> Conversion:  # fmt: skip
+    """Convert a recording CSV into an OpenSim .mot file for the model of a build folder.
+
+    A bad row raises InputError naming its row, line and reason, unless ``skip_bad``: then
+    it is left out (see :attr:`Conversion.motion` ``.bad_rows()``). An output that cannot be
+    written is refused before any work is done where that can be known (a folder, a folder
+    that does not exist), else when it is written; either is an InputError.
+    """
+    csv_input.check_output(out_path, OUTPUT_OPTION)
+    info = model if isinstance(model, ModelInfo) else load_model_info(model)
+    recording = read_recording(csv_path, source)
+    motion = solve_motion(recording, info, params, progress)
+    bad = motion.bad_count
+    if bad and not skip_bad:
+        first = motion.bad_rows(1)[0]
+        more = f"; {bad} bad rows in all" if bad > 1 else ""
+        raise InputError(f"{csv_path}: {first}{more} (--skip-bad leaves bad rows out)")
+    ok = motion.ok
+    frames = int(np.count_nonzero(ok))
+    if frames == 0:
+        raise InputError(f"{csv_path}: every row is bad; first: {motion.bad_rows(1)[0]}")
+    metadata = {
+        "model": info.robot_name or "unknown",
+        "arm": info.arm or "unknown",
+        "source": recording.source,
+        "input": Path(csv_path).name,
+        "skipped_rows": str(bad),
+        "units": "SI: time in s, revolute coordinates in rad, prismatic coordinates in m",
+        "generator": f"meii-model {__version__} motion",
+    }
+    time, q = (recording.time, motion.q) if not bad else (recording.time[ok], motion.q[ok])
+    path = write_mot(out_path, time, q, info.names, metadata, progress, OUTPUT_OPTION)
+    return Conversion(path, motion, frames)
