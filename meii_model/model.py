@@ -251,7 +251,9 @@ def _closures(params: Params) -> tuple[LoopClosure, ...]:
     """
     ring_points = ring_attachment_points(params.kin)
     mount = next(j for j in joint_chain(params.kin) if j.name == "wrist_ring_mount").origin
-    bearing1 = np.linalg.inv(mount)[:3, 3]  # origin of frame 12 in frame 13
+    # Origin of frame 12 in frame 13, -R^T p, summed elementwise: a LAPACK inverse rounds this
+    # 1e-10 residue differently across BLAS builds, and the files must not depend on that.
+    bearing1 = -(mount[:3, :3] * mount[:3, 3][:, None]).sum(axis=0)
     return tuple(
         LoopClosure(
             name=f"rail{i}_ring_closure",

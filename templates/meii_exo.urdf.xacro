@@ -362,7 +362,7 @@
   <joint name="wrist_ring_b2_joint" type="fixed">
     <parent link="wrist_ring"/>
     <child link="wrist_ring_b2"/>
-    <origin xyz="1.575990448244598e-10 -0.022348790730629436 ${-0.0479271372489212*s}" rpy="0 0 0"/>
+    <origin xyz="1.5759904839485195e-10 -0.022348790730629422 ${-0.0479271372489212*s}" rpy="0 0 0"/>
   </joint>
   <link name="rail3_tip"/>
   <joint name="rail3_tip_joint" type="fixed">
@@ -374,6 +374,6 @@
   <joint name="wrist_ring_b3_joint" type="fixed">
     <parent link="wrist_ring"/>
     <child link="wrist_ring_b3"/>
-    <origin xyz="1.575990448244598e-10 -0.030331722426039254 ${0.043318189558984414*s}" rpy="0 0 0"/>
+    <origin xyz="1.5759904839485195e-10 -0.03033172242603924 ${0.043318189558984414*s}" rpy="0 0 0"/>
   </joint>
 </robot>
