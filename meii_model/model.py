@@ -39,7 +39,13 @@ from meii_model.kinematics.serial import (
 )
 from meii_model.kinematics.serial_map import serial_from_rps
 from meii_model.params import ACTUATED as ACTUATED_LIMITS
-from meii_model.params import DEFAULT, TABLE2, MassProperties, Params
+from meii_model.params import (
+    DEFAULT,
+    FRICTION_SMOOTHING_VELOCITY,
+    TABLE2,
+    MassProperties,
+    Params,
+)
 from meii_model.subject import FIELD_RANGES, SubjectSettings, neutral_xc
 
 ARMS = ("right", "left")
@@ -124,6 +130,45 @@ class CoordinateSpec:
         return self.role == PASSIVE
 
 
+@dataclass(frozen=True)
+class FrictionSpec:
+    """Friction about one anatomical direction of Table 2 (the paper's identified values).
+
+    ``torque(v) = -(viscous v + static tanh(v / smoothing_velocity))``, a generalized force on
+    ``variable``: a coordinate of the serial chain (the elbow q6, the forearm q8) or one of the
+    RPS wrist variables of Eq. 4 (``alpha`` for wrist flexion, ``beta`` for deviation), whose
+    force reaches the rails through the velocity map rho*.
+    """
+
+    direction: str  # Table 2's row: elbow, forearm, wrist_flexion, wrist_deviation
+    variable: str  # coordinate name, or "alpha" / "beta"
+    viscous: float  # N m s/rad
+    static: float  # N m
+    smoothing_velocity: float = FRICTION_SMOOTHING_VELOCITY  # v0, rad/s
+
+    def torque(self, velocity):
+        """The friction force (N m) at ``velocity`` (rad/s), any array shape."""
+        v = np.asarray(velocity, dtype=float)
+        return -(self.viscous * v + self.static * np.tanh(v / self.smoothing_velocity))
+
+
+#: Table 2's rows and the variable each acts on.
+FRICTION_VARIABLES = {
+    "elbow": "elbow_flexion",
+    "forearm": "forearm_pronation",
+    "wrist_flexion": "alpha",
+    "wrist_deviation": "beta",
+}
+
+
+def friction_specs() -> tuple[FrictionSpec, ...]:
+    """Table 2's friction, one :class:`FrictionSpec` per row."""
+    return tuple(
+        FrictionSpec(row, variable, TABLE2[row].viscous, TABLE2[row].static_friction)
+        for row, variable in FRICTION_VARIABLES.items()
+    )
+
+
 @dataclass(frozen=True, eq=False)
 class LoopClosure:
     """Point ``point_1`` of ``body_1`` must coincide with ``point_2`` of ``body_2``.
@@ -156,6 +201,7 @@ class RobotModel:
     version: str = __version__
     mirror_plane_normal: tuple[float, float, float] = MIRROR_PLANE_NORMAL
     designed_contacts: tuple[tuple[str, str], ...] = DESIGNED_CONTACTS
+    friction: tuple[FrictionSpec, ...] = field(default_factory=friction_specs)
 
     @property
     def robot_name(self) -> str:
@@ -334,6 +380,6 @@ def mirror_model(model: RobotModel) -> RobotModel:
 
 __all__ = [
     "ACTUATED", "ARMS", "DEPENDENT", "FIXED", "MIRROR", "MIRROR_PLANE_NORMAL", "PASSIVE",
-    "Body", "CoordinateSpec", "Inertial", "LoopClosure", "RobotModel", "build_model",
-    "mirror_model", "neutral_coordinates",
+    "Body", "CoordinateSpec", "FrictionSpec", "Inertial", "LoopClosure", "RobotModel",
+    "build_model", "friction_specs", "mirror_model", "neutral_coordinates",
 ]  # fmt: skip

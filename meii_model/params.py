@@ -143,6 +143,12 @@ TABLE2: dict[str, JointDynamics] = {
 }
 
 
+#: Smoothing velocity v0 of the static friction, ``tau_s tanh(v / v0)`` (rad/s), this project's
+#: choice: Table 2 gives Coulomb values, and a sign function cannot be integrated or written
+#: into every format; at |v| = 3 v0 the smoothed term is 99.5% of tau_s (docs/dynamics.md).
+FRICTION_SMOOTHING_VELOCITY = 0.01
+
+
 @dataclass(frozen=True)
 class AnatomicalRange:
     """Tables 1 and 4: range of motion (deg, as printed) and peak torque (N m)."""
