@@ -13,7 +13,9 @@ from __future__ import annotations
 
 import importlib
 import importlib.util
+import sys
 import traceback
+import warnings
 from collections.abc import Sequence
 
 import click
@@ -37,10 +39,26 @@ def _available(name: str) -> bool:
         return False
 
 
-def one_line(exc: BaseException) -> str:
+def one_line(exc: BaseException | str) -> str:
     """The exception's message on a single line (the class name when it has none)."""
     text = " ".join(line.strip() for line in str(exc).splitlines() if line.strip())
     return text or type(exc).__name__
+
+
+#: Failures of the environment, not of the code: one line too (a full disk, a file that
+#: cannot be read, an input too deep or too large to hold).
+_ONE_LINE = (OSError, MemoryError, RecursionError)
+
+
+def _message(exc: BaseException) -> str:
+    if isinstance(exc, MeiiError):
+        return one_line(exc)
+    if isinstance(exc, OSError):
+        where = f"{exc.filename}: " if exc.filename else ""
+        return f"{where}{exc.strerror or one_line(exc)}"
+    if isinstance(exc, MemoryError):
+        return "out of memory: the input is too large for this machine"
+    return "the input is nested too deeply to read"
 
 
 class LazyGroup(click.Group):
@@ -67,14 +85,37 @@ class LazyGroup(click.Group):
         return command
 
     def invoke(self, ctx: click.Context):
+        debug = bool(ctx.params.get("debug"))
         try:
-            return super().invoke(ctx)
-        except MeiiError as exc:
-            if ctx.params.get("debug"):
+            if debug:
+                return super().invoke(ctx)
+            with warnings.catch_warnings():
+                # NaN input is reported by the checks, once: numpy's warnings are noise.
+                warnings.simplefilter("ignore", RuntimeWarning)
+                return super().invoke(ctx)
+        except click.exceptions.ClickException:
+            raise
+        except (MeiiError, *_ONE_LINE) as exc:
+            if debug:
                 click.echo(traceback.format_exc(), err=True, nl=False)
             else:
-                click.echo(f"{PROG}: error: {one_line(exc)}", err=True)
-            ctx.exit(exc.exit_code)
+                click.echo(f"{PROG}: error: {_message(exc)}", err=True)
+            ctx.exit(getattr(exc, "exit_code", 2) if isinstance(exc, MeiiError) else 2)
+
+    def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
+        """Click's own errors (a usage error, a bad option value) as one line in the
+        project's format, exit code 2, instead of click's usage block."""
+        if not standalone_mode:
+            return super().main(args, prog_name, complete_var, standalone_mode, **extra)
+        try:
+            result = super().main(args, prog_name, complete_var, False, **extra)
+        except click.exceptions.Abort:
+            click.echo(f"{PROG}: error: aborted", err=True)
+            sys.exit(1)
+        except click.exceptions.ClickException as exc:
+            click.echo(f"{PROG}: error: {one_line(exc.format_message())}", err=True)
+            sys.exit(exc.exit_code)
+        sys.exit(result if isinstance(result, int) else 0)
 
 
 @click.group(

@@ -17,11 +17,11 @@ import importlib
 import os
 import re
 import shutil
-import tempfile
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
+from meii_model import build_output
 from meii_model.errors import InputError, MeiiError
 from meii_model.model import ARMS, RobotModel, build_model
 from meii_model.subject import load_subject
@@ -97,7 +97,8 @@ def check_arm(arm: str) -> None:
 
 def _check_target(target: Path, force: bool) -> None:
     """An existing target may be replaced (with ``force``) only when it is an empty folder or
-    a previous build: ``--out ~ --force`` must not delete a home folder."""
+    a previous build holding nothing but its files (:mod:`meii_model.build_output`):
+    ``--out ~ --force`` must not delete a home folder, nor a build a file the user added."""
     if not target.name:
         raise InputError(f"--out {target}: not a folder that a build can be moved into")
     if target.is_symlink() or (target.exists() and not target.is_dir()):
@@ -106,12 +107,7 @@ def _check_target(target: Path, force: bool) -> None:
         return
     if not force:
         raise InputError(f"--out {target}: already exists; pass --force to replace it")
-    is_build = (target / manifest_writer.MANIFEST_NAME).is_file()
-    if not is_build and any(target.iterdir()):
-        raise InputError(
-            f"--out {target}: exists and is not a meii-model build (no "
-            f"{manifest_writer.MANIFEST_NAME}); not replacing it, even with --force"
-        )
+    build_output.check_replaceable(target)
 
 
 def _make_parents(parent: Path) -> list[Path]:
@@ -136,12 +132,6 @@ def _remove_empty(folders: list[Path]) -> None:
             folder.rmdir()
         except OSError:
             break
-
-
-def _umask() -> int:
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
 
 
 def _import(module: str, what: str):
@@ -181,22 +171,6 @@ def _relative_files(work: Path, written: list[Path]) -> list[Path]:
     return sorted(relative)
 
 
-def _move_into_place(work: Path, target: Path) -> None:
-    """Replace ``target`` by ``work`` with renames only: the old build is moved aside first
-    and deleted last, and put back if the new one cannot be moved in."""
-    if not target.exists():
-        os.rename(work, target)
-        return
-    aside = Path(tempfile.mkdtemp(dir=target.parent, prefix=f".{target.name}.old-"))
-    os.replace(target, aside)  # rename(2) may replace an empty folder
-    try:
-        os.rename(work, target)
-    except BaseException:
-        os.replace(aside, target)
-        raise
-    shutil.rmtree(aside, ignore_errors=True)
-
-
 def build(
     arm: str = "right",
     subject_path: str | Path | None = None,
@@ -220,24 +194,26 @@ def build(
     model = build_model(arm, load_subject(subject_path))
     # abspath, not resolve: "build/../x" is "x", and a symlinked parent stays as named.
     target = Path(os.path.abspath(default_out(arm) if out is None else out))
-    _check_target(target, force)
     created = _make_parents(target.parent)
     try:
-        work = Path(tempfile.mkdtemp(dir=target.parent, prefix=f".{target.name}.tmp-"))
+        with build_output.build_lock(target):
+            build_output.recover(target)
+            _check_target(target, force)
+            work = build_output.new_work_folder(target)
+            try:
+                written = _write_formats(model, work, chosen, options, mesh_dir)
+                relative = _relative_files(work, written)
+                manifest_writer.write(model, work, options, files=relative)
+                data = manifest_writer.read_manifest(work)
+                build_output.move_into_place(work, target, replace=force)
+            except BaseException:
+                shutil.rmtree(work, ignore_errors=True)
+                raise
     except OSError as exc:
         _remove_empty(created)
-        raise InputError(
-            f"--out {target}: cannot write into {target.parent} ({exc.strerror})"
-        ) from None
-    try:
-        work.chmod(0o777 & ~_umask())  # mkdtemp makes it private; a build is an ordinary folder
-        written = _write_formats(model, work, chosen, options, mesh_dir)
-        relative = _relative_files(work, written)
-        manifest_writer.write(model, work, options, files=relative)
-        data = manifest_writer.read_manifest(work)
-        _move_into_place(work, target)
+        reason = exc.strerror or " ".join(str(exc).split())
+        raise InputError(f"--out {target}: cannot write the build ({reason})") from None
     except BaseException:
-        shutil.rmtree(work, ignore_errors=True)
         _remove_empty(created)
         raise
     files = tuple(sorted(target / rel for rel in [*relative, Path(manifest_writer.MANIFEST_NAME)]))

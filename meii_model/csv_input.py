@@ -52,14 +52,44 @@ def in_column_unit(column: str, si_value: float) -> str:
 
 
 def read_bytes(path: str | Path, where: str) -> bytes:
+    """The bytes of a CSV file (``-``: standard input). A pipe is read; a folder or a
+    device (``/dev/zero`` never ends) is refused."""
+    import os
+    import stat
+    import sys
+
+    if str(path) == "-":
+        return sys.stdin.buffer.read()
     try:
-        return Path(path).read_bytes()
+        info = os.stat(path)
     except FileNotFoundError:
         raise InputError(f"{where}: no such file") from None
-    except IsADirectoryError:
-        raise InputError(f"{where}: is a folder, not a CSV file") from None
     except OSError as exc:
         raise InputError(f"{where}: cannot read it ({exc.strerror})") from None
+    if stat.S_ISDIR(info.st_mode):
+        raise InputError(f"{where}: is a folder, not a CSV file")
+    if not (stat.S_ISREG(info.st_mode) or stat.S_ISFIFO(info.st_mode)):
+        raise InputError(f"{where}: is a device, not a CSV file")
+    try:
+        return Path(path).read_bytes()
+    except OSError as exc:
+        raise InputError(f"{where}: cannot read it ({exc.strerror})") from None
+
+
+def parse_float(text: str) -> float:
+    """A CSV number: what ``float`` reads, except digit separators (``1_0`` is not 10).
+    ValueError otherwise."""
+    if "_" in text:
+        raise ValueError(text)
+    return float(text)
+
+
+def check_duplicates(names: list[str], where: str) -> None:
+    """Refuse a header that names a column twice (``time,time``)."""
+    duplicates = sorted({name for name in names if names.count(name) > 1})
+    if duplicates:
+        raise InputError(f"{where}: column {', '.join(duplicates)} given twice in the header "
+                         f"{','.join(names)}; keep one")  # fmt: skip
 
 
 def decode(data: bytes, where: str) -> str:
@@ -116,13 +146,9 @@ def wrong_width(values: int, columns: int) -> str:
     return f"{values} values; the header has {columns} columns"
 
 
-def check_output(path: str | Path, option: str) -> Path:
-    """Refuse a file to write before any work is done: a folder, or in a folder that does
-    not exist (nothing is created silently). Whether the place is writable shows when the
-    file is written (:func:`meii_model.files.atomic_write`, the same one-line errors)."""
-    path = Path(path)
-    if path.is_dir():
-        raise InputError(f"{option} {path}: is a folder; give the file to write")
-    if not path.parent.is_dir():
-        raise InputError(f"{option} {path}: the folder {path.parent} does not exist")
-    return path
+def check_output(path: str | Path, option: str, inputs=()) -> Path:
+    """Refuse a file to write before any work is done (:func:`meii_model.files.check_output`:
+    a folder, a folder that does not exist, a symbolic link, a device, one of ``inputs``)."""
+    from meii_model.files import check_output as check
+
+    return check(path, option, inputs)

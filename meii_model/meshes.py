@@ -509,6 +509,7 @@ def _copy_user_meshes(model, mesh_dir: Path, out_dir: Path) -> list[Path]:
             continue
         collision = mesh_dir / body.collision_mesh
         if collision.is_file():
+            _load_user_mesh(collision, body.name, model.params)  # a garbage file is refused
             written.append(_copy(collision, out_dir / body.collision_mesh))
         else:
             path = out_dir / body.collision_mesh
@@ -525,14 +526,9 @@ def _copy(source: Path, target: Path) -> Path:
 
 def _load_user_mesh(path: Path, body: str, params: Params) -> trimesh.Trimesh:
     """Load a user's STL, refusing what cannot be one body's mesh in metres."""
-    try:
-        mesh = trimesh.load_mesh(path, file_type="stl")
-    except Exception as exc:  # trimesh raises many kinds for a bad file
-        raise InputError(
-            f"mesh {str(path)!r} of body {body!r}: not a readable STL ({exc})"
-        ) from None
-    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
-        raise InputError(f"mesh {str(path)!r} of body {body!r}: no triangles")
+    from meii_model.mesh_check import load_stl
+
+    mesh = load_stl(path, f"--mesh-dir: body {body!r}:")
     size = float(np.max(mesh.extents))
     expected = float(np.max(body_mesh(body, params).extents))
     if size > USER_MESH_SCALE_LIMIT * expected:

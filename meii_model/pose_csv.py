@@ -66,6 +66,7 @@ def read_poses(path: Path) -> PoseTable:
     raw = csv_input.read_bytes(path, where)
     header = csv_input.split_header(raw, where, _allowed())
     names = header.names
+    csv_input.check_duplicates(names, where)
     columns = [h for h in names if h != "time"]
     layout = next((key for key in LAYOUTS if sorted(key) == sorted(columns)), None)
     if layout is None:
@@ -90,7 +91,7 @@ def _parse_row(where: str, line: int, row: list[str], header: list[str]) -> list
     out = []
     for name, text in zip(header, row, strict=True):
         try:
-            out.append(float(text))
+            out.append(csv_input.parse_float(text))
         except ValueError:
             raise InputError(
                 f"{csv_input.at_line(where, line, name)}: {text.strip()!r} is not a number"
@@ -114,7 +115,7 @@ def solve_file(src: Path, dst: Path) -> RPSSolution:
     """Solve every pose of ``src`` and write ``dst``; rows keep their order and time.
     ``dst`` is checked before any work and written by :func:`meii_model.files.atomic_write`
     (nothing half-written under its name; an unwritable place is an InputError)."""
-    csv_input.check_output(dst, OUTPUT_OPTION)
+    csv_input.check_output(dst, OUTPUT_OPTION, inputs=[src])
     table = read_poses(src)
     sol = solve_rps(table.values, given=table.given)
     header, rows = solution_rows(sol)
@@ -125,5 +126,5 @@ def solve_file(src: Path, dst: Path) -> RPSSolution:
     writer = csv.writer(text, lineterminator="\n")
     writer.writerow(header)
     writer.writerows(rows)
-    atomic_write(dst, text.getvalue().encode("utf-8"), OUTPUT_OPTION)
+    atomic_write(dst, text.getvalue().encode("utf-8"), OUTPUT_OPTION, inputs=[src])
     return sol

@@ -23,6 +23,7 @@ import tarfile
 from pathlib import Path
 
 from meii_model.errors import InputError, MeiiError
+from meii_model.files import atomic_write
 
 PREFIX = "meii-model-models"
 SUMS = "SHA256SUMS"
@@ -65,6 +66,9 @@ def _collect(build_dirs: list[Path]) -> tuple[list[str], dict[str, bytes]]:
         count = 0
         for path in sorted(build_dir.rglob("*")):
             rel = f"{arm}/{path.relative_to(build_dir).as_posix()}"
+            if path.is_symlink():  # packing it would read (and publish) a file elsewhere
+                raise InputError(f"build dir '{build_dir}': '{path}' is a symbolic link; "
+                                 "a release holds the build's own files only")  # fmt: skip
             if path.is_dir():
                 dirs.append(rel)
             elif path.is_file():
@@ -115,10 +119,12 @@ def _gzip(data: bytes) -> bytes:
     return out.getvalue()
 
 
-def _write_atomic(path: Path, data: bytes) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
+def _write_atomic(path: Path, data: bytes, inputs=()) -> None:
+    atomic_write(path, data, "--out", inputs=inputs)
+
+
+def _inputs(build_dirs) -> list[Path]:
+    return [p for d in build_dirs for p in Path(d).rglob("*") if p.is_file()]
 
 
 def make_artifacts(build_dirs: list[Path], out_dir: Path, version: str) -> Path:
@@ -137,8 +143,9 @@ def make_artifacts(build_dirs: list[Path], out_dir: Path, version: str) -> Path:
         raise InputError(f"out dir '{out_dir}': exists and is not a folder")
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / f"{top}.tar.gz"
-    _write_atomic(path, tarball)
-    _write_atomic(out_dir / SUMS, f"{hashlib.sha256(tarball).hexdigest()}  {path.name}\n".encode())
+    _write_atomic(path, tarball, inputs=_inputs(build_dirs))
+    _write_atomic(out_dir / SUMS, f"{hashlib.sha256(tarball).hexdigest()}  {path.name}\n".encode(),
+                  inputs=_inputs(build_dirs))
     return path
 
 

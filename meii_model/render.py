@@ -12,6 +12,7 @@ left arm's picture is the right's flipped left to right (tests/test_render.py).
 
 from __future__ import annotations
 
+import io
 import math
 from collections.abc import Mapping
 from pathlib import Path
@@ -24,9 +25,11 @@ from mpl_toolkits.mplot3d import proj3d
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
 from meii_model.errors import InputError
+from meii_model.files import atomic_write
 from meii_model.kinematics.rps import solve_rps
 from meii_model.kinematics.serial import COORDINATE_INDEX
 from meii_model.kinematics.serial_map import serial_from_rps
+from meii_model.mesh_check import check_arm_meshes, check_listed_meshes, load_stl
 from meii_model.meshes import generate_meshes
 from meii_model.subject import neutral_xc
 
@@ -130,7 +133,7 @@ def load_meshes(model, mesh_dir: Path | None) -> dict[str, trimesh.Trimesh]:
         path = Path(mesh_dir) / body.mesh
         if not path.is_file():
             raise InputError(f"mesh folder {mesh_dir}: body {body.name!r} needs {body.mesh!r}")
-        meshes[body.name] = trimesh.load_mesh(path, file_type="stl")
+        meshes[body.name] = load_stl(path, "mesh")
     return meshes
 
 
@@ -170,6 +173,7 @@ def render_pose(
     size: tuple[int, int] = DEFAULT_SIZE,
     show_frames: bool = False,
     mesh_dir: Path | None = None,
+    inputs: tuple = (),
 ) -> Path:
     """Draw ``model`` at ``pose`` into the PNG file ``out`` of ``size`` = (width, height) px.
 
@@ -197,10 +201,11 @@ def render_pose(
     _fit(axes, plot_triangles.reshape(-1, 3), width, height)
     if show_frames:
         _draw_frames(axes, model, poses)
-    out = Path(out)
     # No "Software" entry: the same picture gives the same bytes whatever matplotlib made it.
-    figure.savefig(out, format="png", dpi=DPI, facecolor=BACKGROUND, metadata={"Software": None})
-    return out
+    picture = io.BytesIO()
+    figure.savefig(picture, format="png", dpi=DPI, facecolor=BACKGROUND,
+                   metadata={"Software": None})  # fmt: skip
+    return atomic_write(out, picture.getvalue(), "-o", inputs=inputs)
 
 
 def _screen_axes() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -294,7 +299,10 @@ def model_for_folder(directory: Path, arm: str | None = None):
                 "build), or --arm to draw that arm's default model with DIR's meshes/"
             )
         mesh_dir = directory / "meshes"
-        return build_model(arm), (mesh_dir if mesh_dir.is_dir() else None)
+        model = build_model(arm)
+        if mesh_dir.is_dir():
+            check_arm_meshes(model, mesh_dir)
+        return model, (mesh_dir if mesh_dir.is_dir() else None)
     manifest = read_manifest(directory)
     if arm is not None and arm != manifest["arm"]:
         raise InputError(f"--arm {arm}: the build in {directory} is the {manifest['arm']} arm")
@@ -303,6 +311,7 @@ def model_for_folder(directory: Path, arm: str | None = None):
         if role.startswith(MESH_ROLE_PREFIX)
     )  # fmt: skip
     mesh_dir = (directory / meshes[0]).parent if meshes else None
+    check_listed_meshes(directory, manifest, MESH_ROLE_PREFIX)
     return model_from_manifest(manifest), mesh_dir
 
 

@@ -153,14 +153,46 @@ def load_subject(path: str | Path | None) -> SubjectSettings:
     """Settings from a TOML file, or the defaults when ``path`` is None."""
     if path is None:
         return SubjectSettings()
-    path = Path(path)
+    from meii_model.files import read_input_bytes
+
+    where = f"--config {path}"
+    raw = read_input_bytes(path, where, limit=CONFIG_LIMIT)  # a regular file or stdin
+    if raw.startswith((b"\xff\xfe", b"\xfe\xff")) or b"\0" in raw:
+        raise InputError(f"{where}: not a UTF-8 text file (UTF-16 or binary); save it as UTF-8")
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError(f"--config {path}: no such file") from None
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{where}: not a UTF-8 text file (byte {exc.start}: "
+                         f"{exc.reason})") from None  # fmt: skip
+    if _nesting(text) > CONFIG_DEPTH:
+        raise InputError(f"{where}: arrays or tables nested deeper than {CONFIG_DEPTH}; "
+                         "a subject file is flat [passive] and [neutral] tables")  # fmt: skip
+    try:
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"--config {path}: not valid TOML ({exc})") from None
+        raise InputError(f"{where}: not valid TOML ({exc})") from None
+    except RecursionError:
+        raise InputError(f"{where}: nested too deeply") from None
     return settings_from_mapping(data, source=str(path))
+
+
+#: A subject file is a few hundred bytes; this is far beyond any.
+CONFIG_LIMIT = 1 << 20
+#: Deepest nesting of [ and { a subject file may hold (it needs none).
+CONFIG_DEPTH = 16
+
+
+def _nesting(text: str) -> int:
+    """The deepest run of ``[`` / ``{`` openings, a bound on the TOML nesting (strings and
+    comments counted too: a cheap upper bound, refused only above :data:`CONFIG_DEPTH`)."""
+    depth = deepest = 0
+    for char in text:
+        if char in "[{":
+            depth += 1
+            deepest = max(deepest, depth)
+        elif char in "]}":
+            depth = max(0, depth - 1)
+    return deepest
 
 
 def settings_fields() -> tuple[str, ...]:

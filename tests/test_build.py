@@ -25,6 +25,7 @@ from lxml import etree
 
 from meii_model import __version__
 from meii_model import build as build_module
+from meii_model import build_output
 from meii_model.build import ALL_FORMATS, FORMATS, build, parse_formats
 from meii_model.errors import InputError
 from meii_model.kinematics.serial import COORDINATE_NAMES, FRAMES
@@ -166,12 +167,22 @@ def test_existing_folder_is_refused_without_force(builds):
 def test_force_replaces_a_previous_build_entirely(tmp_path):
     target = tmp_path / "right"
     build("right", out=target, formats="srdf")
-    (target / "stale.txt").write_text("left over from an old build")
+    (target / "validation.json").write_text("{}")  # what validate writes into a build
     result = build("right", out=target, formats="urdf,srdf", force=True)
     names = set(tree(target))
-    assert "stale.txt" not in names and "meii_exo.urdf" in names
+    assert "validation.json" not in names and "meii_exo.urdf" in names
     assert set(result.manifest["files"]) >= {"urdf", "srdf"}
     assert entries(tmp_path) == ["right"]
+
+
+def test_force_keeps_a_build_that_holds_a_file_it_did_not_write(tmp_path):
+    target = tmp_path / "right"
+    build("right", out=target, formats="srdf")
+    (target / "notes.txt").write_text("the user's")
+    before = tree(target)
+    with pytest.raises(InputError, match=r"does not list \(notes\.txt\)"):
+        build("right", out=target, formats="urdf,srdf", force=True)
+    assert tree(target) == before and entries(tmp_path) == ["right"]
 
 
 def test_force_does_not_replace_a_folder_that_is_not_a_build(tmp_path):
@@ -265,7 +276,7 @@ def test_a_failing_manifest_leaves_the_previous_build_untouched(builds, tmp_path
         raise OSError("no space left on device")
 
     monkeypatch.setattr(manifest_writer, "write", failing)
-    with pytest.raises(OSError, match="no space"):
+    with pytest.raises(InputError, match="cannot write the build .no space"):
         build("right", out=target, force=True)
     assert tree(target) == before
     assert entries(tmp_path) == ["right"]
@@ -274,17 +285,17 @@ def test_a_failing_manifest_leaves_the_previous_build_untouched(builds, tmp_path
 def test_a_failing_final_rename_restores_the_previous_build(builds, tmp_path, monkeypatch):
     target = tmp_path / "right"
     shutil.copytree(builds["right"].out_dir, target)
-    (target / "marker").write_text("the previous build")
+    (target / "validation.json").write_text("the previous build")
     before = tree(target)
-    real_rename = os.rename
+    real_rename = build_output._rename_noreplace
 
     def rename(src, dst):
-        if Path(dst) == target:
-            raise OSError("cross-device link")
+        if Path(dst) == target and Path(src).name.startswith(".right.meii-tmp-"):
+            raise OSError(18, "Invalid cross-device link")
         return real_rename(src, dst)
 
-    monkeypatch.setattr(build_module.os, "rename", rename)
-    with pytest.raises(OSError, match="cross-device"):
+    monkeypatch.setattr(build_output, "_rename_noreplace", rename)
+    with pytest.raises(InputError, match="cross-device"):
         build("right", out=target, force=True, formats="srdf")
     assert tree(target) == before
     assert entries(tmp_path) == ["right"]
@@ -530,7 +541,7 @@ def test_an_unwritable_parent_is_a_one_line_input_error(tmp_path, monkeypatch):
     def mkdtemp(**kwargs):
         raise PermissionError(13, "Permission denied")
 
-    monkeypatch.setattr(build_module.tempfile, "mkdtemp", mkdtemp)
+    monkeypatch.setattr(build_output.tempfile, "mkdtemp", mkdtemp)
     with pytest.raises(InputError, match=r"cannot write into .*sub \(Permission denied\)"):
         build("right", out=tmp_path / "sub" / "right", formats="srdf")
     assert entries(tmp_path) == []  # the parent it created is gone again

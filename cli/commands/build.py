@@ -8,6 +8,7 @@ import click
 
 from meii_model.build import ALL_FORMATS, MESH_URIS, build
 from meii_model.errors import InputError
+from meii_model.validate.sampling import MAX_SAMPLES
 from meii_model.writers._format import WriteOptions
 
 _DEFAULTS = WriteOptions()
@@ -77,7 +78,7 @@ _DEFAULTS = WriteOptions()
 )
 @click.option(
     "--samples",
-    type=click.IntRange(min=1),
+    type=click.IntRange(min=1, max=MAX_SAMPLES),
     default=200,
     show_default=True,
     metavar="N",

@@ -7,6 +7,8 @@ from pathlib import Path
 
 import click
 
+from meii_model.errors import InputError
+
 #: Recordings at least this long get a progress bar (when stderr is a terminal).
 PROGRESS_MIN_ROWS = 50_000
 
@@ -62,7 +64,10 @@ def command(input_csv: Path, model_dir: Path, output: Path | None, source: str |
     """
     from meii_model.motion import convert
 
-    output = output or input_csv.with_suffix(".mot")
+    if output is None:
+        if str(input_csv) == "-":
+            raise InputError("INPUT.csv -: standard input needs -o FILE.mot (or -o -)")
+        output = input_csv.with_suffix(".mot")
     bars = _ProgressBars() if sys.stderr.isatty() else None
     try:
         result = convert(input_csv, model_dir, output, source=source, skip_bad=skip_bad,
@@ -81,4 +86,5 @@ def command(input_csv: Path, model_dir: Path, output: Path | None, source: str |
         if result.skipped > len(motion.bad_rows()):
             click.echo(f"  ... and {result.skipped - len(motion.bad_rows())} more", err=True)
     click.echo(f"wrote {result.path}: {result.frames} frames of {len(motion.info.names)} "
-               f"coordinates from {recording.source} ({motion.info.robot_name})")
+               f"coordinates from {recording.source} ({motion.info.robot_name})",
+               err=str(result.path) == "-")  # fmt: skip

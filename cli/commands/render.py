@@ -8,6 +8,7 @@ from pathlib import Path
 import click
 
 from meii_model.errors import InputError
+from meii_model.files import check_output
 from meii_model_cli.commands._common import output_file, parse_key_floats
 
 _SIZE = re.compile(r"^\s*(\d+)\s*[xX]\s*(\d+)\s*$")
@@ -52,7 +53,7 @@ def parse_size(text: str) -> tuple[int, int]:
     "output",
     required=True,
     type=click.Path(dir_okay=False, path_type=Path),
-    help="PNG file to write.",
+    help="PNG file to write (- for standard output).",
 )
 def command(directory, arm, pose, size_text, frames, output):
     """Draw the model built in DIR at a pose into a PNG file (headless, orthographic).
@@ -64,7 +65,12 @@ def command(directory, arm, pose, size_text, frames, output):
 
     values = parse_key_floats(pose, "--pose", POSE_KEYS)
     size = parse_size(size_text)
-    output_file(output, "-o", suffix=".png")
+    folder = Path(directory)
+    inputs = [folder / "manifest.json", *sorted((folder / "meshes").glob("*.stl"))]
+    if str(output) != "-":
+        output_file(output, "-o", suffix=".png")
+    check_output(output, "-o", inputs=inputs)
     model, mesh_dir = model_for_folder(directory, arm)
-    render_pose(model, values, output, size=size, show_frames=frames, mesh_dir=mesh_dir)
-    click.echo(f"{model.robot_name} -> {output}")
+    render_pose(model, values, output, size=size, show_frames=frames, mesh_dir=mesh_dir,
+                inputs=tuple(inputs))  # fmt: skip
+    click.echo(f"{model.robot_name} -> {output}", err=str(output) == "-")

@@ -63,7 +63,8 @@ def _solve_csv(input_path, output_path):
     bad = int((sol.status != Status.OK).sum())
     worst = sol.residual[sol.ok].max(initial=0.0)
     click.echo(f"solved {len(sol)} poses into {output_path}: {len(sol) - bad} ok, {bad} not ok "
-               f"(see the status column); worst residual {worst:.3g} m")
+               f"(see the status column); worst residual {worst:.3g} m",
+               err=str(output_path) == "-")  # fmt: skip
 
 
 def _as_dict(sol, serial) -> dict:

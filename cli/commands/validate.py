@@ -7,12 +7,14 @@ from pathlib import Path
 import click
 
 from meii_model.errors import ValidationFailed
+from meii_model.validate.sampling import MAX_SAMPLES
 
 
 @click.command(name="validate")
 @click.argument("build_dir", metavar="DIR", type=click.Path(path_type=Path, file_okay=False))
 @click.option(
-    "--samples", type=click.IntRange(min=1), default=200, show_default=True, metavar="N",
+    "--samples", type=click.IntRange(min=1, max=MAX_SAMPLES), default=200, show_default=True,
+    metavar="N",
     help="Number of seeded configurations across the range of motion: passive joints, elbow "
     "and forearm uniform in their ranges (rad, m); wrist alpha, beta uniform in +-30 deg and "
     "xc (m) in its feasible range.",
@@ -23,8 +25,8 @@ from meii_model.errors import ValidationFailed
 )  # fmt: skip
 @click.option(
     "--json", "json_path", type=click.Path(path_type=Path, dir_okay=False), default=None,
-    metavar="FILE", help="Where to write the report with every figure. Default: "
-    "DIR/validation.json.",
+    metavar="FILE", help="Where to write the report with every figure (- for standard "
+    "output). Default: DIR/validation.json.",
 )  # fmt: skip
 @click.option(
     "--progress/--no-progress", default=True, show_default=True,
@@ -50,12 +52,14 @@ def command(build_dir: Path, samples: int, seed: int, json_path: Path | None, pr
 
 
 def show(report, build_dir: Path) -> None:
-    """Print the report's table and failures; raise ValidationFailed (exit 1) if any."""
-    click.echo(report.table())
+    """Print the report's table and failures; raise ValidationFailed (exit 1) if any. With
+    the report on standard output (``--json -``) the table goes to stderr."""
+    err = str(report.json_path) == "-"
+    click.echo(report.table(), err=err)
     if not report.passed:
-        click.echo("failures:")
+        click.echo("failures:", err=err)
         for line in report.failure_lines():
-            click.echo(line)
-    click.echo(f"report: {report.json_path}")
+            click.echo(line, err=err)
+    click.echo(f"report: {report.json_path}", err=err)
     if not report.passed:
         raise ValidationFailed(f"validation of {build_dir} failed: {report.summary()}")

@@ -3,7 +3,10 @@ the loop that evaluates M(q) and g(q) configuration by configuration."""
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+import contextlib
+import os
+import sys
+from collections.abc import Callable, Iterator, Sequence
 
 import numpy as np
 from lxml import etree
@@ -13,6 +16,32 @@ from meii_model.kinematics.serial import COORDINATE_NAMES, as_q
 
 #: A safe parser for the files under judgement: no entities, no network, no huge trees.
 SAFE_PARSER = etree.XMLParser(resolve_entities=False, no_network=True, huge_tree=False)
+
+
+@contextlib.contextmanager
+def native_stderr_captured() -> Iterator[list[str]]:
+    """Catch what native code (urdfdom's C++ parser in Pinocchio) prints straight to the
+    process's stderr, file descriptor 2, which Python's ``sys.stderr`` never sees: the
+    caller gets the lines (to put in its own one-line message) and the user sees none."""
+    import tempfile
+
+    lines: list[str] = []
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError):  # no fd 2 to redirect (an embedded interpreter)
+        yield lines
+        return
+    with tempfile.TemporaryFile() as sink:
+        os.dup2(sink.fileno(), 2)
+        try:
+            yield lines
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            sink.seek(0)
+            text = sink.read(64 * 1024).decode("utf-8", "replace")
+            lines.extend(line.strip() for line in text.splitlines() if line.strip())
 
 
 def parse_file(path, source: str) -> etree._ElementTree:
@@ -66,5 +95,5 @@ def dynamics_per_configuration(
 
 __all__ = [
     "SAFE_PARSER", "check_size", "coordinate_addresses", "dynamics_per_configuration",
-    "parse_file",
+    "native_stderr_captured", "parse_file",
 ]  # fmt: skip

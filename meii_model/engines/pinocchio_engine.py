@@ -19,6 +19,7 @@ from meii_model.engines._common import (
     check_size,
     coordinate_addresses,
     dynamics_per_configuration,
+    native_stderr_captured,
 )
 from meii_model.errors import InputError, require
 from meii_model.kinematics.serial import as_q
@@ -111,7 +112,8 @@ def load(path: Path, meshes: bool | None = None) -> PinocchioEngine:
     source = f"URDF {path}"
     if not path.is_file():
         raise InputError(f"{source}: no such file")
-    model = pin.buildModelFromUrdf(str(path))
+    with native_stderr_captured():  # urdfdom prints its errors on fd 2: the raise says it
+        model = pin.buildModelFromUrdf(str(path))
     check_size(source, "Pinocchio", model.nq)
 
     def address(attribute: str):

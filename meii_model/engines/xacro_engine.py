@@ -20,7 +20,6 @@ from pathlib import Path
 import xacro
 from lxml import etree
 
-from meii_model.engines import yourdfpy_engine
 from meii_model.engines._common import parse_file
 from meii_model.errors import InputError
 from meii_model.writers._format import fmt
@@ -142,6 +141,8 @@ def expand(source, args: dict | None = None) -> bytes:
 def load(path, meshes: bool | None = None, *, args: dict | None = None):
     """The yourdfpy engine of the expansion of ``path`` with ``args`` (meshes: see
     ``yourdfpy_engine.from_bytes``)."""
+    from meii_model.engines import yourdfpy_engine  # here: the expansion alone needs no trimesh
+
     template = read_template(path)
     return yourdfpy_engine.from_bytes(
         expand(template, args), template.path.parent, meshes, source=f"xacro {template.path}"

@@ -44,7 +44,11 @@ def convert(
     written is refused before any work is done where that can be known (a folder, a folder
     that does not exist), else when it is written; either is an InputError.
     """
-    csv_input.check_output(out_path, OUTPUT_OPTION)
+    inputs = [csv_path]
+    if not isinstance(model, ModelInfo):
+        inputs.append(Path(model) if Path(model).name == "manifest.json"
+                      else Path(model) / "manifest.json")  # fmt: skip
+    csv_input.check_output(out_path, OUTPUT_OPTION, inputs=inputs)
     info = model if isinstance(model, ModelInfo) else load_model_info(model)
     recording = read_recording(csv_path, source)
     motion = solve_motion(recording, info, params, progress)
@@ -67,5 +71,18 @@ def convert(
         "generator": f"meii-model {__version__} motion",
     }
     time, q = (recording.time, motion.q) if not bad else (recording.time[ok], motion.q[ok])
-    path = write_mot(out_path, time, q, info.names, metadata, progress, OUTPUT_OPTION)
+    _check_time(csv_path, time)
+    path = write_mot(out_path, time, q, info.names, metadata, progress, OUTPUT_OPTION,
+                     inputs=inputs)  # fmt: skip
     return Conversion(path, motion, frames)
+
+
+#: |time| (s) a motion file holds: a hundred years; 1e300 is a broken clock.
+MAX_TIME = 3.2e9
+
+
+def _check_time(csv_path, time: np.ndarray) -> None:
+    if time.size and float(np.max(np.abs(time))) > MAX_TIME:
+        k = int(np.argmax(np.abs(time)))
+        raise InputError(f"{csv_path}: time = {time[k]:.6g} s at frame {k + 1}: beyond "
+                         f"+-{MAX_TIME:g} s; allowed: seconds of a recording")  # fmt: skip

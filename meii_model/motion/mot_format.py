@@ -204,7 +204,7 @@ def mot_header(name: str, rows: int, columns: int, metadata: dict[str, str]) -> 
 def write_mot(
     path: str | Path, time: np.ndarray, q: np.ndarray, names: Sequence[str],
     metadata: dict[str, str] | None = None, progress: Progress | None = None,
-    option: str = "-o",
+    option: str = "-o", inputs=(),
 ) -> Path:  # fmt: skip
     """Write ``time`` (N,) and the coordinates ``q`` (N, len(names)) as a .mot file, in SI
     units (``inDegrees=no``), tab separated, by :func:`meii_model.files.atomic_write`: no
@@ -224,4 +224,4 @@ def write_mot(
             if progress is not None:
                 progress("writing", min(n, (block + 1) * BLOCK), n)
 
-    return atomic_write(path, chunks(), option)
+    return atomic_write(path, chunks(), option, inputs=inputs)

@@ -4,6 +4,7 @@ coordinates, every column name ending in its unit (header parsing and units:
 
 from __future__ import annotations
 
+import io
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -146,8 +147,9 @@ def _read_fast(path: Path, raw: bytes, start: int, end: int, skip: int, width: i
     which row and why."""
     rows = raw.count(b"\n", start, end) + 1
     try:
-        data = np.loadtxt(path, delimiter=",", comments=None, dtype=float, ndmin=2,
-                          skiprows=skip, encoding="utf-8")  # fmt: skip
+        data = np.loadtxt(io.BytesIO(raw) if str(path) == "-" else path, delimiter=",",
+                          comments=None, dtype=float, ndmin=2, skiprows=skip,
+                          encoding="utf-8")  # fmt: skip
     except (ValueError, UnicodeDecodeError):
         return None
     return data if data.shape == (rows, width) else None
@@ -166,7 +168,7 @@ def _parse_rows(lines: list[str], header: list[str], columns: list[str]):
             continue
         for index, name in used.items():
             try:
-                data[row, index] = float(fields[index])
+                data[row, index] = csv_input.parse_float(fields[index])
             except ValueError:
                 problems[row] = csv_input.not_a_number(name, fields[index])
                 data[row] = np.nan

@@ -20,8 +20,8 @@ import traceback
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
-from meii_model.errors import InputError
-from meii_model.validate import loading
+from meii_model.files import atomic_write
+from meii_model.validate import confine, loading
 from meii_model.validate.checks import (
     assembly,
     closures,
@@ -35,7 +35,6 @@ from meii_model.validate.checks import (
 )
 from meii_model.validate.context import FORMAT_ROLES, REFERENCE, Context, first_line
 from meii_model.validate.report import (
-    VALIDATION_NAME,
     CheckResult,
     Failure,
     ValidationReport,
@@ -122,6 +121,7 @@ def validate_build(
     """
     build_dir = Path(build_dir)
     manifest = read_manifest(build_dir)
+    json_out = confine.check_build_files(build_dir, manifest, json_path)
     q = sample_configurations(manifest, int(samples), int(seed))
     files = {role: str(entry["path"]) for role, entry in manifest["files"].items()
              if role in FORMAT_ROLES}  # fmt: skip
@@ -140,18 +140,18 @@ def validate_build(
     report = ValidationReport(
         build_dir=build_dir, arm=ctx.arm, robot_name=ctx.robot_name, samples=int(samples),
         seed=int(seed), configurations=q, checks=tuple(results), timings=dict(ctx.timings),
-        json_path=Path(json_path) if json_path is not None else build_dir / VALIDATION_NAME,
+        json_path=json_out,
         missing_engines={name: entry.install for name, entry in ctx.missing.items()},
     )  # fmt: skip
-    _write(report)
+    _write(report, manifest)
     return report
 
 
-def _write(report: ValidationReport) -> None:
-    try:
-        report.json_path.write_bytes(report.to_bytes())
-    except OSError as exc:
-        raise InputError(f"--json {report.json_path}: cannot write it ({exc.strerror})") from None
+def _write(report: ValidationReport, report_manifest: dict) -> None:
+    """By :func:`meii_model.files.atomic_write`: never through a symbolic link, never over
+    one of the build's files, never half-written."""
+    inputs = confine.build_inputs(report.build_dir, report_manifest)
+    atomic_write(report.json_path, report.to_bytes(), "--json", inputs=inputs)
 
 
 __all__ = ["CheckResult", "Failure", "ValidationReport", "validate_build"]

@@ -65,7 +65,10 @@ def parse_files(ctx: Context) -> None:
             return
         ctx.xacro_template = template
         args = ctx.manifest.get("xacro_args", {})
-        data = guarded(ctx, file, "xacro", lambda: xacro.expand(template, args))
+        from meii_model.engines.xacro_sandbox import expand_untrusted
+
+        data = guarded(ctx, file, "xacro",
+                       lambda: expand_untrusted(template, args, ctx.build_dir))  # fmt: skip
         if data is not None:
             ctx.expanded_xacro = data
             tree = guarded(ctx, file, "lxml (expanded)", lambda: parse_xml(data))

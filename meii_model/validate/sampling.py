@@ -123,10 +123,15 @@ def assemble_q(source, free_values, wrist) -> np.ndarray | None:
     return q[0] if ok[0] else None
 
 
+#: The most configurations one validation checks: each engine holds every link's pose at
+#: every configuration (about 2.5 kB each), so memory grows with the samples.
+MAX_SAMPLES = 20_000
+
+
 def sample_configurations(manifest: dict, samples: int, seed: int) -> np.ndarray:
     """q (samples, 18): ``samples`` seeded configurations across the range of motion."""
-    if samples < 1:
-        raise InputError(f"--samples {samples}: must be at least 1")
+    if not 1 <= samples <= MAX_SAMPLES:
+        raise InputError(f"--samples {samples}: allowed 1 .. {MAX_SAMPLES}")
     if seed < 0:
         raise InputError(f"--seed {seed}: must be a non-negative integer")
     rng = np.random.default_rng(seed)

@@ -248,25 +248,19 @@ def write(
 
 def read_manifest(directory: str | Path) -> dict:
     """The manifest of a build folder; InputError when it is absent or not a manifest."""
+    from meii_model.manifest_check import check_structure, read_manifest_file
+
     directory = Path(directory)
     path = directory / MANIFEST_NAME
     if not directory.is_dir():
         raise InputError(f"build folder {directory}: not found or not a folder")
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError(
-            f"{path}: no manifest; is {directory} a folder made by meii-model build?"
-        ) from None
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise InputError(f"{path}: not valid JSON ({exc})") from None
-    if not isinstance(data, dict):
-        raise InputError(f"{path}: expected a JSON object, got {type(data).__name__}")
+    data = read_manifest_file(directory)  # a regular file, bounded in size and depth
     missing = [key for key in REQUIRED_KEYS if key not in data]
     if missing:
         raise InputError(f"{path}: missing keys {', '.join(missing)}")
     if data["tool"] != TOOL:
         raise InputError(f"{path}: tool = {data['tool']!r}; expected {TOOL!r}")
+    check_structure(data, path)
     return data
 
 
