@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from meii_model import build_output
+from meii_model.build_output import checkpoint
 from meii_model.errors import InputError, MeiiError
 from meii_model.model import ARMS, RobotModel, build_model
 from meii_model.subject import load_subject
@@ -197,13 +198,18 @@ def build(
     created = _make_parents(target.parent)
     try:
         with build_output.build_lock(target):
+            checkpoint("locked")
             build_output.recover(target)
+            checkpoint("recovered")
             _check_target(target, force)
             work = build_output.new_work_folder(target)
+            checkpoint("work-created")
             try:
                 written = _write_formats(model, work, chosen, options, mesh_dir)
+                checkpoint("formats-written")
                 relative = _relative_files(work, written)
                 manifest_writer.write(model, work, options, files=relative)
+                checkpoint("manifest-written")
                 data = manifest_writer.read_manifest(work)
                 build_output.move_into_place(work, target, replace=force)
             except BaseException:

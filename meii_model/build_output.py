@@ -283,10 +283,14 @@ def new_work_folder(target: Path, option: str = "--out") -> Path:
         raise InputError(
             f"{option} {target}: cannot write into {target.parent} ({exc.strerror})"
         ) from None
-    mask = os.umask(0o022)
-    os.umask(mask)
-    work.chmod(0o777 & ~mask)
-    (work / WORK_MARKER).write_bytes(f"{os.getpid()}\n".encode())
+    try:
+        mask = os.umask(0o022)
+        os.umask(mask)
+        work.chmod(0o777 & ~mask)
+        (work / WORK_MARKER).write_bytes(f"{os.getpid()}\n".encode())
+    except BaseException:
+        shutil.rmtree(work, ignore_errors=True)
+        raise
     return work
 
 

@@ -100,6 +100,8 @@ def decode(data: bytes, where: str) -> str:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise InputError(f"{where}: not a UTF-8 text file ({exc})") from None
+    if "\0" in text:
+        raise InputError(f"{where}: not a UTF-8 text file (NUL bytes: a binary file)")
     return text.replace("\r\n", "\n").replace("\r", "\n") if "\r" in text else text
 
 

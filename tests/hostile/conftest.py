@@ -1,0 +1,114 @@
+"""The hostile-input suite's tools: one small build shared by every case, a sandbox folder
+checksummed before and after each case, and the one-line error every case must end in.
+
+Each case runs the command in-process (click's CliRunner) inside a sandbox: a copy of the
+build (``build/``), a user's files (``user/``) and the case's own inputs. After the command,
+every file of the sandbox must be byte-for-byte what it was (symbolic links: the same
+target), except the outputs the case says may change.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import stat
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from meii_model_cli.main import cli
+
+#: A pid that cannot be running (above Linux's largest pid_max, 2**22).
+DEAD_PID = 2**22 + 1
+
+
+def snapshot(root: Path) -> dict[str, tuple]:
+    """relative path -> what it is: (kind, sha256 | link target | mode)."""
+    out = {}
+    for dirpath, dirnames, filenames in os.walk(root, followlinks=False):
+        for name in [*dirnames, *filenames]:
+            path = Path(dirpath) / name
+            info = os.lstat(path)
+            rel = path.relative_to(root).as_posix()
+            if stat.S_ISLNK(info.st_mode):
+                out[rel] = ("link", os.readlink(path))
+            elif stat.S_ISREG(info.st_mode):
+                out[rel] = ("file", hashlib.sha256(path.read_bytes()).hexdigest())
+            elif stat.S_ISDIR(info.st_mode):
+                out[rel] = ("dir",)
+            else:
+                out[rel] = ("special", stat.S_IFMT(info.st_mode))
+    return out
+
+
+@dataclass
+class Sandbox:
+    root: Path
+    before: dict = field(default_factory=dict)
+
+    def seal(self) -> None:
+        self.before = snapshot(self.root)
+
+    def changed(self) -> set[str]:
+        after = snapshot(self.root)
+        keys = set(self.before) | set(after)
+        return {k for k in keys if self.before.get(k) != after.get(k)}
+
+
+@pytest.fixture(scope="session")
+def small_build(tmp_path_factory) -> Path:
+    """One right-arm build (URDF, xacro, SRDF, meshes, manifest) for every hostile case."""
+    from meii_model.build import build
+
+    out = tmp_path_factory.mktemp("hostile") / "right"
+    build("right", out=out, formats="urdf,xacro,srdf")
+    return out
+
+
+@pytest.fixture
+def sandbox(tmp_path, small_build, monkeypatch) -> Sandbox:
+    """tmp/{build, user} with the working directory there; seal() it after setting up."""
+    root = tmp_path / "sandbox"
+    root.mkdir()
+    shutil.copytree(small_build, root / "build", symlinks=True)
+    user = root / "user"
+    user.mkdir()
+    (user / "thesis.tex").write_text("precious\n")
+    (user / "data.csv").write_text("alpha_deg,beta_deg,xc_m\n0,0,0.1\n")
+    monkeypatch.chdir(root)
+    return Sandbox(root)
+
+
+def invoke(*args, stdin: bytes | None = None):
+    return CliRunner().invoke(cli, [str(a) for a in args], input=stdin)
+
+
+def one_line_error(result, *fragments: str, code: int = 2) -> str:
+    """The result is exit ``code`` with exactly one line on stderr, ``meii-model: error:
+    ...`` holding every fragment, and no traceback anywhere."""
+    text = result.stderr
+    assert result.exit_code == code, (result.exit_code, text, result.stdout)
+    assert result.exception is None or isinstance(result.exception, SystemExit), repr(
+        result.exception
+    )
+    lines = text.strip().splitlines()
+    assert len(lines) == 1, text
+    assert lines[0].startswith("meii-model: error: "), text
+    assert "Traceback" not in result.output and "Traceback" not in text
+    for fragment in fragments:
+        assert fragment in lines[0], (fragment, lines[0])
+    return lines[0]
+
+
+def refused(sandbox: Sandbox, *args, fragments=(), code: int = 2, may_change=(), stdin=None):
+    """Run a hostile case: sealed sandbox, one-line error, nothing changed but may_change."""
+    if not sandbox.before:
+        sandbox.seal()
+    result = invoke(*args, stdin=stdin)
+    line = one_line_error(result, *fragments, code=code)
+    changed = sandbox.changed() - set(may_change)
+    assert not changed, f"changed: {sorted(changed)} ({line})"
+    return line
