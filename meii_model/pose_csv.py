@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import csv
 import io
+import itertools
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -59,28 +60,130 @@ def _allowed() -> str:
     return "; ".join(",".join(key) for key in LAYOUTS) + " (each optionally with a time column)"
 
 
-def read_poses(path: Path) -> PoseTable:
-    """The poses of a CSV file; bad input names the line, the column and the value."""
-    path = Path(path)
-    where = f"{INPUT_OPTION} {path}"
-    raw = csv_input.read_bytes(path, where)
-    header = csv_input.split_header(raw, where, _allowed())
-    names = header.names
+def _layout(names: list[str], where: str) -> tuple[str, str, str]:
     csv_input.check_duplicates(names, where)
     columns = [h for h in names if h != "time"]
     layout = next((key for key in LAYOUTS if sorted(key) == sorted(columns)), None)
     if layout is None:
         raise InputError(f"{where}: header {','.join(names)} is not one of: {_allowed()}")
-    reader = csv.reader(io.StringIO(csv_input.decode(raw[header.offset :], where)))
-    data = [_parse_row(where, header.line + reader.line_num, row, names)
-            for row in reader if row]  # fmt: skip
-    if not data:
-        raise InputError(f"{where}: no data rows after the header (line {header.line})")
-    table = np.array(data, dtype=float)
-    values = np.stack([table[:, names.index(c)] * csv_input.si_factor(c) for c in layout],
+    return layout
+
+
+#: Bytes read at a time: a block of about 100,000 rows, parsed, solved and written before
+#: the next is read, so that memory stays bounded whatever the length of the file.
+BLOCK_BYTES = 4 << 20
+#: The header must come within this many bytes (comment lines included).
+HEADER_LIMIT = 1 << 20
+
+
+def _blocks(path, where: str):
+    """(first line number, bytes of whole lines) of the data after the header, block by
+    block; the header (its :class:`csv_input.Header`) comes first."""
+    import sys
+
+    from meii_model.files import STDIO
+
+    stream = sys.stdin.buffer if str(path) == STDIO else _open_input(path, where)
+    with stream if stream is not sys.stdin.buffer else _nullcontext(stream):
+        head = stream.read(HEADER_LIMIT)
+        header = csv_input.split_header(head, where, _allowed())
+        yield header
+        pending, line = head[header.offset :], header.line + 1
+        while True:
+            more = stream.read(BLOCK_BYTES)
+            if more:
+                pending += more
+                cut = pending.rfind(b"\n") + 1
+                if cut == 0:
+                    continue
+                block, pending = pending[:cut], pending[cut:]
+            else:
+                block, pending = pending, b""
+            if block:
+                yield line, block
+                line += block.count(b"\n")
+            if not more:
+                return
+
+
+class _nullcontext:
+    def __init__(self, value):
+        self.value = value
+
+    def __enter__(self):
+        return self.value
+
+    def __exit__(self, *exc):
+        return False
+
+
+def _open_input(path, where: str):
+    """The CSV opened for reading (the refusals of :func:`csv_input.read_bytes`)."""
+    import os
+    import stat
+
+    try:
+        info = os.stat(path)
+    except FileNotFoundError:
+        raise InputError(f"{where}: no such file") from None
+    except OSError as exc:
+        raise InputError(f"{where}: cannot read it ({exc.strerror})") from None
+    if stat.S_ISDIR(info.st_mode):
+        raise InputError(f"{where}: is a folder, not a CSV file")
+    if not (stat.S_ISREG(info.st_mode) or stat.S_ISFIFO(info.st_mode)):
+        raise InputError(f"{where}: is a device, not a CSV file")
+    try:
+        return open(path, "rb")  # noqa: SIM115 - closed by the caller's with
+    except OSError as exc:
+        raise InputError(f"{where}: cannot read it ({exc.strerror})") from None
+
+
+def _parse_block(where: str, line: int, block: bytes, names: list[str]) -> np.ndarray:
+    """(rows, columns) floats of one block of whole lines: numpy's C reader, or, when it
+    refuses the block, line by line to name the line, the column and the value."""
+    try:
+        data = np.loadtxt(io.BytesIO(block), delimiter=",", comments=None, dtype=float,
+                          ndmin=2, encoding="utf-8")  # fmt: skip
+        if data.shape[1] == len(names) and data.shape[0] == block.count(b"\n") + (
+                not block.endswith(b"\n")):  # fmt: skip
+            return data
+    except (ValueError, UnicodeDecodeError):
+        pass
+    reader = csv.reader(io.StringIO(csv_input.decode(block, where)))
+    rows = [_parse_row(where, line + reader.line_num - 1, row, names) for row in reader if row]
+    return np.array(rows, dtype=float).reshape(-1, len(names))
+
+
+def _tables(path, where: str):
+    """The layout, the header names and the parsed blocks of a pose CSV."""
+    blocks = _blocks(path, where)
+    header = next(blocks)
+    names = header.names
+    layout = _layout(names, where)
+    yield LAYOUTS[layout], layout, names, header
+    for line, block in blocks:
+        data = _parse_block(where, line, block, names)
+        if data.shape[0]:
+            yield data
+
+
+def _pose_table(layout, names, data: np.ndarray, given) -> PoseTable:
+    values = np.stack([data[:, names.index(c)] * csv_input.si_factor(c) for c in layout],
                       axis=1)  # fmt: skip
-    time = table[:, names.index("time")] if "time" in names else None
-    return PoseTable(LAYOUTS[layout], values, time)
+    time = data[:, names.index("time")] if "time" in names else None
+    return PoseTable(given, values, time)
+
+
+def read_poses(path: Path) -> PoseTable:
+    """The poses of a CSV file, all in memory (``solve_file`` streams them instead); bad
+    input names the line, the column and the value."""
+    where = f"{INPUT_OPTION} {path}"
+    tables = _tables(path, where)
+    given, layout, names, header = next(tables)
+    blocks = list(tables)
+    if not blocks:
+        raise InputError(f"{where}: no data rows after the header (line {header.line})")
+    return _pose_table(layout, names, np.concatenate(blocks), given)
 
 
 def _parse_row(where: str, line: int, row: list[str], header: list[str]) -> list[float]:
@@ -99,32 +202,68 @@ def _parse_row(where: str, line: int, row: list[str], header: list[str]) -> list
     return out
 
 
+OUTPUT_HEADER = (*RPS_COLUMNS, *SERIAL_COLUMNS, "iterations", "residual", "status")
+_STATUS_TEXT = np.array([STATUS_NAMES[s] for s in sorted(Status)], dtype=object)
+
+
+def _text(table: PoseTable, sol: RPSSolution) -> bytes:
+    """The output rows of one block: every float as its shortest exact repr (``%r``), in
+    one formatting call for the whole block."""
+    columns = [sol.q, serial_from_rps(sol.q), sol.iterations[:, None].astype(float),
+               sol.residual[:, None]]  # fmt: skip
+    if table.time is not None:
+        columns.insert(0, table.time[:, None])
+    numbers = np.hstack(columns)
+    rows = numbers.tolist()
+    for row, status in zip(rows, _STATUS_TEXT[sol.status.astype(np.intp)].tolist(), strict=True):
+        row.append(status)
+    floats = numbers.shape[1] - 2  # then iterations (%d), residual, status
+    line = ",".join(["%r"] * floats + ["%d", "%r", "%s"]) + "\n"
+    return ((line * len(rows)) % tuple(itertools.chain.from_iterable(rows))).encode("ascii")
+
+
 def solution_rows(sol: RPSSolution) -> tuple[list[str], list[list[str]]]:
     """Header and rows (strings) of the output CSV, exact to the last bit (repr)."""
-    serial = serial_from_rps(sol.q)
-    header = [*RPS_COLUMNS, *SERIAL_COLUMNS, "iterations", "residual", "status"]
-    rows = []
-    for i in range(len(sol)):
-        numbers = [*sol.q[i], *serial[i]]
-        rows.append([*(repr(float(v)) for v in numbers), str(int(sol.iterations[i])),
-                     repr(float(sol.residual[i])), STATUS_NAMES[Status(int(sol.status[i]))]])
-    return header, rows
+    text = _text(PoseTable(INVERSE, np.zeros((len(sol), 3)), None), sol).decode("ascii")
+    return list(OUTPUT_HEADER), [line.split(",") for line in text.splitlines()]
 
 
-def solve_file(src: Path, dst: Path) -> RPSSolution:
+@dataclass(frozen=True)
+class SolveSummary:
+    """What :func:`solve_file` solved: the rows, those not ok, the worst residual of the ok."""
+
+    rows: int
+    not_ok: int
+    worst_residual: float
+
+
+def solve_file(src: Path, dst: Path) -> SolveSummary:
     """Solve every pose of ``src`` and write ``dst``; rows keep their order and time.
-    ``dst`` is checked before any work and written by :func:`meii_model.files.atomic_write`
-    (nothing half-written under its name; an unwritable place is an InputError)."""
+
+    Streamed: blocks of :data:`BLOCK_BYTES` are read, solved and written one after the
+    other, so memory stays bounded for any length (``benchmarks/bench_streaming.py``).
+    ``-`` is standard input or output. ``dst`` is checked before any work and written by
+    :func:`meii_model.files.atomic_write` (nothing half-written under its name; never an
+    input, a link or a device; an unwritable place is an InputError)."""
     csv_input.check_output(dst, OUTPUT_OPTION, inputs=[src])
-    table = read_poses(src)
-    sol = solve_rps(table.values, given=table.given)
-    header, rows = solution_rows(sol)
-    if table.time is not None:
-        header = ["time", *header]
-        rows = [[repr(float(t)), *row] for t, row in zip(table.time, rows, strict=True)]
-    text = io.StringIO()
-    writer = csv.writer(text, lineterminator="\n")
-    writer.writerow(header)
-    writer.writerows(rows)
-    atomic_write(dst, text.getvalue().encode("utf-8"), OUTPUT_OPTION, inputs=[src])
-    return sol
+    where = f"{INPUT_OPTION} {src}"
+    tables = _tables(src, where)
+    given, layout, names, header = next(tables)
+    counts = {"rows": 0, "not_ok": 0, "worst": 0.0}
+
+    def chunks():
+        head = ["time", *OUTPUT_HEADER] if "time" in names else list(OUTPUT_HEADER)
+        yield (",".join(head) + "\n").encode("ascii")
+        for data in tables:
+            table = _pose_table(layout, names, data, given)
+            sol = solve_rps(table.values, given=table.given)
+            ok = sol.status == Status.OK
+            counts["rows"] += len(sol)
+            counts["not_ok"] += int(np.count_nonzero(~ok))
+            counts["worst"] = max(counts["worst"], float(sol.residual[ok].max(initial=0.0)))
+            yield _text(table, sol)
+        if counts["rows"] == 0:
+            raise InputError(f"{where}: no data rows after the header (line {header.line})")
+
+    atomic_write(dst, chunks(), OUTPUT_OPTION, inputs=[src])
+    return SolveSummary(counts["rows"], counts["not_ok"], counts["worst"])

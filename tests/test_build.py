@@ -23,9 +23,8 @@ import numpy as np
 import pytest
 from lxml import etree
 
-from meii_model import __version__
+from meii_model import __version__, build_output
 from meii_model import build as build_module
-from meii_model import build_output
 from meii_model.build import ALL_FORMATS, FORMATS, build, parse_formats
 from meii_model.errors import InputError
 from meii_model.kinematics.serial import COORDINATE_NAMES, FRAMES

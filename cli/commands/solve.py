@@ -54,17 +54,14 @@ def command(alpha, beta, xc, rails, input_path, output_path, as_json):
 
 
 def _solve_csv(input_path, output_path):
-    from meii_model.kinematics.rps import Status
     from meii_model.pose_csv import solve_file
 
     if output_path is None:
         raise InputError("--input needs --output FILE")
-    sol = solve_file(input_path, output_path)  # checks --output before any work
-    bad = int((sol.status != Status.OK).sum())
-    worst = sol.residual[sol.ok].max(initial=0.0)
-    click.echo(f"solved {len(sol)} poses into {output_path}: {len(sol) - bad} ok, {bad} not ok "
-               f"(see the status column); worst residual {worst:.3g} m",
-               err=str(output_path) == "-")  # fmt: skip
+    done = solve_file(input_path, output_path)  # checks --output before any work
+    click.echo(f"solved {done.rows} poses into {output_path}: {done.rows - done.not_ok} ok, "
+               f"{done.not_ok} not ok (see the status column); worst residual "
+               f"{done.worst_residual:.3g} m", err=str(output_path) == "-")  # fmt: skip
 
 
 def _as_dict(sol, serial) -> dict:

@@ -143,9 +143,8 @@ def test_an_empty_folder_appearing_is_not_replaced_either(tmp_path, monkeypatch)
 def test_two_concurrent_builds_cannot_both_win(tmp_path):
     """The second build into the same folder, while the first holds the lock, is refused."""
     target = tmp_path / "out"
-    with build_output.build_lock(target):
-        with pytest.raises(InputError, match="another meii-model build"):
-            build("right", out=target, formats="srdf")
+    with build_output.build_lock(target), pytest.raises(InputError, match="another meii"):
+        build("right", out=target, formats="srdf")
     assert not target.exists()
     build("right", out=target, formats="srdf")  # the lock is released with its holder
     assert (target / "manifest.json").is_file()

@@ -13,7 +13,8 @@ import pytest
 from tests.hostile.conftest import invoke, one_line_error, refused
 
 POSES = "alpha_deg,beta_deg,xc_m\n0,0,0.1\n5,-5,0.09\n"
-RECORDING = "time,elbow_rad,forearm_rad,l1_m,l2_m,l3_m\n0,0,0,0.12,0.12,0.12\n0.1,0,0,0.12,0.12,0.12\n"
+RECORDING = ("time,elbow_rad,forearm_rad,l1_m,l2_m,l3_m\n0,0,0,0.12,0.12,0.12\n"
+             "0.1,0,0,0.12,0.12,0.12\n")
 
 
 def _write(name: str, content: str | bytes):
