@@ -256,10 +256,10 @@ def _forearm(c: _Context) -> list[trimesh.Trimesh]:
 
 
 def _counterweight_size(props: MassProperties) -> tuple[float, float]:
-    """(radius, half thickness) of the solid disc about z with Section 4's mass and inertia:
-    Izz = m a^2 / 2, Ixx = m (3 a^2 + h^2) / 12."""
+    """(radius, half thickness) of the solid disc about z with Section 4's mass and inertia
+    about its COM: Izz = m a^2 / 2, Ixx = m (3 a^2 + h^2) / 12."""
     m = props.mass
-    ixx, izz = props.inertia[0][0], props.inertia[2][2]
+    ixx, izz = props.com_inertia[0, 0], props.com_inertia[2, 2]
     radius = math.sqrt(2 * izz / m)
     thickness = math.sqrt(max(12 * ixx / m - 3 * radius**2, 0.0))
     return radius, thickness / 2
@@ -368,8 +368,9 @@ def _wrist_ring(c: _Context) -> list[trimesh.Trimesh]:
 
 def grip_size(mass: MassProperties) -> tuple[float, float]:
     """(length, radius) of the grip, from Section 4: the grip runs from the origin along +y to
-    twice the COM's y; its radius is that of a solid cylinder with the given Iyy = m a^2 / 2."""
-    return 2 * mass.com[1], math.sqrt(2 * mass.inertia[1][1] / mass.mass)
+    twice the COM's y; its radius is that of a solid cylinder with the given Iyy = m a^2 / 2
+    about its COM (the axis through the COM along y)."""
+    return 2 * mass.com[1], math.sqrt(2 * mass.com_inertia[1, 1] / mass.mass)
 
 
 def _handle(c: _Context) -> list[trimesh.Trimesh]:

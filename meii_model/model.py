@@ -5,8 +5,9 @@
 settings and the arm. Writers only translate it; no writer computes geometry of its own.
 
 - Bodies: one per Table 7 frame (its pose *is* that frame, so the paper's mass properties apply
-  unchanged), plus massless helper links where one paper transform carries several
-  coordinates (the cart; the spherical bearing q15-q17). Frame 12 is massless (errata 16).
+  in its axes; the inertia converted to the COM, docs/errata.md item 18), plus massless
+  helper links where one paper transform carries several coordinates (the cart; the
+  spherical bearing q15-q17). Frame 12 is massless (errata 16).
 - Joints: one per coordinate of Table 6 (plus the fixed ring mount ``12_13T``).
 - Coordinates: type, range, default, role, effort/velocity limits, damping and friction.
 - Loop closures: the bearing centres of rails 2 and 3 that must coincide with the ring's.
@@ -87,7 +88,9 @@ class Inertial:
 
     @classmethod
     def from_params(cls, props: MassProperties) -> Inertial:
-        return cls(props.mass, np.array(props.com, float), props.inertia_matrix)
+        """Section 4's mass and COM, and the printed inertia converted to the COM
+        (``MassProperties.com_inertia``, docs/errata.md item 18)."""
+        return cls(props.mass, np.array(props.com, float), props.com_inertia)
 
 
 @dataclass(frozen=True, eq=False)

@@ -3,7 +3,8 @@
 Sources:
 - *the paper*: Dunkelberger & McDonald, "Kinematic and Dynamic Modeling of the MAHI Exo-II"
   (2020): Table 5 (kinematic parameters), Section 4 (mass properties), Tables 1-4.
-- *errata*: ``shared/reference/errata.md`` (typesetting slips, checked numerically).
+- *errata*: ``docs/errata.md`` (the paper's slips, each checked numerically; item 18: the
+  printed inertias are about the frame origins, converted by :func:`inertia_about_com`).
 - *hardware*: "MAHI Exo-II control library parameters" (``hardware-facts.md``): joint limits,
   effort and velocity limits, solver conventions.
 
@@ -60,17 +61,50 @@ class KinematicParams:
         return (self.alpha13, self.alpha13 - TWO_PI_3, self.alpha13 + TWO_PI_3)
 
 
+def inertia_about_com(printed, mass: float, com) -> np.ndarray:
+    """The inertia tensor about the COM (kg m^2, body axes) from a Section 4 matrix as printed.
+
+    docs/errata.md item 18: Section 4 prints SolidWorks' moments "taken at the output
+    coordinate system", about the body frame's *origin*, with SolidWorks' sign for the
+    products of inertia (+integral of x y dm). So, with P the printed matrix, m the mass and
+    c the COM (body frame):
+
+        I_origin = P with its off-diagonal signs flipped,
+        I_com = I_origin - m (|c|^2 E - c c^T)     (parallel-axis theorem).
+
+    This is the only place the conversion is made; every file and the dynamics use it.
+    """
+    p = np.array(printed, dtype=float)
+    c = np.array(com, dtype=float)
+    origin = np.where(np.eye(3, dtype=bool), p, -p)
+    com_inertia = origin - mass * (np.dot(c, c) * np.eye(3) - np.outer(c, c))
+    return com_inertia + 0.0  # + 0.0: a printed zero product stays 0.0, never -0.0
+
+
 @dataclass(frozen=True)
 class MassProperties:
-    """Mass (kg), centre of mass (m) and inertia about the COM (kg m^2), in the body's frame."""
+    """One body's Section 4 values as printed, in the body's frame (Table 7).
+
+    ``mass`` (kg) and ``com`` (m) are what they say. ``inertia`` (kg m^2, rows of a symmetric
+    3x3) is the matrix *as printed*: not the tensor about the COM that the text announces,
+    but SolidWorks' figures about the frame origin with its product-of-inertia sign
+    (docs/errata.md item 18). Use :attr:`com_inertia`, the tensor about the COM.
+    """
 
     mass: float
     com: tuple[float, float, float]
-    inertia: tuple[tuple[float, float, float], ...]  # symmetric 3x3, rows
+    inertia: tuple[tuple[float, float, float], ...]  # as printed; see com_inertia
 
     @property
-    def inertia_matrix(self) -> np.ndarray:
+    def printed_inertia(self) -> np.ndarray:
+        """The Section 4 matrix exactly as printed (3, 3): about the origin, SolidWorks' sign."""
         return np.array(self.inertia, dtype=float)
+
+    @property
+    def com_inertia(self) -> np.ndarray:
+        """The inertia tensor about the COM in the body axes (3, 3), kg m^2: the printed
+        matrix converted by :func:`inertia_about_com` (docs/errata.md item 18)."""
+        return inertia_about_com(self.inertia, self.mass, self.com)
 
 
 def _sym(xx, xy, xz, yy, yz, zz):
@@ -86,8 +120,9 @@ _RAIL = MassProperties(
     _sym(0.00002001, -0.00000005, -0.00012515, 0.00146169, 0, 0.00144578),
 )
 
-#: Section 4 of the paper, keyed by Table 7 frame name. Frames 0, 1, 2 and 12 have none
-#: (errata 16); the handle's values are in frame 14 (errata 15).
+#: Section 4 of the paper as printed, keyed by Table 7 frame name. Frames 0, 1, 2 and 12 have
+#: none (docs/errata.md item 16); the handle's values are in frame 14 (item 15). The inertias
+#: are about the frame origins (item 18): ``MassProperties.com_inertia`` is the COM tensor.
 MASS_PROPERTIES: dict[str, MassProperties] = {
     "3": MassProperties(
         3.42222721,

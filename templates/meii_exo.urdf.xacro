@@ -51,20 +51,20 @@
   <!-- One slider/rail unit of the 3-RPS wrist (frames 6-11) -->
   <xacro:property name="slider_com" value="0 0 ${-0.0086891*s}"/>
   <xacro:property name="slider_mass" value="0.05994136"/>
-  <xacro:property name="slider_ixx" value="9.61e-06"/>
+  <xacro:property name="slider_ixx" value="5.084399818304618e-06"/>
   <xacro:property name="slider_ixy" value="0"/>
   <xacro:property name="slider_ixz" value="0"/>
-  <xacro:property name="slider_iyy" value="9.89e-06"/>
+  <xacro:property name="slider_iyy" value="5.364399818304619e-06"/>
   <xacro:property name="slider_iyz" value="0"/>
   <xacro:property name="slider_izz" value="8.9e-06"/>
   <xacro:property name="rail_com" value="-0.0880388 2.22e-06 ${0.00949584*s}"/>
   <xacro:property name="rail_mass" value="0.14820004"/>
-  <xacro:property name="rail_ixx" value="2.001e-05"/>
-  <xacro:property name="rail_ixy" value="-5e-08"/>
-  <xacro:property name="rail_ixz" value="${-0.00012515*s}"/>
-  <xacro:property name="rail_iyy" value="0.00146169"/>
-  <xacro:property name="rail_iyz" value="0"/>
-  <xacro:property name="rail_izz" value="0.00144578"/>
+  <xacro:property name="rail_ixx" value="6.64665682608198e-06"/>
+  <xacro:property name="rail_ixy" value="2.1034874826954556e-08"/>
+  <xacro:property name="rail_ixz" value="${1.2544170165712434e-06*s}"/>
+  <xacro:property name="rail_iyy" value="0.0002996532962570508"/>
+  <xacro:property name="rail_iyz" value="${3.124170186590592e-09*s}"/>
+  <xacro:property name="rail_izz" value="0.00029710663797019067"/>
   <xacro:macro name="slider_rail_unit" params="index xyz rpy">
     <link name="slider${index}">
       <inertial>
@@ -174,7 +174,7 @@
     <inertial>
       <origin xyz="0.0423847 -0.07466 ${-0.00583083*s}" rpy="0 0 0"/>
       <mass value="3.42222721"/>
-      <inertia ixx="0.03278369" ixy="-0.00882058" ixz="${-0.0003978*s}" iyy="0.0260098" iyz="${0.001359*s}" izz="0.04034464"/>
+      <inertia ixx="0.013591449061588486" ixy="-0.0020088584970431103" ixz="${-0.00044796232081052625*s}" iyy="0.01974554528390654" iyz="${0.00013079737668814204*s}" izz="0.015120846066307099"/>
     </inertial>
     <visual>
       <geometry>
@@ -198,7 +198,7 @@
     <inertial>
       <origin xyz="0.0540842 -0.0377732 ${0.00297689*s}" rpy="0 0 0"/>
       <mass value="1.75487178"/>
-      <inertia ixx="0.01371556" ixy="-0.00398585" ixz="${-0.00095332*s}" iyy="0.02047318" iyz="${0.00071175*s}" izz="0.01731919"/>
+      <inertia ixx="0.011196131803334673" ixy="0.0004007639973709672" ixz="${0.0012358591195441833*s}" iyy="0.015324451893365185" iyz="${-0.000909079472754822*s}" izz="0.009682136602153942"/>
     </inertial>
     <visual>
       <geometry>
@@ -247,7 +247,7 @@
     <inertial>
       <origin xyz="-0.00401306 -0.00116828 ${-0.00011279*s}" rpy="0 0 0"/>
       <mass value="1.45613142"/>
-      <inertia ixx="0.01747099" ixy="6.494e-05" ixz="${8.48e-06*s}" iyy="0.00904374" iyz="${-8.51e-06*s}" izz="0.00895693"/>
+      <inertia ixx="0.01746898403373076" ixy="-5.8113105868617025e-05" ixz="${-7.820906812511824e-06*s}" iyy="0.009020270988007902" iyz="${8.701874875800183e-06*s}" izz="0.008931492070335303"/>
     </inertial>
     <visual>
       <geometry>
@@ -310,7 +310,7 @@
     <inertial>
       <origin xyz="0.0460489 -0.0598681 ${-0.00647995*s}" rpy="0 0 0"/>
       <mass value="0.2036033"/>
-      <inertia ixx="0.00108391" ixy="-0.00064377" ixz="${-8.44e-06*s}" iyy="0.00082063" iyz="${2.664e-05*s}" izz="0.00158304"/>
+      <inertia ixx="0.0003456079587477012" ixy="8.24641758031808e-05" ixz="${-5.2314119063477516e-05*s}" iyy="0.0003803397077418225" iyz="${5.234633138911415e-05*s}" izz="0.0004215461706373049"/>
     </inertial>
     <visual>
       <geometry>
@@ -332,7 +332,7 @@
     <inertial>
       <origin xyz="0 0.0684424 0" rpy="0 0 0"/>
       <mass value="0.16125801"/>
-      <inertia ixx="0.00103949" ixy="0" ixz="0" iyy="2.597e-05" iyz="0" izz="0.00103949"/>
+      <inertia ixx="0.0002840990867706367" ixy="0" ixz="0" iyy="2.597e-05" iyz="0" izz="0.0002840990867706367"/>
     </inertial>
     <visual>
       <geometry>

@@ -431,7 +431,7 @@ def test_manifest_parameters_are_the_paper_s(builds, arm):
         sign = MIRROR if arm == "left" else np.eye(3)
         assert entry["mass"] == props.mass
         np.testing.assert_array_equal(entry["com"], sign @ np.array(props.com) + 0.0)
-        np.testing.assert_array_equal(entry["inertia"], sign @ props.inertia_matrix @ sign + 0.0)
+        np.testing.assert_array_equal(entry["inertia"], sign @ props.com_inertia @ sign + 0.0)
         assert entry["source"].startswith(f"paper Section 4, frame {frame}")
     assert mass["3"]["mass"] == 3.42222721 and mass["14"]["com"][1] == 0.06844240
 

@@ -207,7 +207,7 @@ def test_counterweight_disc_has_the_section_4_inertia(written):
     mesh = _visual(written, "counterweight")
     props = MASS_PROPERTIES["4'"]
     inertia = mesh.moment_inertia * props.mass / mesh.volume
-    assert np.allclose(np.diag(inertia), np.diag(props.inertia_matrix), rtol=0.02)
+    assert np.allclose(np.diag(inertia), np.diag(props.com_inertia), rtol=0.02)
     assert np.allclose(mesh.center_mass, props.com, atol=FLOAT32_TOL)
 
 

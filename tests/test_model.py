@@ -26,7 +26,7 @@ def test_every_table7_frame_is_a_body_with_the_paper_mass_properties():
         body = RIGHT.body(by_frame[frame])
         assert body.inertial.mass == props.mass
         assert tuple(body.inertial.com) == props.com
-        assert np.array_equal(body.inertial.inertia, props.inertia_matrix)
+        assert np.array_equal(body.inertial.inertia, props.com_inertia)
     massless = {b.name for b in RIGHT.bodies if b.inertial is None}
     assert massless == {"world", "base", "base_block", "bearing_housing1", *HELPER_LINKS}
 

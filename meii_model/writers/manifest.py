@@ -112,7 +112,9 @@ def _parameters(model: RobotModel) -> dict:
             "com": _vector(body.inertial.com),
             "inertia": _matrix(body.inertial.inertia),
             "units": {"mass": "kg", "com": "m", "inertia": "kg m^2"},
-            "source": f"paper Section 4, frame {body.frame}, in the body frame{mirrored}",
+            "source": f"paper Section 4, frame {body.frame}, in the body frame{mirrored}; "
+            "inertia about the COM, converted from the printed origin tensor (docs/errata.md "
+            "item 18)",
         }
     return {"table5": table5, "mass_properties": mass}
 

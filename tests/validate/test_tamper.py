@@ -15,8 +15,10 @@ import pytest
 from click.testing import CliRunner
 from lxml import etree
 
+from meii_model.params import MASS_PROPERTIES
 from meii_model.validate import validate_build
 from meii_model.writers import manifest as manifest_writer
+from meii_model.writers import urdf as urdf_writer
 from meii_model_cli.main import cli
 
 from .tamper import copy_build, edit_xml, negate, rehash, rename, replace_text, retag, shift
@@ -46,6 +48,19 @@ def _add_inertial(link) -> None:
                      ixz="0", iyz="0")  # fmt: skip
 
 
+def _printed_inertia(frame: str):
+    """The inertia of Section 4 as printed (about the frame origin, SolidWorks' product sign)
+    in place of the COM tensor: the file as built before docs/errata.md item 18."""
+    printed = MASS_PROPERTIES[frame].printed_inertia
+
+    def change(inertia) -> None:
+        for key in urdf_writer.INERTIA_KEYS:  # "ixy": row x, column y
+            i, j = ("xyz".index(axis) for axis in key[1:])
+            inertia.set(key, repr(float(printed[i, j])))
+
+    return change
+
+
 TAMPERS = {
     "urdf joint origin +0.1 mm": Tamper(
         "meii_exo.urdf", "joint[@name='elbow_flexion']/origin", shift("xyz", 0, 1e-4),
@@ -57,6 +72,10 @@ TAMPERS = {
     "osim PointConstraint location (rail 3)": Tamper(
         "meii_exo.osim", "//PointConstraint[@name='rail3_ring_closure']/location_body_2",
         shift(None, 1, 1e-4), "rail3_ring_closure",
+    ),
+    "urdf printed inertia (wrist base)": Tamper(
+        "meii_exo.urdf", "link[@name='wrist_base']/inertial/inertia", _printed_inertia("5"),
+        "wrist_base",
     ),
     "urdf mass": Tamper(
         "meii_exo.urdf", "link[@name='wrist_ring']/inertial/mass", shift("value", 0, 1e-3),

@@ -132,7 +132,8 @@ def test_one_body_per_table7_frame_and_no_helper_links(trees, arm):
 
 @pytest.mark.parametrize("arm", ARMS)
 def test_mass_properties_are_section_4_exactly(trees, arm):
-    """Mass, COM and inertia "Ixx Iyy Izz Ixy Ixz Iyz" as printed (left arm: M c, M I M)."""
+    """Mass and COM as printed, inertia "Ixx Iyy Izz Ixy Ixz Iyz" the COM tensor converted from
+    the printed one (docs/errata.md item 18), exactly (left arm: M c, M I M)."""
     mirror = np.eye(3) if arm == "right" else MIRROR
     by_name = bodies(trees[arm])
     for frame in FRAMES[1:]:
@@ -142,7 +143,7 @@ def test_mass_properties_are_section_4_exactly(trees, arm):
             assert float(element.findtext("mass")) == 0.0
             assert not floats(element.find("inertia")).any()
             continue
-        i = mirror @ props.inertia_matrix @ mirror
+        i = mirror @ props.com_inertia @ mirror
         assert float(element.findtext("mass")) == props.mass
         assert floats(element.find("mass_center")).tolist() == (mirror @ props.com).tolist()
         expected = [i[0, 0], i[1, 1], i[2, 2], i[0, 1], i[0, 2], i[1, 2]]

@@ -85,7 +85,8 @@ def test_joint_origins_and_axes_are_the_models(arm):
 
 
 def mass_mismatches(root: etree._Element) -> list[str]:
-    """Table 7 frames whose URDF mass properties differ from Section 4 in any bit."""
+    """Table 7 frames whose URDF mass properties differ in any bit from Section 4's mass and
+    COM and its inertia converted to the COM."""
     links = children(root, "link")
     bad = []
     for frame, props in MASS_PROPERTIES.items():
@@ -97,10 +98,10 @@ def mass_mismatches(root: etree._Element) -> list[str]:
             tuple(floats(inertial.find("origin").get("rpy"))),
             tuple(float(inertia.get(key)) for key in urdf.INERTIA_KEYS),
         )
-        i = props.inertia
+        i = props.com_inertia  # about the COM (docs/errata.md item 18)
         want = (
             props.mass, props.com, (0.0, 0.0, 0.0),
-            (i[0][0], i[0][1], i[0][2], i[1][1], i[1][2], i[2][2]),
+            (i[0, 0], i[0, 1], i[0, 2], i[1, 1], i[1, 2], i[2, 2]),
         )  # fmt: skip
         if got != want:
             bad.append(frame)
@@ -126,7 +127,7 @@ def test_left_arm_mass_properties_are_the_mirror_images():
         np.testing.assert_array_equal(
             floats(inertial.find("origin").get("xyz")), MIRROR @ np.array(props.com)
         )
-        mirrored = MIRROR @ props.inertia_matrix @ MIRROR
+        mirrored = MIRROR @ props.com_inertia @ MIRROR
         inertia = inertial.find("inertia")
         assert float(inertia.get("ixz")) == mirrored[0, 2]
         assert float(inertia.get("iyz")) == mirrored[1, 2]

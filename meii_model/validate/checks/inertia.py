@@ -1,11 +1,14 @@
-"""Masses, centres of mass and inertias: equal in every file to the paper's, and physical.
+"""Masses, centres of mass and inertias: equal in every file to the corrected Section 4, and
+physical.
 
 Read from the URDF (parsed), the expanded xacro (parsed), the ``.osim`` twice (OpenSim's API
-and the XML), and the manifest; compared with ``meii_model.params.MASS_PROPERTIES``
-(Section 4, errata 15/16), mirrored for the left arm (COM z, Ixz and Iyz negated: M I M with
-M = diag(1, 1, -1)). Exact (``MASS_RELATIVE`` = 0): the files hold the paper's numbers
-digit for digit. Bodies the paper gives no mass (frames 0, 1, 2, 12, helper and closure
-links) must be massless.
+and the XML), and the manifest; compared with ``meii_model.params.MASS_PROPERTIES``: the
+printed mass and COM, and the inertia about the COM converted from the printed origin tensor
+(``MassProperties.com_inertia``, docs/errata.md item 18; the handle in frame 14 and frame 12
+massless, items 15 and 16), mirrored for the left arm (COM z, Ixz and Iyz negated: M I M with
+M = diag(1, 1, -1)). Exact (``MASS_RELATIVE`` = 0): the files hold those doubles digit for
+digit. A file with the printed (origin) tensor fails. Bodies the paper gives no mass
+(frames 0, 1, 2, 12, helper and closure links) must be massless.
 
 Then every inertia read must be physically valid, which OpenSim does not check: positive
 mass, positive definite, principal moments obeying the triangle inequality.
@@ -51,12 +54,14 @@ class MassData:
 MASSLESS = MassData(0.0, np.zeros(3), np.zeros((3, 3)))
 
 
-def paper_mass(label: str, arm: str) -> MassData:
-    """Section 4's values for Table 7 frame ``label`` (massless where it gives none)."""
+def expected_mass(label: str, arm: str) -> MassData:
+    """What every file must hold for Table 7 frame ``label``: Section 4's mass and COM and
+    the COM tensor converted from the printed one (docs/errata.md item 18); massless where
+    the paper gives nothing."""
     props = MASS_PROPERTIES.get(label)
     if props is None:
         return MASSLESS
-    com, inertia = np.array(props.com, float), props.inertia_matrix
+    com, inertia = np.array(props.com, float), props.com_inertia
     if arm == "left":
         com, inertia = com * MIRROR_SIGNS_COM, inertia * MIRROR_SIGNS_INERTIA
     return MassData(props.mass, com, inertia)
@@ -164,14 +169,15 @@ def compare(found: MassData, expected: MassData):
 
 
 def _check_source(ctx: Context, file: str, bodies: dict, name_of: Callable[[str], str]):
-    """One row: every Table 7 frame's body in ``bodies`` vs the paper; the others massless."""
+    """One row: every Table 7 frame's body in ``bodies`` vs :func:`expected_mass`; the others
+    massless."""
     failures, worst, details = [], 0.0, {}
     mirrored = " (mirrored for the left arm)" if ctx.arm == "left" else ""
     seen = set()
     for frame in FRAMES:
         body = name_of(frame.id)
         seen.add(body)
-        expected = paper_mass(frame.id, ctx.arm)
+        expected = expected_mass(frame.id, ctx.arm)
         element = f"body {body} (frame {frame.id})"
         if body not in bodies:
             if frame.id != "0" and not expected.massless:
@@ -192,8 +198,8 @@ def _check_source(ctx: Context, file: str, bodies: dict, name_of: Callable[[str]
             if rel > tolerances.MASS_RELATIVE:
                 failures.append(Failure(
                     file, element,
-                    f"{file}: {element}: {quantity} = {value!r}; the paper (Section 4) gives "
-                    f"{want!r}{mirrored}",
+                    f"{file}: {element}: {quantity} = {value!r}; expected {want!r}{mirrored} "
+                    "(Section 4, the inertia converted to the COM: docs/errata.md item 18)",
                 ))  # fmt: skip
     for body, data in sorted(bodies.items()):
         if body not in seen and data is not None and not data.massless:
@@ -294,5 +300,5 @@ def run(ctx: Context) -> list[CheckResult]:
     return results
 
 
-__all__ = ["MassData", "compare", "paper_mass", "physical_problems", "read_osim_api",
+__all__ = ["MassData", "compare", "expected_mass", "physical_problems", "read_osim_api",
            "read_osim_xml", "read_urdf", "run"]  # fmt: skip

@@ -1,4 +1,5 @@
-"""Mass properties: the paper's values (mirrored for the left), readers, physical validity."""
+"""Mass properties: Section 4 with its inertias about the COM (mirrored for the left), readers,
+physical validity."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ from meii_model.model import MIRROR, build_model
 from meii_model.params import MASS_PROPERTIES
 from meii_model.validate.checks.inertia import (
     MassData,
-    paper_mass,
+    expected_mass,
     physical_problems,
     read_osim_xml,
     read_urdf,
@@ -22,31 +23,34 @@ from meii_model.writers import osim as osim_writer
 from meii_model.writers import urdf as urdf_writer
 
 
-def test_values_from_section_4():
-    """Frame 3 (upper arm) as printed: 3.42222721 kg, COM z -0.00583083 m, Ixz -0.00039780."""
-    right, left = paper_mass("3", "right"), paper_mass("3", "left")
+def test_expected_values_are_section_4_with_the_inertia_about_the_com():
+    """Frame 3 (upper arm): mass and COM as printed (3.42222721 kg, COM z -0.00583083 m); the
+    inertia is not the printed matrix but the COM tensor (docs/errata.md item 18)."""
+    right, left = expected_mass("3", "right"), expected_mass("3", "left")
     assert right.mass == left.mass == 3.42222721
     assert right.com[2] == -0.00583083 and left.com[2] == 0.00583083
-    assert right.inertia[0, 2] == -0.00039780 and left.inertia[0, 2] == 0.00039780
-    assert right.inertia[1, 2] == 0.00135900 and left.inertia[1, 2] == -0.00135900
-    assert right.inertia[0, 1] == left.inertia[0, 1] == -0.00882058
+    props = MASS_PROPERTIES["3"]
+    assert np.array_equal(right.inertia, props.com_inertia)
+    assert not np.allclose(right.inertia, props.printed_inertia, rtol=0.1, atol=0)
+    assert left.inertia[0, 2] == -right.inertia[0, 2] and left.inertia[1, 2] == -right.inertia[1, 2]
+    assert left.inertia[0, 1] == right.inertia[0, 1]
 
 
 @pytest.mark.parametrize("frame", sorted(MASS_PROPERTIES))
 def test_the_left_values_are_m_i_m(frame):
-    right, left = paper_mass(frame, "right"), paper_mass(frame, "left")
+    right, left = expected_mass(frame, "right"), expected_mass(frame, "left")
     assert np.array_equal(left.com, MIRROR @ right.com)
     assert np.array_equal(left.inertia, MIRROR @ right.inertia @ MIRROR)
 
 
 @pytest.mark.parametrize("frame", ["0", "1", "2", "12"])
 def test_frames_without_section_4_values_are_massless(frame):
-    assert paper_mass(frame, "right").massless
+    assert expected_mass(frame, "right").massless
 
 
 @pytest.mark.parametrize("frame", sorted(MASS_PROPERTIES))
-def test_the_papers_inertias_are_physical(frame):
-    assert physical_problems(paper_mass(frame, "right")) == []
+def test_the_expected_inertias_are_physical(frame):
+    assert physical_problems(expected_mass(frame, "right")) == []
 
 
 PRINCIPAL = st.floats(1e-6, 1.0)
