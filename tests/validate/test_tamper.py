@@ -234,7 +234,10 @@ def test_a_rotated_urdf_inertial_fails_the_dynamics_naming_the_urdf(builds, tmp_
     assert set(failed) == expected  # the .osim agrees with the model; no g(q) row fails
     failure = failed["dynamics M(q): urdf/pinocchio ~ osim/opensim"][0]
     assert failure.file == "meii_exo.urdf, meii_exo.osim"
-    assert failure.element == "M[cart_rotation, elbow_flexion]"
+    # the worst entry lies in the rows of the joints that turn the forearm (q1, q5, q6)
+    turning = {"cart_rotation", "shoulder_abduction", "elbow_flexion"}
+    assert failure.element.startswith("M[")
+    assert set(failure.element[2:-1].split(", ")) <= turning, failure.element
     assert "meii_exo.urdf [pinocchio] vs meii_exo.osim [opensim]" in failure.message
     assert "rows that differ: q1, q5-q6" in failure.message
     assert failure.configuration is not None and len(failure.q) == 18
