@@ -56,8 +56,9 @@ DYNAMICS_SAMPLES = 20
 #: M(q) and g(q) between Pinocchio, OpenSim and the model's own reference (relative to
 #: max|M|, max|g| at each configuration): the same exact inertias through different but
 #: exact algorithms (CRBA, Simbody's operator, Jacobians) differ by round-off only,
-#: measured 8e-16. Rotating any Section 4 inertia by 0.3 rad changes M by 6e-9 (the 60 g
-#: sliders) to 3e-4 (upper arm), a COM moved 1 mm by 5e-6 or more: all far above 1e-12.
+#: measured 8e-16. Rotating any body's COM tensor by 0.3 rad (about an axis it is not
+#: symmetric about) changes M by 6e-9 (the 60 g sliders) to 2e-4 (wrist base), a COM moved
+#: 1 mm by 5e-6 or more: all far above 1e-12.
 DYNAMICS = 1e-12
 #: Pairs with MuJoCo: its compiler's ``boundmass`` = 1e-9 kg and ``boundinertia`` = 1e-12
 #: kg m^2 (the URDF's <mujoco><compiler>) give the 11 massless bodies (helper, frame and
@@ -65,7 +66,7 @@ DYNAMICS = 1e-12
 #: entries of M (max|M| ~13 kg: 8.5e-10 relative, measured) and + 8e-9 kg on the slide's
 #: gravity load (6.2e-10 relative, measured). 1e-8 is that perturbation with a margin of
 #: 12 (the rotation entries add boundmass r^2 with lever arms r < 1 m, less than the cart's
-#: 11e-9 kg). It sees a 0.3 rad rotation of every inertia but the sliders' (6e-9 .. 2e-8),
+#: 11e-9 kg). It sees a 0.3 rad rotation of every inertia but the sliders' (6e-9 .. 9e-8),
 #: which the 1e-12 pairs (Pinocchio, OpenSim, reference) catch.
 DYNAMICS_MUJOCO = 1e-8
 #: max|M - M^T| / max|M|: OpenSim computes every entry (measured 7e-16); Pinocchio's and
