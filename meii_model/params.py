@@ -77,7 +77,8 @@ def inertia_about_com(printed, mass: float, com) -> np.ndarray:
     p = np.array(printed, dtype=float)
     c = np.array(com, dtype=float)
     origin = np.where(np.eye(3, dtype=bool), p, -p)
-    com_inertia = origin - mass * (np.dot(c, c) * np.eye(3) - np.outer(c, c))
+    # Elementwise sums, not BLAS: the files must not depend on the BLAS build.
+    com_inertia = origin - mass * ((c * c).sum() * np.eye(3) - np.outer(c, c))
     return com_inertia + 0.0  # + 0.0: a printed zero product stays 0.0, never -0.0
 
 
