@@ -9,13 +9,9 @@ STAMP = $(VENV)/.installed
 ARMS = right left
 PYTEST_ARGS ?= -q -n 2
 
-# A subcommand "exists" once its module is in cli/commands/; until then the targets that need
-# it say so and succeed. Once it exists, any failure of it fails the target.
-has_cmd = test -f cli/commands/$(1).py
-
 .DEFAULT_GOAL := help
 .DELETE_ON_ERROR:
-.PHONY: help install build test validate bench lint clean distclean artifacts render-readme
+.PHONY: help install build test test-fast validate bench lint clean distclean artifacts render-readme
 
 help: ## List the targets
 	@echo "make targets:"
@@ -34,45 +30,41 @@ $(STAMP): pyproject.toml
 install: $(STAMP) ## Create .venv and install the project into it (editable, all extras)
 
 build: $(STAMP) ## Build both arms into build/right and build/left
-	@if $(call has_cmd,build); then \
-		set -e; for arm in $(ARMS); do \
-			echo "$(BIN)/meii-model build --arm $$arm --out build/$$arm --force"; \
-			$(BIN)/meii-model build --arm $$arm --out build/$$arm --force; \
-		done; \
-	else echo "build command not available yet"; fi
+	@set -e; for arm in $(ARMS); do \
+		echo "$(BIN)/meii-model build --arm $$arm --out build/$$arm --force"; \
+		$(BIN)/meii-model build --arm $$arm --out build/$$arm --force; \
+	done
 
-test: $(STAMP) build ## Run the test suite (after building both arms)
-	$(BIN)/python -m pytest $(PYTEST_ARGS)
+test: $(STAMP) build ## Run the whole test suite (after building both arms); prints its wall time
+	@start=$$(date +%s.%N); status=0; $(BIN)/python -m pytest $(PYTEST_ARGS) || status=$$?; \
+		echo "make test: whole suite in $$(awk "BEGIN {printf \"%.1f\", $$(date +%s.%N) - $$start}") s (limit 120 s)"; \
+		exit $$status
+
+test-fast: $(STAMP) build ## The inner loop: every test not marked slow; prints its wall time
+	@start=$$(date +%s.%N); status=0; $(BIN)/python -m pytest $(PYTEST_ARGS) -m "not slow" || status=$$?; \
+		echo "make test-fast: in $$(awk "BEGIN {printf \"%.1f\", $$(date +%s.%N) - $$start}") s (aim 30 s)"; \
+		exit $$status
 
 validate: build ## Validate build/right and build/left
-	@if $(call has_cmd,validate); then \
-		set -e; for arm in $(ARMS); do \
-			echo "$(BIN)/meii-model validate build/$$arm"; \
-			$(BIN)/meii-model validate build/$$arm; \
-		done; \
-	else echo "validate command not available yet"; fi
+	@set -e; for arm in $(ARMS); do \
+		echo "$(BIN)/meii-model validate build/$$arm"; \
+		$(BIN)/meii-model validate build/$$arm; \
+	done
 
 artifacts: validate ## Pack the built models into dist/ (tar.gz + SHA256SUMS)
-	@if $(call has_cmd,build); then \
-		echo "$(BIN)/python -m meii_model.release --version-from-package --out dist build/right build/left"; \
-		$(BIN)/python -m meii_model.release --version-from-package --out dist $(addprefix build/,$(ARMS)); \
-	else echo "build command not available yet: no artifacts"; fi
+	$(BIN)/python -m meii_model.release --version-from-package --out dist $(addprefix build/,$(ARMS))
 
 bench: $(STAMP) ## Run the benchmarks in benchmarks/bench_*.py
-	@if test -f benchmarks/__main__.py; then \
-		$(BIN)/python -m benchmarks; \
-	else echo "no benchmarks"; fi
+	$(BIN)/python -m benchmarks
 
 lint: $(STAMP) ## Lint with ruff
 	$(BIN)/ruff check .
 
 render-readme: build ## Render the README pictures docs/img/right.png and docs/img/left.png
-	@if $(call has_cmd,render); then \
-		set -e; mkdir -p docs/img; for arm in $(ARMS); do \
-			cmd="$(BIN)/meii-model render build/$$arm --pose elbow=-45,forearm=30,alpha=10,beta=0,xc=0.095 --size 560x700 -o docs/img/$$arm.png"; \
-			echo "$$cmd"; MPLBACKEND=Agg $$cmd; \
-		done; \
-	else echo "render command not available yet"; fi
+	@set -e; mkdir -p docs/img; for arm in $(ARMS); do \
+		cmd="$(BIN)/meii-model render build/$$arm --pose elbow=-45,forearm=30,alpha=10,beta=0,xc=0.095 --size 560x700 -o docs/img/$$arm.png"; \
+		echo "$$cmd"; MPLBACKEND=Agg $$cmd; \
+	done
 
 clean: ## Remove build/, dist/ and caches (keeps .venv)
 	rm -rf build dist .pytest_cache .ruff_cache .hypothesis *.egg-info opensim.log

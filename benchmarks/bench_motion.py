@@ -1,6 +1,6 @@
 """``meii-model motion`` on a 10-minute recording at 1 kHz (600,000 frames).
 
-Targets (GitHub issue 9): the encoder CSV converts end to end (read, solve, write the .mot)
+Targets: the encoder CSV converts end to end (read, solve, write the .mot)
 in under 3 s on a 2-core machine, and in no more than 3x the time of the batch solve alone.
 Printed side by side with baselines: numpy's default readers and writers for the text I/O.
 Every figure is the best of ``REPEATS`` runs (the machine is shared).

@@ -1,4 +1,4 @@
-"""RPS solver speed (issue 3): a 100,000-pose trajectory, inverse then forward.
+"""RPS solver speed: a 100,000-pose trajectory, inverse then forward.
 
 The trajectory: alpha = 0.4 sin(2 pi t), beta = 0.3 sin(2 pi 1.3 t),
 xc = 0.095 + 0.01 sin(2 pi 0.7 t), t in [0, 10] s. Forward kinematics takes the rails of the
@@ -52,7 +52,7 @@ def _row(label: str, n: int, seconds: float, worst: float, note: str = "") -> st
     return f"  {label:<44} {n / seconds:>14,.0f} poses/s   worst residual {worst:.1e} m  {note}"
 
 
-TARGET_INVERSE = 3_000_000  # poses/s (issue 3)
+TARGET_INVERSE = 3_000_000  # poses/s
 TARGET_FORWARD = 500_000
 TARGET_RESIDUAL = 1e-12  # m
 

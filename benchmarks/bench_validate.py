@@ -1,4 +1,4 @@
-"""Validation speed (issue 7): 200 configurations across every format, target under 10 s.
+"""Validation speed: 200 configurations across every format, target under 10 s.
 
 Builds both arms into a temporary folder, then times:
 

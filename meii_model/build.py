@@ -13,7 +13,6 @@ give byte-identical files (tests/test_build.py).
 
 from __future__ import annotations
 
-import importlib
 import os
 import re
 import shutil
@@ -22,24 +21,19 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
-from meii_model.errors import InputError, MeiiError
-from meii_model.model import ARMS, RobotModel, build_model
+from meii_model.errors import InputError
+from meii_model.model import RobotModel, build_model, check_arm
 from meii_model.subject import load_subject
+from meii_model.writers import (
+    ALL_FORMATS,
+    FORMATS,
+    MESH_FORMATS,
+    MESH_URIS,
+    WriteOptions,
+    parse_formats,
+)
 from meii_model.writers import manifest as manifest_writer
-from meii_model.writers._format import WriteOptions
 
-#: Format name -> writer module, each exposing ``write(model, out_dir, options) -> list[Path]``.
-FORMATS: dict[str, str] = {
-    "urdf": "meii_model.writers.urdf",
-    "xacro": "meii_model.writers.xacro",
-    "srdf": "meii_model.writers.srdf",
-    "osim": "meii_model.writers.osim",
-}
-ALL_FORMATS: tuple[str, ...] = tuple(FORMATS)
-#: Formats whose files refer to meshes: the build writes ``meshes/`` when one is requested.
-MESH_FORMATS = frozenset({"urdf", "xacro", "osim"})
-MESH_URIS = ("relative", "package")
-MESHES_MODULE = "meii_model.meshes"
 DEFAULT_OPTIONS = WriteOptions()
 #: A ROS package name (REP 144): lower case letters, digits and underscores, a letter first.
 _PACKAGE_NAME = re.compile(r"^[a-z][a-z0-9_]*$")
@@ -61,20 +55,6 @@ def default_out(arm: str) -> Path:
     return Path("build") / arm
 
 
-def parse_formats(formats: str | Iterable[str]) -> tuple[str, ...]:
-    """``"urdf,osim"`` or ``["urdf", "osim"]`` -> the formats in their canonical order."""
-    items = formats.split(",") if isinstance(formats, str) else list(formats)
-    names = [item.strip() for item in items if item.strip()]
-    if not names:
-        raise InputError(f"--formats {formats!r}: empty; allowed: {', '.join(ALL_FORMATS)}")
-    unknown = [name for name in names if name not in FORMATS]
-    if unknown:
-        raise InputError(
-            f"--formats: unknown format {unknown[0]!r}; allowed: {', '.join(ALL_FORMATS)}"
-        )
-    return tuple(name for name in ALL_FORMATS if name in names)
-
-
 def check_options(options: WriteOptions) -> None:
     """Reject mesh URI settings that no file could use."""
     if options.mesh_uri not in MESH_URIS:
@@ -88,11 +68,6 @@ def check_options(options: WriteOptions) -> None:
         )
     if not _FOLDER_NAME.match(options.mesh_dir) or options.mesh_dir in (".", ".."):
         raise InputError(f"mesh folder {options.mesh_dir!r}: must be a single folder name")
-
-
-def check_arm(arm: str) -> None:
-    if arm not in ARMS:
-        raise InputError(f"--arm {arm!r}: allowed values are {', '.join(ARMS)}")
 
 
 def _check_target(target: Path, force: bool) -> None:
@@ -144,26 +119,16 @@ def _umask() -> int:
     return mask
 
 
-def _import(module: str, what: str):
-    """Import a writer lazily; a module missing from the installation is named clearly."""
-    try:
-        return importlib.import_module(module)
-    except ModuleNotFoundError as exc:
-        if exc.name != module:
-            raise
-        raise MeiiError(f"{what}: {module} is not part of this installation") from None
-
-
 def _write_formats(
     model: RobotModel, work: Path, formats: tuple[str, ...], options: WriteOptions,
     mesh_dir: Path | None,
 ) -> list[Path]:  # fmt: skip
     written: list[Path] = []
     for name in formats:
-        writer = _import(FORMATS[name], f"--formats {name}")
-        written += writer.write(model, work, options)
+        written += FORMATS[name].write(model, work, options)
     if MESH_FORMATS.intersection(formats):
-        meshes = _import(MESHES_MODULE, "meshes")
+        from meii_model import meshes  # trimesh: imported only when meshes are written
+
         mesh_out = work / options.mesh_dir
         mesh_out.mkdir()
         written += meshes.write_meshes(model, mesh_out, mesh_dir)
@@ -244,4 +209,4 @@ def build(
     return BuildResult(out_dir=target, files=files, manifest=data)
 
 
-__all__ = ["ALL_FORMATS", "FORMATS", "BuildResult", "build", "default_out", "parse_formats"]
+__all__ = ["BuildResult", "build", "default_out"]

@@ -34,7 +34,7 @@ import trimesh
 from meii_model.errors import InputError
 from meii_model.kinematics.rotations import homogeneous, rot_x
 from meii_model.kinematics.serial import ring_attachment_points
-from meii_model.model import MIRROR
+from meii_model.model import MIRROR_TRANSFORM
 from meii_model.params import KinematicParams, MassProperties, Params
 from meii_model.subject import FIELD_RANGES
 
@@ -422,9 +422,7 @@ def mirrored(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
     """M v for every vertex, M = diag(1, 1, -1); trimesh reverses the winding (det M < 0) so
     the normals stay outward."""
     out = mesh.copy()
-    reflection = np.eye(4)
-    reflection[:3, :3] = MIRROR  # the model's M
-    out.apply_transform(reflection)
+    out.apply_transform(MIRROR_TRANSFORM)
     return out
 
 

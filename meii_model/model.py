@@ -36,6 +36,7 @@ from meii_model.kinematics.serial import (
     chain_poses,
     joint_chain,
     ring_attachment_points,
+    unit_of,
 )
 from meii_model.kinematics.serial_map import serial_from_rps
 from meii_model.params import ACTUATED as ACTUATED_LIMITS
@@ -49,10 +50,23 @@ from meii_model.params import (
 from meii_model.subject import FIELD_RANGES, SubjectSettings, neutral_xc
 
 ARMS = ("right", "left")
+
+
+def check_arm(arm: object, where: str = "--arm") -> str:
+    """``arm`` if it is one of :data:`ARMS`; otherwise InputError naming ``where`` (the option
+    or key it came from), the value and the allowed ones."""
+    if arm not in ARMS:
+        from meii_model.errors import InputError
+
+        raise InputError(f"{where} {arm!r}: allowed values are {', '.join(ARMS)}")
+    return arm
+
 #: World-frame normal of the sagittal plane through which the left arm mirrors the right:
 #: frame 0 has x forward, y up, z lateral (OpenSim's convention), docs/conventions.md.
 MIRROR_PLANE_NORMAL = (0.0, 0.0, 1.0)
 MIRROR = np.diag([1.0, 1.0, -1.0])  # the reflection M = I - 2 n n^T
+#: M as a homogeneous 4x4 transform (for points and frames of the left arm).
+MIRROR_TRANSFORM = np.diag([1.0, 1.0, -1.0, 1.0])
 
 #: Ranges of the dependent coordinates (rad), this project's choice: they hold every
 #: working-mode assembly of the wrist with |alpha|, |beta| <= 45 deg and xc in (0, 0.13) m
@@ -122,7 +136,7 @@ class CoordinateSpec:
     @property
     def unit(self) -> str:
         """SI unit of the value: "rad" (revolute) or "m" (prismatic)."""
-        return "rad" if self.kind == REVOLUTE else "m"
+        return unit_of(self.kind)
 
     @property
     def locked(self) -> bool:
@@ -248,6 +262,12 @@ def _coordinate_specs(subject: SubjectSettings, dependent_defaults: dict[str, fl
             lower, upper = DEPENDENT_RANGES[coord.name]
             default = dependent_defaults[coord.name]
         dyn = damping.get(coord.name)
+        if not lower <= default <= upper:  # no format can hold it (OpenSim refuses to load it)
+            from meii_model.errors import InputError
+
+            raise InputError(
+                f"{coord.name} = {default!r}: default outside its range {lower!r} .. {upper!r}"
+            )
         specs.append(
             CoordinateSpec(
                 name=coord.name, q=coord.q, kind=coord.kind, role=coord.role,
@@ -315,10 +335,7 @@ def build_model(
     arm: str = "right", subject: SubjectSettings | None = None, params: Params = DEFAULT
 ) -> RobotModel:
     """The robot model for ``arm`` ("right" or "left") and a subject's settings."""
-    if arm not in ARMS:
-        from meii_model.errors import InputError
-
-        raise InputError(f"--arm {arm!r}: allowed values are right, left")
+    check_arm(arm)
     subject = subject or SubjectSettings()
     right = RobotModel(
         name="meii_exo",
@@ -338,10 +355,14 @@ def build_model(
 
 
 def mirror_transform(t: np.ndarray) -> np.ndarray:
-    """M T M for a 4x4 transform: the mirror image, still a proper rigid transform."""
-    m4 = np.eye(4)
-    m4[:3, :3] = MIRROR
-    return m4 @ t @ m4
+    """M T M for 4x4 transforms (..., 4, 4): the mirror image, still a proper rigid
+    transform."""
+    return MIRROR_TRANSFORM @ t @ MIRROR_TRANSFORM
+
+
+def mirror_inertia(inertia: np.ndarray) -> np.ndarray:
+    """M I M: an inertia tensor of the mirror image (the products Ixz, Iyz change sign)."""
+    return MIRROR @ inertia @ MIRROR
 
 
 def mirror_axis(kind: str, axis: np.ndarray) -> np.ndarray:
@@ -357,7 +378,13 @@ def mirror_axis(kind: str, axis: np.ndarray) -> np.ndarray:
 def _mirror_inertial(inertial: Inertial | None) -> Inertial | None:
     if inertial is None:
         return None
-    return Inertial(inertial.mass, MIRROR @ inertial.com, MIRROR @ inertial.inertia @ MIRROR)
+    return Inertial(inertial.mass, MIRROR @ inertial.com, mirror_inertia(inertial.inertia))
+
+
+def arm_pair(model: RobotModel) -> tuple[RobotModel, RobotModel]:
+    """(right, left) of a model: the other arm is its :func:`mirror_model`."""
+    other = mirror_model(model)
+    return (model, other) if model.arm == "right" else (other, model)
 
 
 def mirror_model(model: RobotModel) -> RobotModel:
@@ -379,7 +406,8 @@ def mirror_model(model: RobotModel) -> RobotModel:
 
 
 __all__ = [
-    "ACTUATED", "ARMS", "DEPENDENT", "FIXED", "MIRROR", "MIRROR_PLANE_NORMAL", "PASSIVE",
-    "Body", "CoordinateSpec", "FrictionSpec", "Inertial", "LoopClosure", "RobotModel",
-    "build_model", "friction_specs", "mirror_model", "neutral_coordinates",
+    "ACTUATED", "ARMS", "DEPENDENT", "FIXED", "MIRROR", "MIRROR_PLANE_NORMAL", "MIRROR_TRANSFORM",
+    "PASSIVE", "Body", "CoordinateSpec", "FrictionSpec", "Inertial", "LoopClosure", "RobotModel",
+    "arm_pair", "build_model", "check_arm", "friction_specs", "mirror_axis", "mirror_inertia",
+    "mirror_model", "mirror_transform", "neutral_coordinates",
 ]  # fmt: skip

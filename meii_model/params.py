@@ -3,7 +3,7 @@
 Sources:
 - *the paper*: Dunkelberger & McDonald, "Kinematic and Dynamic Modeling of the MAHI Exo-II"
   (2020): Table 5 (kinematic parameters), Section 4 (mass properties), Tables 1-4.
-- *errata*: ``shared/reference/errata.md`` (typesetting slips, checked numerically).
+- *errata*: ``docs/errata.md`` (typesetting slips, checked numerically).
 - *hardware*: "MAHI Exo-II control library parameters" (``hardware-facts.md``): joint limits,
   effort and velocity limits, solver conventions.
 

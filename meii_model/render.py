@@ -90,7 +90,7 @@ def pose_coordinates(model, pose: Mapping[str, float]) -> np.ndarray:
     subject = model.subject
     alpha = math.radians(pose["alpha"]) if "alpha" in pose else subject.wrist_flexion
     beta = math.radians(pose["beta"]) if "beta" in pose else subject.wrist_deviation
-    xc = float(pose["xc"]) if "xc" in pose else neutral_xc(subject)
+    xc = float(pose["xc"]) if "xc" in pose else neutral_xc(subject, model.params)
     solution = solve_rps(np.array([alpha, beta, xc]), params=model.params)
     q[8:17] = serial_from_rps(solution.q, model.params)[0]
     return q
@@ -272,22 +272,18 @@ def _draw_frames(axes, model, poses) -> None:
 def model_for_folder(directory: Path, arm: str | None = None):
     """The model and mesh folder of a build folder: (RobotModel, meshes folder or None).
 
-    A folder with ``manifest.json`` gives its model (its arm and subject settings,
-    :func:`~meii_model.writers.manifest.model_from_manifest`) and its meshes; ``arm``, when
-    given, must agree. A folder without one (e.g. made by ``meii-model meshes``) gives the
-    default model of ``arm``, which must then be given, with the folder's ``meshes/``."""
+    A build folder (:class:`~meii_model.build_folder.BuildFolder`) gives its model (its arm
+    and subject settings) and its meshes; ``arm``, when given, must agree. A folder without a
+    manifest (e.g. made by ``meii-model meshes``) gives the default model of ``arm``, which
+    must then be given, with the folder's ``meshes/``."""
+    from meii_model.build_folder import BuildFolder
     from meii_model.model import build_model
-    from meii_model.writers.manifest import (
-        MANIFEST_NAME,
-        MESH_ROLE_PREFIX,
-        model_from_manifest,
-        read_manifest,
-    )
+    from meii_model.writers.manifest import MANIFEST_NAME
 
     directory = Path(directory)
     if not directory.is_dir():
         raise InputError(f"DIR {str(directory)!r}: not found or not a folder")
-    if not (directory / MANIFEST_NAME).is_file():
+    if not BuildFolder.is_build(directory):
         if arm is None:  # a mistyped build folder must not draw the default model silently
             raise InputError(
                 f"DIR {str(directory)!r}: no {MANIFEST_NAME}; give a build folder (meii-model "
@@ -295,15 +291,10 @@ def model_for_folder(directory: Path, arm: str | None = None):
             )
         mesh_dir = directory / "meshes"
         return build_model(arm), (mesh_dir if mesh_dir.is_dir() else None)
-    manifest = read_manifest(directory)
-    if arm is not None and arm != manifest["arm"]:
-        raise InputError(f"--arm {arm}: the build in {directory} is the {manifest['arm']} arm")
-    meshes = sorted(
-        entry["path"] for role, entry in manifest["files"].items()
-        if role.startswith(MESH_ROLE_PREFIX)
-    )  # fmt: skip
-    mesh_dir = (directory / meshes[0]).parent if meshes else None
-    return model_from_manifest(manifest), mesh_dir
+    folder = BuildFolder.open(directory)
+    if arm is not None and arm != folder.arm:
+        raise InputError(f"--arm {arm}: the build in {directory} is the {folder.arm} arm")
+    return folder.model, folder.mesh_dir
 
 
 __all__ = [

@@ -20,6 +20,16 @@ SHARED_REFERENCE = REPO.parent / "shared" / "reference"
 MIN_XC = 0.04
 
 
+@pytest.fixture(scope="session")
+def default_builds(tmp_path_factory) -> dict:
+    """arm -> the BuildResult of a build with the default settings and every format, made
+    once per session. Never modified: a test that changes files works on a copy."""
+    from meii_model.build import build
+
+    root = tmp_path_factory.mktemp("default_builds")
+    return {arm: build(arm, out=root / arm) for arm in ("right", "left")}
+
+
 @functools.cache
 def _default_model():
     from meii_model.model import build_model

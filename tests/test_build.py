@@ -11,7 +11,6 @@
 
 from __future__ import annotations
 
-import importlib
 import json
 import math
 import os
@@ -25,17 +24,14 @@ from lxml import etree
 
 from meii_model import __version__
 from meii_model import build as build_module
-from meii_model.build import ALL_FORMATS, FORMATS, build, parse_formats
+from meii_model.build import build
 from meii_model.errors import InputError
 from meii_model.kinematics.serial import COORDINATE_NAMES, FRAMES
 from meii_model.model import MIRROR, build_model
 from meii_model.params import ACTUATED, MASS_PROPERTIES
 from meii_model.subject import SubjectSettings, load_subject
+from meii_model.writers import ALL_FORMATS, FORMATS, WriteOptions, parse_formats
 from meii_model.writers import manifest as manifest_writer
-from meii_model.writers._format import WriteOptions
-
-for _module in [*FORMATS.values(), build_module.MESHES_MODULE]:
-    pytest.importorskip(_module)
 
 FORMAT_FILES = {"urdf": "meii_exo.urdf", "xacro": "meii_exo.urdf.xacro",
                 "srdf": "meii_exo.srdf", "osim": "meii_exo.osim"}  # fmt: skip
@@ -63,10 +59,9 @@ def entries(folder: Path) -> list[str]:
 
 
 @pytest.fixture(scope="module")
-def builds(tmp_path_factory) -> dict:
-    """Both arms built with the default settings, once for the module."""
-    root = tmp_path_factory.mktemp("builds")
-    return {arm: build(arm, out=root / arm) for arm in ("right", "left")}
+def builds(default_builds) -> dict:
+    """Both arms built with the default settings (the session's builds, never modified)."""
+    return default_builds
 
 
 # --------------------------------------------------------------------------------------
@@ -90,11 +85,17 @@ def test_build_writes_every_format_meshes_and_the_manifest(builds, arm):
     assert mode == 0o777 & ~umask  # an ordinary folder, not mkdtemp's private 0o700
 
 
-def test_two_builds_give_byte_identical_files(builds, tmp_path, monkeypatch):
-    """Different output path, different working directory: the same bytes, every file."""
-    monkeypatch.chdir(tmp_path)
-    again = build("right", out=Path("elsewhere") / "deeper" / "copy_of_right")
-    first, second = tree(builds["right"].out_dir), tree(again.out_dir)
+def test_a_build_in_another_process_gives_byte_identical_files(builds, tmp_path):
+    """Another process, another hash seed, output path and working directory: the same bytes,
+    every file (nothing depends on set or dict order, the time or the path)."""
+    import subprocess
+    import sys
+
+    env = {**os.environ, "PYTHONHASHSEED": "12345"}
+    code = "from meii_model.build import build; build('right', out='elsewhere/deeper/right')"
+    subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env, check=True)
+    first = tree(builds["right"].out_dir)
+    second = tree(tmp_path / "elsewhere" / "deeper" / "right")
     assert sorted(first) == sorted(second)
     for name, data in first.items():
         assert second[name] == data, f"{name} differs between two builds"
@@ -228,7 +229,7 @@ def _partial_then(exc: BaseException, name: str):
 
 @pytest.mark.parametrize("fmt", ["urdf", "osim"])
 def test_a_writer_failing_midway_leaves_nothing(tmp_path, monkeypatch, fmt):
-    module = pytest.importorskip(FORMATS[fmt])
+    module = FORMATS[fmt]
     monkeypatch.setattr(module, "write", _partial_then(RuntimeError("disk full"), "partial"))
     with pytest.raises(RuntimeError, match="disk full"):
         build("right", out=tmp_path / "a" / "b" / "right")
@@ -236,7 +237,7 @@ def test_a_writer_failing_midway_leaves_nothing(tmp_path, monkeypatch, fmt):
 
 
 def test_an_interrupt_leaves_nothing(tmp_path, monkeypatch):
-    module = pytest.importorskip(FORMATS["srdf"])
+    module = FORMATS["srdf"]
     monkeypatch.setattr(module, "write", _partial_then(KeyboardInterrupt(), "meii_exo.srdf"))
     with pytest.raises(KeyboardInterrupt):
         build("left", out=tmp_path / "left")
@@ -304,13 +305,15 @@ def _hash_failures(folder: Path) -> list[str]:
     return sorted(failure.element for failure in result.failures)
 
 
-def test_the_format_files_are_the_writers_own():
-    """The manifest's roles come from each writer's FILENAME: a renamed file keeps its role."""
-    assert {role: name for name, role in manifest_writer.FORMAT_FILES.items()} == FORMAT_FILES
-    for role, name in FORMAT_FILES.items():
-        module = importlib.import_module(FORMATS[role])
-        assert name == module.FILENAME
-        assert manifest_writer.file_role(name) == role
+def test_a_format_file_keeps_its_role_under_any_name_the_writer_gives_it(monkeypatch):
+    """The role of a file is looked up from the registry: the writer's FILENAME, not a name
+    written down elsewhere."""
+    from meii_model import writers
+
+    monkeypatch.setitem(writers.FORMAT_FILES, "renamed.urdf", "urdf")
+    assert manifest_writer.file_role("renamed.urdf") == "urdf"
+    assert manifest_writer.file_role("meshes/forearm.stl") == "mesh:forearm.stl"
+    assert manifest_writer.file_role("notes.txt") == "notes.txt"
 
 
 @pytest.mark.parametrize("arm", ["right", "left"])

@@ -21,13 +21,19 @@ from hypothesis import strategies as st
 from meii_model.kinematics.rps import Status, solve_rps
 from meii_model.kinematics.serial import COORDINATE_INDEX, PRISMATIC, REVOLUTE
 from meii_model.kinematics.serial_map import serial_from_rps
-from meii_model.model import MIRROR, MIRROR_PLANE_NORMAL, build_model, mirror_model
+from meii_model.model import (
+    MIRROR,
+    MIRROR_PLANE_NORMAL,
+    MIRROR_TRANSFORM,
+    build_model,
+    mirror_model,
+)
 from meii_model.params import MASS_PROPERTIES
 from meii_model.subject import FIELD_RANGES, SubjectSettings
 from tests.conftest import ALPHA_BETA, XC
 from tests.conftest import configurations as configuration
 
-M4 = np.diag([1.0, 1.0, -1.0, 1.0])
+M4 = MIRROR_TRANSFORM  # the left arm's mirror M = I - 2 n n^T, homogeneous
 RIGHT = build_model("right")
 LEFT = build_model("left")
 #: The arm's lateral direction in frame 0: the right arm sits on +z (OpenSim's ground).
@@ -65,6 +71,7 @@ def test_mirror_plane_is_the_sagittal_plane_of_frame_0():
     normal = np.array(MIRROR_PLANE_NORMAL)
     assert np.array_equal(normal, [0.0, 0.0, 1.0])
     assert np.array_equal(MIRROR, np.eye(3) - 2.0 * np.outer(normal, normal))
+    assert np.array_equal(MIRROR_TRANSFORM[:3, :3], MIRROR) and MIRROR_TRANSFORM[3, 3] == 1.0
     assert RIGHT.mirror_plane_normal == LEFT.mirror_plane_normal == MIRROR_PLANE_NORMAL
     assert (RIGHT.arm, LEFT.arm) == ("right", "left")
     assert (RIGHT.robot_name, LEFT.robot_name) == ("meii_exo_right", "meii_exo_left")
@@ -143,15 +150,27 @@ def test_mirroring_twice_gives_the_arm_back():
 # Joint axes: pseudovectors, and why.
 
 
-def test_joint_axes_reflect_by_kind():
+@settings(max_examples=20, deadline=None)
+@given(value=st.floats(-1.0, 1.0, allow_nan=False))
+def test_every_joint_moves_as_the_mirror_image_of_the_right_one(value):
+    """For the same coordinate value, each left joint's motion is M (right motion) M: the
+    joint transform origin * motion(axis, value), for revolute and prismatic joints alike."""
+    from scipy.spatial.transform import Rotation
+
+    def motion(kind: str, axis: np.ndarray) -> np.ndarray:
+        t = np.eye(4)
+        if kind == REVOLUTE:
+            t[:3, :3] = Rotation.from_rotvec(axis * value).as_matrix()
+        elif kind == PRISMATIC:
+            t[:3, 3] = axis * value
+        return t
+
     for j_right, j_left in zip(RIGHT.joints, LEFT.joints, strict=True):
         assert (j_left.name, j_left.kind, j_left.parent, j_left.child) == (
             j_right.name, j_right.kind, j_right.parent, j_right.child)  # fmt: skip
-        np.testing.assert_array_equal(j_left.origin, M4 @ j_right.origin @ M4)
-        if j_right.kind == REVOLUTE:
-            np.testing.assert_array_equal(j_left.axis, -MIRROR @ j_right.axis, err_msg=j_left.name)
-        elif j_right.kind == PRISMATIC:
-            np.testing.assert_array_equal(j_left.axis, MIRROR @ j_right.axis, err_msg=j_left.name)
+        right = j_right.origin @ motion(j_right.kind, j_right.axis)
+        left = j_left.origin @ motion(j_left.kind, j_left.axis)
+        np.testing.assert_allclose(left, M4 @ right @ M4, atol=1e-15, err_msg=j_left.name)
 
 
 def test_reflecting_revolute_axes_as_vectors_would_break_the_mirror():
@@ -306,14 +325,10 @@ def test_wrist_angles_have_the_same_anatomical_sense_on_both_arms(alpha, beta, x
 # The built folders of both arms.
 
 
-def test_both_arms_build_with_their_manifest(tmp_path):
+def test_both_arms_build_with_their_manifest(default_builds):
     """The file-level mirror checks are the writers' (tests/writers, tests/engines); here: each
     arm's folder holds the same files, and each manifest names its arm and the mirror plane."""
-    from meii_model.build import FORMATS, MESHES_MODULE, build
-
-    for module in [*FORMATS.values(), MESHES_MODULE]:
-        pytest.importorskip(module)
-    results = {arm: build(arm, out=tmp_path / arm) for arm in ("right", "left")}
+    results = default_builds
     names = {
         arm: sorted(p.relative_to(r.out_dir).as_posix() for p in r.files)
         for arm, r in results.items()

@@ -101,3 +101,14 @@ def test_unknown_arm_is_rejected():
 
     with pytest.raises(InputError, match="allowed values are right, left"):
         build_model("both")
+
+
+def test_a_default_outside_its_range_is_refused_by_the_model(monkeypatch):
+    """The model holds the invariant lower <= default <= upper for every coordinate, so that
+    no writer has to: a range that misses the neutral pose's value stops the build."""
+    from meii_model import model as model_module
+    from meii_model.errors import InputError
+
+    monkeypatch.setitem(model_module.DEPENDENT_RANGES, "bearing1_pitch", (1.0, 2.0))
+    with pytest.raises(InputError, match="bearing1_pitch = .*default outside its range 1.0"):
+        build_model("right")

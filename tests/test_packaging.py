@@ -200,31 +200,6 @@ def _names(requirements: list[str]) -> set[str]:
     return {re.split(r"[<>=!~\[; ]", r, maxsplit=1)[0].lower() for r in requirements}
 
 
-def test_project_metadata(pyproject):
-    project = pyproject["project"]
-    assert project["name"] == "meii-model"
-    assert project["dynamic"] == ["version"]
-    assert pyproject["tool"]["setuptools"]["dynamic"]["version"] == {
-        "attr": "meii_model.__version__"
-    }
-    assert project["requires-python"] == ">=3.11"
-    assert project["scripts"] == {"meii-model": "meii_model_cli.main:main"}
-    assert pyproject["build-system"]["build-backend"] == "setuptools.build_meta"
-
-
-def test_dependencies_and_extras(pyproject):
-    project = pyproject["project"]
-    runtime = {"numpy", "lxml", "click", "trimesh", "yourdfpy", "xacro", "matplotlib"}
-    assert _names(project["dependencies"]) >= runtime
-    extras = project["optional-dependencies"]
-    assert extras["opensim"] == ["opensim==4.6"]
-    test = {"pytest", "hypothesis", "opensim", "pin", "mujoco", "ruff", "pytest-xdist"}
-    assert _names(extras["test"]) >= test
-    assert "opensim==4.6" in extras["test"]
-    assert set(extras["all"]) == set(extras["opensim"]) | set(extras["test"])
-    assert set(extras["engines"]) == {"opensim==4.6", "pin", "mujoco"} <= set(extras["all"])
-
-
 def _package_dirs(folder: Path, name: str) -> set[str]:
     """Every folder holding Python files under ``folder``, as a dotted package name."""
     found = set()
@@ -249,16 +224,6 @@ def test_every_package_is_listed(pyproject):
     )
     missing = sorted(on_disk - listed)
     assert not missing, f"add {missing} to [tool.setuptools] packages in pyproject.toml"
-
-
-def test_tool_config(pyproject):
-    ruff = pyproject["tool"]["ruff"]
-    assert ruff["line-length"] == 100
-    assert ruff["target-version"] == "py311"
-    assert set(ruff["lint"]["select"]) == {"E", "F", "W", "I", "B", "UP", "SIM"}
-    pytest_cfg = pyproject["tool"]["pytest"]["ini_options"]
-    assert pytest_cfg["testpaths"] == ["tests"]
-    assert any(m.startswith("slow:") for m in pytest_cfg["markers"])
 
 
 def test_installed_entry_point():

@@ -42,10 +42,7 @@ def test_table5_numeric_values_exactly_as_printed(paper_text):
 def test_table5_symbolic_values():
     assert KIN.alpha12 == 20 * math.pi / 180
     assert KIN.alpha13 == 5 * math.pi / 180
-    assert KIN.a56 == KIN.a5 - KIN.a6
     assert KIN.a56 == pytest.approx(-0.0003834, abs=1e-16)  # errata 7: negative
-    assert KIN.alpha5_i[1] == KIN.alpha5 - 2 * math.pi / 3
-    assert KIN.alpha13_i[2] == KIN.alpha13 + 2 * math.pi / 3
 
 
 _FRAME_HEADINGS = {

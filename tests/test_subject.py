@@ -223,7 +223,7 @@ def test_unknown_keys_and_tables_are_rejected_with_what_is_allowed():
     assert "[passive]" in message
 
 
-def test_the_brief_s_unreachable_neutral_pose_is_rejected():
+def test_an_unreachable_neutral_pose_is_rejected():
     message = _rejected({"neutral": {"xc_m": 0.13, "wrist_flexion_deg": 30.0}})
     assert "wrist_flexion_deg = 30" in message and "xc_m = 0.13" in message
     assert "0.050 .. 0.133 m" in message

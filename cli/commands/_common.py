@@ -4,7 +4,23 @@ from __future__ import annotations
 
 import math
 
+import click
+
 from meii_model.errors import InputError
+
+
+class Choice(click.Choice):
+    """``click.Choice`` (help and shell completion list the values) whose rejection is the
+    project's one-line error: ``--arm 'middle': allowed values are right, left``, exit 2."""
+
+    def convert(self, value, param, ctx):
+        try:
+            return super().convert(value, param, ctx)
+        except click.BadParameter:
+            name = param.opts[0] if param is not None and param.opts else "value"
+            raise InputError(
+                f"{name} {value!r}: allowed values are {', '.join(self.choices)}"
+            ) from None
 
 
 def _float(text: str, what: str) -> float:

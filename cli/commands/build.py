@@ -6,19 +6,40 @@ from pathlib import Path
 
 import click
 
-from meii_model.build import ALL_FORMATS, MESH_URIS, build
+from meii_model.build import build
 from meii_model.errors import InputError
-from meii_model.writers._format import WriteOptions
+from meii_model.model import ARMS
+from meii_model.writers import ALL_FORMATS, MESH_URIS, WriteOptions, parse_formats
+from meii_model_cli.commands._common import Choice
 
 _DEFAULTS = WriteOptions()
+
+
+class FormatList(click.ParamType):
+    """A comma-separated list of formats, each one of ``ALL_FORMATS`` (shown in the help and
+    offered by shell completion)."""
+
+    name = "LIST"
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, tuple):
+            return value
+        return parse_formats(value)
+
+    def shell_complete(self, ctx, param, incomplete):
+        from click.shell_completion import CompletionItem
+
+        done, _, last = incomplete.rpartition(",")
+        prefix = f"{done}," if done else ""
+        return [CompletionItem(prefix + name) for name in ALL_FORMATS if name.startswith(last)]
 
 
 @click.command(name="build")
 @click.option(
     "--arm",
+    type=Choice(ARMS),
     default="right",
     show_default=True,
-    metavar="right|left",
     help="Which arm the exoskeleton is set up for; the left is the mirror image of the right "
     "through the sagittal plane z = 0 of frame 0.",
 )
@@ -40,17 +61,17 @@ _DEFAULTS = WriteOptions()
 )
 @click.option(
     "--formats",
+    type=FormatList(),
     default=",".join(ALL_FORMATS),
     show_default=True,
-    metavar="LIST",
-    help="Comma-separated formats to write, from urdf, xacro, srdf, osim. meshes/ and "
+    help=f"Comma-separated formats to write, from {', '.join(ALL_FORMATS)}. meshes/ and "
     "manifest.json are always written (meshes only when a format uses them).",
 )
 @click.option(
     "--mesh-uri",
+    type=Choice(MESH_URIS),
     default=_DEFAULTS.mesh_uri,
     show_default=True,
-    metavar="|".join(MESH_URIS),
     help="How the files refer to meshes: 'relative' (meshes/<file>, beside the file) or "
     "'package' (package://NAME/meshes/<file>, for ROS).",
 )
@@ -84,7 +105,7 @@ _DEFAULTS = WriteOptions()
     help="Number of seeded configurations --validate checks (seed 0), as meii-model validate.",
 )
 def command(
-    arm: str, config: Path | None, out: Path | None, formats: str, mesh_uri: str,
+    arm: str, config: Path | None, out: Path | None, formats: tuple[str, ...], mesh_uri: str,
     package_name: str, mesh_dir: Path | None, force: bool, do_validate: bool, samples: int,
 ) -> None:  # fmt: skip
     """Write the model of one arm: URDF, xacro, SRDF, OpenSim .osim, meshes and a manifest.

@@ -8,7 +8,8 @@ from pathlib import Path
 import click
 
 from meii_model.errors import InputError
-from meii_model_cli.commands._common import output_file, parse_key_floats
+from meii_model.model import ARMS
+from meii_model_cli.commands._common import Choice, output_file, parse_key_floats
 
 _SIZE = re.compile(r"^\s*(\d+)\s*[xX]\s*(\d+)\s*$")
 
@@ -25,7 +26,7 @@ def parse_size(text: str) -> tuple[int, int]:
 @click.argument("directory", metavar="DIR", type=click.Path(path_type=Path))
 @click.option(
     "--arm",
-    type=click.Choice(["right", "left"]),
+    type=Choice(ARMS),
     default=None,
     help="Arm to draw when DIR is not a build folder (e.g. made by meii-model meshes: its "
     "meshes/ are used); with a build folder's manifest.json it must agree with its arm.",

@@ -22,6 +22,13 @@ from meii_model.params import KinematicParams
 
 PASSIVE, ACTUATED, DEPENDENT = "passive", "actuated", "dependent"
 REVOLUTE, PRISMATIC, FIXED = "revolute", "prismatic", "fixed"
+#: The SI unit of a coordinate's value by its kind: the one place the units are written.
+UNITS: dict[str, str] = {REVOLUTE: "rad", PRISMATIC: "m"}
+
+
+def unit_of(kind: str) -> str:
+    """SI unit of a coordinate of ``kind``: "rad" (revolute) or "m" (prismatic)."""
+    return UNITS[kind]
 
 
 @dataclass(frozen=True)
@@ -37,7 +44,7 @@ class Coordinate:
     @property
     def unit(self) -> str:
         """SI unit of the coordinate's value: "rad" (revolute) or "m" (prismatic)."""
-        return "rad" if self.kind == REVOLUTE else "m"
+        return unit_of(self.kind)
 
 
 COORDINATES: tuple[Coordinate, ...] = (

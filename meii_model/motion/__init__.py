@@ -1,4 +1,4 @@
-"""Recorded sessions to OpenSim motion files (``meii-model motion``, GitHub issue 9).
+"""Recorded sessions to OpenSim motion files (``meii-model motion``).
 
 A recording is a CSV file with a ``time`` column (s) and either what the robot's encoders
 measure (``elbow``, ``forearm``, rails ``l1``-``l3``) or the anatomical coordinates (``elbow``,
@@ -32,7 +32,7 @@ The modules: :mod:`.model_info` (the build's coordinates), :mod:`.recording` (th
 from __future__ import annotations
 
 from meii_model.motion.conversion import Conversion, convert
-from meii_model.motion.model_info import CoordinateInfo, ModelInfo, load_model_info, model_info
+from meii_model.motion.model_info import ModelInfo, load_model_info, model_info
 from meii_model.motion.mot_format import Progress, format_rows, mot_header, write_mot
 from meii_model.motion.recording import (
     ANATOMICAL,
@@ -60,7 +60,7 @@ from meii_model.motion.solve import (
 __all__ = [
     "ANATOMICAL", "ELBOW_INDEX", "ENCODERS", "FOREARM_INDEX", "GIVEN", "QUANTITIES",
     "RANGE_TOLERANCE", "REPORT_ROWS", "SERIAL_SLICE", "SOURCES", "TIME_COLUMNS", "BadRow",
-    "Conversion", "CoordinateInfo", "ModelInfo", "Motion", "Problem", "Progress", "Recording",
+    "Conversion", "ModelInfo", "Motion", "Problem", "Progress", "Recording",
     "convert", "detect_columns", "format_rows", "load_model_info", "model_info", "mot_header",
     "read_recording", "solve_motion", "write_mot",
 ]  # fmt: skip

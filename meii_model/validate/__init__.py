@@ -1,4 +1,4 @@
-"""``meii-model validate``: proof that the files of a build agree (issue 7).
+"""``meii-model validate``: proof that the files of a build agree.
 
 :func:`validate_build` samples N seeded configurations across the range of motion
 (:mod:`.sampling`), loads every file in every engine once (:mod:`.loading`) and runs the
@@ -20,6 +20,7 @@ import traceback
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
+from meii_model.build_folder import BuildFolder
 from meii_model.errors import InputError
 from meii_model.validate import loading
 from meii_model.validate.checks import (
@@ -33,7 +34,7 @@ from meii_model.validate.checks import (
     mirror,
     poses,
 )
-from meii_model.validate.context import FORMAT_ROLES, REFERENCE, Context, first_line
+from meii_model.validate.context import REFERENCE, Context, first_line
 from meii_model.validate.report import (
     VALIDATION_NAME,
     CheckResult,
@@ -41,7 +42,6 @@ from meii_model.validate.report import (
     ValidationReport,
 )
 from meii_model.validate.sampling import sample_configurations
-from meii_model.writers.manifest import model_from_manifest, read_manifest
 
 DEFAULT_SAMPLES = 200
 CHECKS = {
@@ -121,13 +121,11 @@ def validate_build(
     that fails to load is a failure in the report.
     """
     build_dir = Path(build_dir)
-    manifest = read_manifest(build_dir)
-    q = sample_configurations(manifest, int(samples), int(seed))
-    files = {role: str(entry["path"]) for role, entry in manifest["files"].items()
-             if role in FORMAT_ROLES}  # fmt: skip
-    ctx = Context(build_dir, manifest, q, files=files)
+    folder = BuildFolder.open(build_dir)
+    q = sample_configurations(folder.manifest, int(samples), int(seed))
+    ctx = Context(build_dir, folder.manifest, q, files=folder.format_files)
     try:
-        ctx.expected = model_from_manifest(manifest)
+        ctx.expected = folder.model
     except Exception as exc:  # noqa: BLE001 - a manifest the model cannot be rebuilt from
         ctx.fail_load("manifest.json", f"manifest.json: cannot rebuild the model from its arm "
                       f"and subject: {first_line(exc)}")  # fmt: skip

@@ -25,14 +25,11 @@ from lxml import etree
 from meii_model.engines._common import SAFE_PARSER
 from meii_model.errors import MissingExtra
 from meii_model.kinematics.serial import FRAMES, frame_poses
-from meii_model.model import MIRROR, RobotModel
+from meii_model.model import RobotModel, mirror_transform
 from meii_model.params import DEFAULT
 from meii_model.validate.report import Failure
-from meii_model.writers.manifest import FORMAT_FILES, frame_key
+from meii_model.writers.manifest import frame_key
 
-#: The roles in the manifest's ``files`` of the format files validation reads (urdf, xacro,
-#: srdf, osim: the writers' files, ``writers.manifest.FORMAT_FILES``).
-FORMAT_ROLES: tuple[str, ...] = tuple(FORMAT_FILES.values())
 REFERENCE = "reference"
 REFERENCE_LABEL = "reference kinematics (paper_transforms)"
 OSIM_GROUND = "ground"
@@ -41,17 +38,10 @@ ENGINE_GROUND = "world"  # what every engine calls frame 0
 PARSER = SAFE_PARSER
 
 
-def mirror_poses(poses: np.ndarray) -> np.ndarray:
-    """M T M for transforms (..., 4, 4), M = diag(1, 1, -1, 1) (docs/conventions.md)."""
-    m4 = np.eye(4)
-    m4[:3, :3] = MIRROR
-    return m4 @ poses @ m4
-
-
 def reference_poses(q: np.ndarray, arm: str) -> dict[str, np.ndarray]:
     """Table 7 frame label -> (N, 4, 4) from the paper's transforms; mirrored for the left."""
     poses = frame_poses(q, DEFAULT.kin)
-    return {label: mirror_poses(t) if arm == "left" else t for label, t in poses.items()}
+    return {label: mirror_transform(t) if arm == "left" else t for label, t in poses.items()}
 
 
 @dataclass(frozen=True)
@@ -189,6 +179,6 @@ def _without_path(text: str, path: Path) -> str:
 
 
 __all__ = [
-    "Context", "ENGINE_GROUND", "FORMAT_ROLES", "MissingEngine", "PoseSource", "REFERENCE",
-    "guarded", "mirror_poses", "parse_xml", "reference_poses",
+    "Context", "ENGINE_GROUND", "MissingEngine", "PoseSource", "REFERENCE",
+    "guarded", "parse_xml", "reference_poses",
 ]  # fmt: skip

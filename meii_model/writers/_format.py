@@ -26,6 +26,10 @@ def fmt_vec(values) -> str:
     return " ".join(fmt(v) for v in np.ravel(values))
 
 
+#: How the files may refer to meshes (``WriteOptions.mesh_uri``, ``build --mesh-uri``).
+MESH_URIS: tuple[str, ...] = ("relative", "package")
+
+
 @dataclass(frozen=True)
 class WriteOptions:
     """How the files refer to meshes.

@@ -29,21 +29,15 @@ import numpy as np
 
 from meii_model import __version__
 from meii_model.errors import InputError
-from meii_model.kinematics.serial import PRISMATIC
-from meii_model.model import ARMS, RobotModel, build_model
+from meii_model.model import RobotModel, build_model, check_arm
 from meii_model.subject import SubjectSettings, neutral_xc, settings_fields
-from meii_model.writers import osim, srdf, urdf, xacro
+from meii_model.writers import FORMAT_FILES, xacro
 from meii_model.writers._format import ZERO_SNAP, WriteOptions
 
 MANIFEST_NAME = "manifest.json"
 DEFAULT_OPTIONS = WriteOptions()
 TOOL = "meii-model"
 
-#: Role in ``files`` -> the writer of that format file (each names its file ``FILENAME``).
-FORMAT_WRITERS = {"urdf": urdf, "xacro": xacro, "srdf": srdf, "osim": osim}
-#: File name -> role in ``files``, for the format files a build can hold: from the writers'
-#: own ``FILENAME``, so that a renamed file keeps its role (and its validation).
-FORMAT_FILES: dict[str, str] = {module.FILENAME: role for role, module in FORMAT_WRITERS.items()}
 MESH_ROLE_PREFIX = "mesh:"
 
 #: Keys every manifest holds; :func:`read_manifest` rejects a file that lacks one.
@@ -121,7 +115,7 @@ def _coordinates(model: RobotModel) -> list[dict]:
     return [
         {
             "q": c.q, "name": c.name, "type": c.kind,
-            "unit": "m" if c.kind == PRISMATIC else "rad",
+            "unit": c.unit,
             "range": [number(c.lower), number(c.upper)], "default": number(c.default),
             "role": c.role, "locked": c.locked,
             "effort": number(c.effort), "velocity": number(c.velocity),
@@ -164,7 +158,7 @@ def _closures(model: RobotModel) -> list[dict]:
 def _subject(model: RobotModel) -> dict[str, float]:
     """The settings in SI (rad, m); xc resolved to the neutral pose's value when unset."""
     settings = model.subject.as_dict()
-    settings["xc"] = neutral_xc(model.subject)
+    settings["xc"] = neutral_xc(model.subject, model.params)
     return {key: number(value) for key, value in settings.items()}
 
 
@@ -274,9 +268,7 @@ def model_from_manifest(data: dict) -> RobotModel:
     """The model a build was written from, rebuilt from its manifest's ``arm`` and
     ``subject`` (every field of ``SubjectSettings``, SI); InputError for an unknown arm, a
     subject key that is missing or unknown, or a value that is not a number."""
-    arm = data.get("arm")
-    if arm not in ARMS:
-        raise InputError(f"{MANIFEST_NAME}: arm = {arm!r}; expected one of {', '.join(ARMS)}")
+    arm = check_arm(data.get("arm"), f"{MANIFEST_NAME}: arm =")
     subject = data.get("subject")
     if not isinstance(subject, dict):
         raise InputError(f"{MANIFEST_NAME}: subject is not an object of settings")

@@ -25,7 +25,6 @@ from pathlib import Path
 import numpy as np
 from lxml import etree
 
-from meii_model.errors import InputError
 from meii_model.kinematics.rotations import rot_x, rot_y, rot_z, xyz_body_fixed_from_matrix
 from meii_model.kinematics.serial import FIXED, PRISMATIC, REVOLUTE, JointSpec
 from meii_model.model import ACTUATED, DEPENDENT, Body, CoordinateSpec, RobotModel
@@ -33,6 +32,7 @@ from meii_model.writers._format import WriteOptions, fmt, fmt_vec, write_file, x
 
 #: The file's name in a build folder (the same for both arms; the arm is in the model's name).
 FILENAME = "meii_exo.osim"
+USES_MESHES = True
 #: ``OpenSimDocument Version`` of OpenSim 4.6 (older versions load with an update message).
 DOCUMENT_VERSION = "40600"
 #: Standard gravity (m/s^2) along -y: frame 0 has x forward, y up, z lateral.
@@ -234,11 +234,6 @@ def _body(parent: etree._Element, body: Body, options: WriteOptions) -> None:
 
 
 def _coordinate(parent: etree._Element, spec: CoordinateSpec) -> None:
-    if not spec.lower <= spec.default <= spec.upper:  # OpenSim refuses to load it
-        raise InputError(
-            f"{spec.name} = {spec.default!r}: default outside its range "
-            f"{spec.lower!r} .. {spec.upper!r}"
-        )
     element = _sub(parent, "Coordinate", name=spec.name)
     _sub(element, "default_value", fmt(spec.default))
     _sub(element, "default_speed_value", "0")

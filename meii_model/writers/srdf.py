@@ -1,4 +1,4 @@
-"""SRDF writer: the semantics URDF cannot hold, for MoveIt and Pinocchio (issue 4).
+"""SRDF writer: the semantics URDF cannot hold, for MoveIt and Pinocchio.
 
 - ``group`` ``arm``: the 18 coordinate joints (a joint list: a chain world -> handle would
   leave out the counterweight and rails 2 and 3, which the neutral state must set).
@@ -27,6 +27,7 @@ from meii_model.writers import urdf
 from meii_model.writers._format import WriteOptions, fmt, write_file, xml_bytes
 
 FILENAME = "meii_exo.srdf"
+USES_MESHES = False
 GROUP = "arm"
 NEUTRAL_STATE = "subject_neutral"
 ADJACENT = "Adjacent"

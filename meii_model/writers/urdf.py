@@ -1,4 +1,4 @@
-"""URDF writer: the 18-coordinate serial representation as one URDF file (issue 4).
+"""URDF writer: the 18-coordinate serial representation as one URDF file.
 
 Everything comes from :class:`meii_model.model.RobotModel`; this module only translates:
 
@@ -27,20 +27,13 @@ import numpy as np
 from lxml import etree
 
 from meii_model.kinematics.rotations import rpy_from_matrix
-from meii_model.kinematics.serial import FIXED, PRISMATIC, REVOLUTE, JointSpec
+from meii_model.kinematics.serial import FIXED, JointSpec
 from meii_model.model import Body, CoordinateSpec, Inertial, LoopClosure, RobotModel
 from meii_model.writers._format import WriteOptions, fmt, fmt_vec, write_file, xml_bytes
 
 FILENAME = "meii_exo.urdf"
+USES_MESHES = True
 
-#: How each kind of vector changes sign under the mirror M = diag(1, 1, -1) of the left arm
-#: (docs/conventions.md): positions are vectors (M p), rotation axes pseudovectors (-M a),
-#: and M R M = R_Z(y) R_Y(-p) R_X(-r) for R = R_Z(y) R_Y(p) R_X(r).
-POSITION = (1, 1, -1)
-RPY = (-1, -1, 1)
-AXIS = {REVOLUTE: (-1, -1, 1), PRISMATIC: (1, 1, -1)}
-#: (ixx, ixy, ixz, iyy, iyz, izz) of M I M.
-INERTIA = (1, 1, -1, 1, -1, 1)
 INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
 _INERTIA_INDEX = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
 
@@ -58,16 +51,11 @@ MUJOCO_COMPILER = {
 
 @dataclass(frozen=True)
 class Style:
-    """How numbers and mesh references are written: plain URDF, exact round-trip numbers.
-
-    ``parity`` is the sign pattern of the vector under the left arm's mirror; the URDF writes
-    the model's numbers as they are, so it ignores it (the xacro style does not).
-    """
+    """How numbers and mesh references are written: plain URDF, exact round-trip numbers."""
 
     options: WriteOptions
 
-    def vector(self, values, parity: tuple[int, ...]) -> str:
-        del parity  # the model's numbers already belong to its arm
+    def vector(self, values) -> str:
         return fmt_vec(values)
 
     def scalar(self, value: float) -> str:
@@ -96,11 +84,11 @@ def _origin(parent: etree._Element, xyz: str, rpy: str) -> etree._Element:
 def inertial_element(inertial: Inertial, style: Style) -> etree._Element:
     """``<inertial>``: COM as the origin (rpy 0), mass, inertia about the COM (Section 4)."""
     el = etree.Element("inertial")
-    _origin(el, style.vector(inertial.com, POSITION), style.vector(np.zeros(3), RPY))
+    _origin(el, style.vector(inertial.com), style.vector(np.zeros(3)))
     etree.SubElement(el, "mass", value=style.scalar(inertial.mass))
     inertia = etree.SubElement(el, "inertia")
-    for key, (i, j), parity in zip(INERTIA_KEYS, _INERTIA_INDEX, INERTIA, strict=True):
-        inertia.set(key, style.vector([inertial.inertia[i, j]], (parity,)))
+    for key, (i, j) in zip(INERTIA_KEYS, _INERTIA_INDEX, strict=True):
+        inertia.set(key, style.vector([inertial.inertia[i, j]]))
     return el
 
 
@@ -131,12 +119,12 @@ def joint_element(
     etree.SubElement(el, "parent", link=joint.parent)
     etree.SubElement(el, "child", link=joint.child)
     rpy = rpy_from_matrix(joint.origin[:3, :3])
-    _origin(el, style.vector(joint.origin[:3, 3], POSITION), style.vector(rpy, RPY))
+    _origin(el, style.vector(joint.origin[:3, 3]), style.vector(rpy))
     if joint.kind == FIXED:
         return el
     if coordinate is None:
         raise ValueError(f"joint {joint.name}: a {joint.kind} joint needs its coordinate")
-    etree.SubElement(el, "axis", xyz=style.vector(joint.axis, AXIS[joint.kind]))
+    etree.SubElement(el, "axis", xyz=style.vector(joint.axis))
     etree.SubElement(
         el, "limit",
         lower=style.scalar(coordinate.lower), upper=style.scalar(coordinate.upper),
@@ -166,7 +154,7 @@ def closure_elements(closure: LoopClosure, style: Style) -> list[etree._Element]
         joint = etree.Element("joint", name=closure_joint_name(frame), type=FIXED)
         etree.SubElement(joint, "parent", link=body)
         etree.SubElement(joint, "child", link=frame)
-        _origin(joint, style.vector(point, POSITION), style.vector(np.zeros(3), RPY))
+        _origin(joint, style.vector(point), style.vector(np.zeros(3)))
         out.append(joint)
     return out
 

@@ -1,4 +1,4 @@
-"""xacro writer: one template for both arms, ``templates/meii_exo.urdf.xacro`` (issue 4).
+"""xacro writer: one template for both arms, ``templates/meii_exo.urdf.xacro``.
 
 Expanding the template (``xacro meii_exo.urdf.xacro arm:=left``) gives the robot
 :mod:`meii_model.writers.urdf` writes for that model: the same elements built by the same
@@ -9,10 +9,12 @@ functions, with numbers written as expressions of one sign property.
   SI units. Only ``arm`` and ``mesh_prefix`` change the URDF: URDF holds no joint positions.
   The settings are range-checked and become xacro properties of the same names for files
   that include this one (docs/urdf.md).
-- The left arm is the mirror image through the plane z = 0 of the world, M = diag(1, 1, -1):
-  with ``s`` = 1 (right) or -1 (left), positions and COMs (x, y, s z), rpy (s r, s p, y),
-  revolute axes (s ax, s ay, az) (pseudovectors, -M a), prismatic axes (ax, ay, s az), and the
-  products of inertia ixz, iyz times s. The numbers are those of the right-arm model.
+- The left arm is the mirror image of the right (:func:`meii_model.model.mirror_model`). The
+  template holds the right arm's numbers, with ``s`` = 1 (right) or -1 (left) on each number
+  the mirror negates. Which numbers those are is not written here: the URDF elements of both
+  arms are built and compared number by number (:func:`signed_elements`), so the template
+  follows the model's mirror wherever it goes (for the record: z of positions and COMs, r and
+  p of rpy, x and y of revolute axes, z of prismatic axes, ixz and iyz).
 - One ``xacro:macro`` holds a slider/rail unit (slider i, rail i and their joints), called
   three times with the slider's origin; its mass properties are xacro properties.
 """
@@ -24,15 +26,15 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 from lxml import etree
 
 from meii_model.kinematics.serial import PASSIVE
-from meii_model.model import RobotModel, mirror_model
+from meii_model.model import RobotModel, arm_pair
 from meii_model.writers import urdf
 from meii_model.writers._format import WriteOptions, fmt, write_file, xml_bytes
 
 FILENAME = "meii_exo.urdf.xacro"
+USES_MESHES = True
 #: The committed template: generated from the right-arm default model, checked by a test.
 TEMPLATE = Path(__file__).resolve().parents[2] / "templates" / FILENAME
 XACRO_NS = "http://www.ros.org/wiki/xacro"
@@ -46,28 +48,55 @@ def _x(tag: str) -> str:
     return f"{{{XACRO_NS}}}{tag}"
 
 
-def signed(value: float, parity: int) -> str:
-    """One number of the right arm, times ``s`` where the mirror flips its sign."""
-    text = fmt(value)
-    if parity > 0 or text == "0":
-        return text
-    return {"1": "${s}", "-1": "${-s}"}.get(text, f"${{{text}*s}}")
+#: Two numbers of the arms are the same (or opposite) when they differ by at most this,
+#: relative: the left arm's rpy come from M R M and may round differently from -r, -p.
+_SIGN_RELATIVE = 1e-9
+
+
+def signed(right: str, left: str) -> str:
+    """One number of the right arm (its text), times ``s`` where the left arm's is its
+    negative."""
+    if right == left:
+        return right
+    r, l_ = float(right), float(left)
+    scale = max(abs(r), abs(l_))
+    if abs(r - l_) <= _SIGN_RELATIVE * scale:
+        return right
+    if abs(r + l_) > _SIGN_RELATIVE * scale:
+        raise ValueError(f"the mirror maps {right} to {left}: neither the same nor its negative")
+    return {"1": "${s}", "-1": "${-s}"}.get(right, f"${{{right}*s}}")
+
+
+def _signed_text(right: str, left: str) -> str:
+    """An attribute of the right arm's element with the mirror's signs, token by token."""
+    if right == left:
+        return right
+    r_tokens, l_tokens = right.split(" "), left.split(" ")
+    if len(r_tokens) != len(l_tokens):
+        raise ValueError(f"the arms' elements differ beyond their numbers: {right!r}, {left!r}")
+    return " ".join(signed(r, l_) for r, l_ in zip(r_tokens, l_tokens, strict=True))
+
+
+def signed_elements(
+    right: list[etree._Element], left: list[etree._Element]
+) -> list[etree._Element]:
+    """The right arm's URDF elements with ``s`` on every number the left arm's negates."""
+    out = [copy.deepcopy(el) for el in right]
+    for mine, other in zip(out, left, strict=True):
+        for a, b in zip(mine.iter(), other.iter(), strict=True):
+            if a.tag != b.tag or set(a.attrib) != set(b.attrib):
+                raise ValueError(f"the arms' elements differ: {a.tag} {b.tag}")
+            for key, value in a.attrib.items():
+                a.set(key, _signed_text(value, b.get(key)))
+    return out
 
 
 @dataclass(frozen=True)
 class XacroStyle(urdf.Style):
-    """Right-arm numbers with the mirror's signs as ``${value*s}``; meshes under the prefix."""
-
-    def vector(self, values, parity: tuple[int, ...]) -> str:
-        return " ".join(signed(v, p) for v, p in zip(np.ravel(values), parity, strict=True))
+    """Meshes under the ``mesh_prefix`` argument."""
 
     def mesh(self, filename: str) -> str:
         return f"${{mesh_prefix}}/{filename}"
-
-
-def right_arm(model: RobotModel) -> RobotModel:
-    """The right-arm numbers of a model: a left arm mirrored back (M is an involution)."""
-    return model if model.arm == "right" else mirror_model(model)
 
 
 def mesh_prefix(model: RobotModel, options: WriteOptions) -> str:
@@ -139,7 +168,7 @@ def _properties(model: RobotModel) -> list[etree._Element]:
     ]
     for c in _passive(model):
         lower, upper = fmt(c.lower), fmt(c.upper)
-        unit = "rad" if c.kind == "revolute" else "m"
+        unit = c.unit
         out.append(etree.Element(_x("property"), name=c.name, value=f"$(arg {c.name})"))
         out.append(
             _fatal_unless(
@@ -234,8 +263,11 @@ def _header(model: RobotModel) -> str:
 def to_element(model: RobotModel, options: WriteOptions | None = None) -> etree._Element:
     """The template's ``<robot>`` element (leading comment as its preceding sibling)."""
     options = options or WriteOptions()
-    right = right_arm(model)
-    elements = urdf.robot_elements(right, XacroStyle(options))
+    right, left = arm_pair(model)
+    style = XacroStyle(options)
+    elements = signed_elements(
+        urdf.robot_elements(right, style), urdf.robot_elements(left, style)
+    )
     by_name = {el.get("name"): el for el in elements}
     unit_members = {n for i in UNITS for n in _unit_names(right, i)}
     macro, calls, mass_properties = unit_macro(right, by_name)

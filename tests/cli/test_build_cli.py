@@ -14,11 +14,8 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner
 
-from meii_model.build import FORMATS, MESHES_MODULE
+from meii_model.writers import FORMATS
 from meii_model_cli.main import cli
-
-for _module in [*FORMATS.values(), MESHES_MODULE]:
-    pytest.importorskip(_module)
 
 EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "subject.toml"
 

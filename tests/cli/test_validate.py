@@ -3,15 +3,20 @@
 from __future__ import annotations
 
 import json
+import shutil
 
 from click.testing import CliRunner
 
-from meii_model.build import build
 from meii_model_cli.main import cli
 
 
-def test_a_clean_build_exits_0_with_the_table(tmp_path):
-    out = build("left", out=tmp_path / "left").out_dir
+def _copy(default_builds, arm: str, tmp_path):
+    """A copy of the session's build (validate writes validation.json into the folder)."""
+    return shutil.copytree(default_builds[arm].out_dir, tmp_path / arm)
+
+
+def test_a_clean_build_exits_0_with_the_table(default_builds, tmp_path):
+    out = _copy(default_builds, "left", tmp_path)
     result = CliRunner().invoke(cli, ["validate", str(out), "--samples", "3", "--seed", "7"])
     assert result.exit_code == 0, result.output
     lines = result.stdout.splitlines()
@@ -22,8 +27,8 @@ def test_a_clean_build_exits_0_with_the_table(tmp_path):
     assert data["samples"] == 3 and data["seed"] == 7 and data["arm"] == "left"
 
 
-def test_json_option_and_no_build(tmp_path):
-    out = build("right", out=tmp_path / "right").out_dir
+def test_json_option_and_no_build(default_builds, tmp_path):
+    out = _copy(default_builds, "right", tmp_path)
     target = tmp_path / "report.json"
     result = CliRunner().invoke(
         cli, ["validate", str(out), "--samples", "2", "--json", str(target), "--no-progress"]
@@ -46,7 +51,7 @@ def test_help_gives_units():
         assert word in result.output
 
 
-def test_a_missing_engine_fails_naming_it_and_its_extra(tmp_path):
+def test_a_missing_engine_fails_naming_it_and_its_extra(default_builds, tmp_path):
     """With OpenSim and Pinocchio unimportable, their checks cannot run: each is a failed row
     naming the engine, the file it did not check and the extra that installs it; exit 1."""
     import sys
@@ -55,7 +60,7 @@ def test_a_missing_engine_fails_naming_it_and_its_extra(tmp_path):
 
     from meii_model.engines import opensim_engine
 
-    out = build("right", out=tmp_path / "right").out_dir
+    out = _copy(default_builds, "right", tmp_path)
     cached = opensim_engine._OPENSIM
     with pytest.MonkeyPatch.context() as mp:
         mp.setitem(sys.modules, "opensim", None)  # import now raises ImportError
@@ -91,46 +96,58 @@ def test_a_missing_engine_fails_naming_it_and_its_extra(tmp_path):
     assert "not installed" not in again.stdout
 
 
-def _stderr_on_a_terminal(args: list[str]) -> tuple[int, str, str]:
-    """Run ``meii-model`` in a fresh process with stderr on a pseudo-terminal (as in a
-    console) and stdout on a pipe: (exit code, stdout, what the terminal received)."""
+def _on_a_terminal(work) -> str:
+    """What a pseudo-terminal receives when ``work()`` runs with sys.stderr on it."""
     import os
     import pty
-    import subprocess
     import sys
 
     master, slave = pty.openpty()
-    process = subprocess.Popen(
-        [sys.executable, "-m", "meii_model_cli.main", *args],
-        stdout=subprocess.PIPE, stderr=slave, stdin=subprocess.DEVNULL,
-    )  # fmt: skip
-    os.close(slave)
+    terminal = os.fdopen(slave, "w", encoding="utf-8", buffering=1)
+    saved = sys.stderr
+    sys.stderr = terminal
+    try:
+        work()
+        terminal.flush()
+    finally:
+        sys.stderr = saved
+        terminal.close()
     received = b""
-    while True:
-        try:
-            chunk = os.read(master, 65536)
-        except OSError:  # EIO: the process closed the terminal
-            break
-        if not chunk:
-            break
-        received += chunk
-    stdout = process.stdout.read().decode()
-    process.stdout.close()
+    os.set_blocking(master, False)
+    try:
+        while chunk := os.read(master, 65536):
+            received += chunk
+    except (BlockingIOError, OSError):
+        pass
     os.close(master)
-    return process.wait(timeout=120), stdout, received.decode(errors="replace")
+    return received.decode(errors="replace")
 
 
-def test_progress_draws_a_bar_on_a_terminal_and_no_progress_none(tmp_path):
+def test_progress_draws_a_bar_on_a_terminal_only_and_no_progress_none(
+    default_builds, tmp_path, monkeypatch
+):
+    """With stderr on a terminal, validation draws a bar naming each step; --no-progress (or a
+    log file, or a pipe) draws none; the bar never reaches stdout."""
     import pytest
 
     pytest.importorskip("termios")  # pseudo-terminals: POSIX only
-    out = build("right", out=tmp_path / "right").out_dir
-    code, stdout, terminal = _stderr_on_a_terminal(["validate", str(out), "--samples", "2"])
-    assert code == 0 and "PASSED" in stdout, stdout + terminal
+    from meii_model import validate
+
+    out = _copy(default_builds, "right", tmp_path)
+    report = {}
+    terminal = _on_a_terminal(lambda: report.update(r=validate.validate_build(
+        out, 2, progress=True, json_path=tmp_path / "a.json")))  # fmt: skip
+    assert report["r"].passed
     assert "validating  [" in terminal and "#" in terminal and "check mirror" in terminal
-    assert "validating" not in stdout  # the bar is on stderr only
-    code, stdout, terminal = _stderr_on_a_terminal(
-        ["validate", str(out), "--samples", "2", "--no-progress"]
-    )
-    assert code == 0 and "PASSED" in stdout, stdout + terminal
-    assert "validating" not in terminal and "#" not in terminal
+
+    def no_bar():
+        with validate._progress(3, False) as bar:
+            bar.update(1, current_item="check hashes")
+
+    assert _on_a_terminal(no_bar) == ""
+    asked = []
+    monkeypatch.setattr(validate, "validate_build",
+                        lambda *a, **kw: asked.append(kw["progress"]) or report["r"])  # fmt: skip
+    for args in (["--no-progress"], []):
+        CliRunner().invoke(cli, ["validate", str(out), *args])
+    assert asked == [False, True]

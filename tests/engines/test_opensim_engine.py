@@ -22,7 +22,7 @@ from meii_model.kinematics.serial import (
     frame_poses,
 )
 from meii_model.kinematics.serial_map import serial_from_rps
-from meii_model.model import DEPENDENT, PASSIVE, build_model
+from meii_model.model import DEPENDENT, MIRROR_TRANSFORM, PASSIVE, build_model
 from meii_model.writers import osim
 from tests.conftest import ALPHA_BETA, XC, configurations
 
@@ -31,7 +31,7 @@ from meii_model.engines import opensim_engine  # noqa: E402
 
 ARMS = ("right", "left")
 RIGHT = build_model("right")
-M4 = np.diag([1.0, 1.0, -1.0, 1.0])  # the left arm's mirror, M = I - 2 e_z e_z^T
+M4 = MIRROR_TRANSFORM  # the left arm's mirror M = I - 2 n n^T, homogeneous
 DEPENDENT_INDEX = [c.q - 1 for c in COORDINATES if c.role == DEPENDENT]
 FIXED_INDEX = [c.q - 1 for c in COORDINATES if c.role != DEPENDENT]
 RAILS = [COORDINATE_INDEX[f"rail{i}_translation"] for i in (1, 2, 3)]

@@ -18,14 +18,14 @@ from lxml import etree
 from meii_model.engines import mujoco_engine, pinocchio_engine, xacro_engine, yourdfpy_engine
 from meii_model.errors import InputError
 from meii_model.kinematics.serial import COORDINATE_NAMES, frame_poses
-from meii_model.model import ARMS, build_model
+from meii_model.model import ARMS, MIRROR_TRANSFORM, build_model
 from meii_model.params import DEFAULT, MASS_PROPERTIES, TABLE2
 from meii_model.writers import WriteOptions, urdf
 from meii_model.writers import xacro as xacro_writer
 from tests.conftest import configurations
 
 MODELS = {arm: build_model(arm) for arm in ARMS}
-M4 = np.diag([1.0, 1.0, -1.0, 1.0])
+M4 = MIRROR_TRANSFORM  # the left arm's mirror M = I - 2 n n^T, homogeneous
 LOADERS = {
     "yourdfpy": yourdfpy_engine.load,
     "pinocchio": pinocchio_engine.load,

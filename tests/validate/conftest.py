@@ -6,7 +6,6 @@ from pathlib import Path
 
 import pytest
 
-from meii_model.build import build
 from meii_model.validate import validate_build
 
 #: Configurations per validation in the tests (the command's default is 200).
@@ -14,10 +13,9 @@ SAMPLES = 20
 
 
 @pytest.fixture(scope="session")
-def builds(tmp_path_factory) -> dict[str, Path]:
+def builds(default_builds) -> dict[str, Path]:
     """arm -> a clean build folder (never modified: tamper tests work on copies)."""
-    root = tmp_path_factory.mktemp("builds")
-    return {arm: build(arm, out=root / arm).out_dir for arm in ("right", "left")}
+    return {arm: result.out_dir for arm, result in default_builds.items()}
 
 
 @pytest.fixture(scope="session")

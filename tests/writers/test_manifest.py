@@ -42,7 +42,7 @@ def test_the_model_is_rebuilt_from_the_arm_and_the_subject(manifests, arm):
         (lambda d: d["subject"].pop("counterweight"), "missing key 'counterweight'"),
         (lambda d: d["subject"].update(cart_x="0.3"), "cart_x = '0.3' is not a number"),
         (lambda d: d.update(subject=[1, 2]), "subject is not an object"),
-        (lambda d: d.update(arm="both"), "arm = 'both'; expected one of right, left"),
+        (lambda d: d.update(arm="both"), "arm = 'both': allowed values are right, left"),
         (lambda d: d.pop("arm"), "arm = None"),
     ],
 )
@@ -51,3 +51,21 @@ def test_a_manifest_the_model_cannot_come_from_is_an_input_error(manifests, chan
     change(data)
     with pytest.raises(InputError, match=message):
         model_from_manifest(data)
+
+
+def test_the_manifest_records_the_xc_the_model_uses_with_a_custom_neutral_rail(tmp_path):
+    """The neutral xc comes from the model's own parameters, not from the defaults: with the
+    rails' neutral setting at 0.1 m the model's rails sit at 0.1 m and the manifest's xc is
+    the one those rails give."""
+    from dataclasses import replace
+
+    from meii_model.kinematics.rps import neutral_pose
+    from meii_model.params import DEFAULT
+
+    params = replace(DEFAULT, solver=replace(DEFAULT.solver, neutral_rail=0.1))
+    model = build_model("right", SubjectSettings(), params)
+    for i in (1, 2, 3):
+        assert model.coordinate(f"rail{i}_translation").default == pytest.approx(0.1, abs=1e-12)
+    recorded = manifest_dict(model, tmp_path, files=[])["subject"]["xc"]
+    assert recorded == pytest.approx(float(neutral_pose(params)[9]), abs=1e-12)
+    assert abs(recorded - neutral_xc(model.subject)) > 1e-3  # the default rails give another

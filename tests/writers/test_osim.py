@@ -95,14 +95,6 @@ def transform_axes(element) -> dict[str, tuple[np.ndarray, str | None]]:
 
 
 @pytest.mark.parametrize("arm", ARMS)
-def test_two_writes_give_identical_bytes(models, tmp_path, arm):
-    first = osim.write(models[arm], tmp_path / "a")[0].read_bytes()
-    second = osim.write(build_model(arm), tmp_path / "b")[0].read_bytes()
-    assert first == second
-    assert (tmp_path / "a" / "meii_exo.osim").is_file()
-
-
-@pytest.mark.parametrize("arm", ARMS)
 def test_header_units_gravity_and_citations(trees, models, arm):
     root = trees[arm]
     assert root.tag == "OpenSimDocument" and root.get("Version") == "40600"

@@ -110,14 +110,6 @@ def test_adjacent_links_do_not_collide(arm):
     assert frozenset(("rail1", "handle")) not in unordered
 
 
-def test_two_writes_give_the_same_bytes(tmp_path):
-    first = srdf.write(build_model("left"), tmp_path / "a")[0]
-    second = srdf.write(build_model("left"), tmp_path / "b")[0]
-    assert first.name == srdf.FILENAME
-    assert first.read_bytes() == second.read_bytes()
-    assert first.read_bytes().startswith(b"<?xml version='1.0' encoding='UTF-8'?>\n<!--")
-
-
 @settings(max_examples=6, deadline=None)
 @given(arm=st.sampled_from(ARMS), values=SUBJECTS)
 def test_pinocchio_reads_the_neutral_state_as_default_q(tmp_path_factory, arm, values):

@@ -202,14 +202,6 @@ def test_declaration_and_leading_comment_without_time_stamp():
     assert not re.search(r"\d{4}-\d{2}-\d{2}|\d{1,2}:\d{2}", data.decode())
 
 
-@pytest.mark.parametrize("arm", ARMS)
-def test_two_writes_give_the_same_bytes(tmp_path, arm):
-    first = urdf.write(build_model(arm), tmp_path / "a")
-    second = urdf.write(build_model(arm), tmp_path / "b")
-    assert [p.name for p in first] == [urdf.FILENAME]
-    assert first[0].read_bytes() == second[0].read_bytes() == urdf.to_bytes(MODELS[arm])
-
-
 @settings(max_examples=10, deadline=None)
 @given(st.fixed_dictionaries({
     name: st.floats(*FIELD_RANGES[name], allow_nan=False)

@@ -165,8 +165,11 @@ def test_the_left_arm_template_differs_only_in_its_default_arm():
     assert left == right.replace(b'name="arm" default="right"', b'name="arm" default="left"')
 
 
-def test_two_writes_give_the_same_bytes(tmp_path):
-    first = xacro_writer.write(build_model("left"), tmp_path / "a")[0]
-    second = xacro_writer.write(build_model("left"), tmp_path / "b")[0]
-    assert first.name == xacro_writer.FILENAME
-    assert first.read_bytes() == second.read_bytes()
+def test_the_signs_come_from_the_two_arms_numbers():
+    """``s`` goes where the left arm's number is the right's negative, nowhere else; a number
+    the mirror maps to anything else stops the writer."""
+    assert xacro_writer.signed("0.25", "0.25") == "0.25"
+    assert xacro_writer.signed("0.25", "-0.25") == "${0.25*s}"
+    assert xacro_writer.signed("1", "-1") == "${s}" and xacro_writer.signed("-1", "1") == "${-s}"
+    with pytest.raises(ValueError, match="neither the same nor its negative"):
+        xacro_writer.signed("0.25", "0.5")

@@ -21,6 +21,7 @@ from lxml import etree
 
 from meii_model.kinematics.rotations import rot_x, rot_y, rot_z
 from meii_model.kinematics.serial import FRAMES
+from meii_model.model import MIRROR, mirror_inertia
 from meii_model.params import MASS_PROPERTIES
 from meii_model.validate import tolerances
 from meii_model.validate.context import Context, first_line
@@ -28,9 +29,6 @@ from meii_model.validate.report import CheckResult, Failure, count_check
 from meii_model.writers.manifest import frame_key
 
 GROUP = "inertia"
-MIRROR_SIGNS_COM = np.array([1.0, 1.0, -1.0])
-#: M I M: the products with exactly one z index (Ixz, Iyz) change sign.
-MIRROR_SIGNS_INERTIA = np.array([[1.0, 1.0, -1.0], [1.0, 1.0, -1.0], [-1.0, -1.0, 1.0]])
 INERTIA_NAMES = (("Ixx", 0, 0), ("Iyy", 1, 1), ("Izz", 2, 2), ("Ixy", 0, 1), ("Ixz", 0, 2),
                  ("Iyz", 1, 2))  # fmt: skip
 
@@ -58,7 +56,7 @@ def paper_mass(label: str, arm: str) -> MassData:
         return MASSLESS
     com, inertia = np.array(props.com, float), props.inertia_matrix
     if arm == "left":
-        com, inertia = com * MIRROR_SIGNS_COM, inertia * MIRROR_SIGNS_INERTIA
+        com, inertia = MIRROR @ com, mirror_inertia(inertia)
     return MassData(props.mass, com, inertia)
 
 

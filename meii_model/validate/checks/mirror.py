@@ -2,25 +2,25 @@
 
 M = diag(1, 1, -1, 1) reflects through the sagittal plane z = 0 of frame 0
 (docs/conventions.md). For the same coordinates q, every file's Table 7 frame must equal the
-mirrored right-arm reference ``M frame_poses(q) M`` (computed here from the right arm, not
-taken from the left reference), and every rotation must stay proper (det R = +1: a file
-that reflected instead of mirroring would hold left-handed frames, which no URDF or OpenSim
-joint can represent). The manifest's mirror plane must be z = 0.
+mirrored right-arm reference ``M frame_poses(q) M`` (the paper's right-arm transforms
+mirrored by :func:`meii_model.model.mirror_transform`), and every rotation must stay proper
+(det R = +1: a file that reflected instead of mirroring would hold left-handed frames, which
+no URDF or OpenSim joint can represent). The manifest's mirror plane must be z = 0.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from meii_model.kinematics.serial import FRAMES, frame_poses
-from meii_model.params import DEFAULT
+from meii_model.kinematics.serial import FRAMES
+from meii_model.model import MIRROR_PLANE_NORMAL
 from meii_model.validate import tolerances
 from meii_model.validate.checks.poses import pose_errors
-from meii_model.validate.context import REFERENCE, Context, mirror_poses
+from meii_model.validate.context import REFERENCE, Context, reference_poses
 from meii_model.validate.report import CheckResult, Failure
 
 GROUP = "mirror"
-PLANE_NORMAL = [0.0, 0.0, 1.0]
+PLANE_NORMAL = list(MIRROR_PLANE_NORMAL)
 
 
 def _worst(errors: np.ndarray):
@@ -32,8 +32,7 @@ def _worst(errors: np.ndarray):
 def run(ctx: Context) -> list[CheckResult]:
     if ctx.arm != "left":
         return []
-    right = frame_poses(ctx.q, DEFAULT.kin)
-    mirrored = {label: mirror_poses(t) for label, t in right.items()}
+    mirrored = reference_poses(ctx.q, "left")  # M T_right M of the paper's transforms
     failures, worst, details = [], 0.0, {}
     normal = [float(v) for v in ctx.manifest.get("mirror_plane_normal", [])]
     if normal != PLANE_NORMAL:
