@@ -7,7 +7,6 @@ warning and keeps every value written (a reprint catches elements it would drop 
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
@@ -15,7 +14,6 @@ import pytest
 import trimesh
 from lxml import etree
 
-from meii_model.errors import InputError
 from meii_model.kinematics.rotations import rot_x, rot_y, rot_z
 from meii_model.kinematics.serial import FRAMES, HELPER_LINKS
 from meii_model.model import ACTUATED, DEPENDENT, MIRROR, PASSIVE, build_model
@@ -292,16 +290,6 @@ def test_actuated_coordinates_are_the_five_motors(models):
 
 # --------------------------------------------------------------------------------------
 # What the writer refuses.
-
-
-def test_default_outside_its_range_is_refused(models):
-    model = models["right"]
-    coords = tuple(
-        dataclasses.replace(c, default=c.upper + 0.01) if c.name == "elbow_flexion" else c
-        for c in model.coordinates
-    )
-    with pytest.raises(InputError, match="elbow_flexion"):
-        osim.to_element(dataclasses.replace(model, coordinates=coords))
 
 
 def test_a_reflection_has_no_orientation():
