@@ -49,7 +49,7 @@ def _write_csv(path: Path, header: str, columns) -> None:
 
 
 def _no_bar(stage: str, done: int, total: int) -> None:
-    """A progress callback that draws nothing: what the slices cost, without a terminal."""
+    """A progress callback that draws nothing: what reporting costs, without a terminal."""
 
 
 def _build(folder: Path) -> Path:
@@ -107,7 +107,7 @@ def run() -> list[tuple[str, bool]]:
         ("batch solve + checks (600k)", solve_seconds, raw_seconds,
          "one solve_rps + serial_from_rps"),
         ("  with a progress callback", sliced_seconds, None,
-         f"{motion.solve.SLICES} slices, reported between them"),
+         "reported as the solver's chunks finish"),
         ("write the .mot (600k x 19)", write_seconds, savetxt_seconds * scale,
          f"np.savetxt '%.12g' (x{scale:g} of {BASELINE_ROWS})"),
         ("", None, percent_seconds * scale, f"one '%' on a tuple (x{scale:g})"),

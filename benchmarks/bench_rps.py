@@ -57,16 +57,27 @@ TARGET_FORWARD = 500_000
 TARGET_RESIDUAL = 1e-12  # m
 
 
+def _one_chunk(solve):
+    """``solve()`` with the whole batch as one chunk (rps.CHUNK_POSES raised): the baseline
+    for the cache-sized chunks."""
+    saved = rps.CHUNK_POSES
+    rps.CHUNK_POSES = N_POSES
+    try:
+        return solve()
+    finally:
+        rps.CHUNK_POSES = saved
+
+
 def run() -> list[tuple[str, bool]]:
     poses = trajectory()
     cores = os.cpu_count() or 1
     t_inv, inv = best_of(lambda: solve_rps(poses))
-    t_inv1, _ = best_of(lambda: rps._solve_in_chunks(poses, INVERSE, None, DEFAULT, workers=1))
-    t_inv_whole, _ = best_of(lambda: rps._solve_batch(poses, INVERSE, None, DEFAULT))
+    t_inv1, _ = best_of(lambda: solve_rps(poses, workers=1))
+    t_inv_whole, _ = best_of(lambda: _one_chunk(lambda: solve_rps(poses, workers=1)))
     rails = inv.q[:, 3:6]
     t_fwd, fwd = best_of(lambda: solve_rps(rails, given=FORWARD))
-    t_fwd1, _ = best_of(lambda: rps._solve_in_chunks(rails, FORWARD, None, DEFAULT, workers=1))
-    t_fwd_whole, _ = best_of(lambda: rps._solve_batch(rails, FORWARD, None, DEFAULT))
+    t_fwd1, _ = best_of(lambda: solve_rps(rails, FORWARD, workers=1))
+    t_fwd_whole, _ = best_of(lambda: _one_chunk(lambda: solve_rps(rails, FORWARD, workers=1)))
     sl = slice(0, N_POSES, N_POSES // N_BASELINE)
     t_base_inv, (q_bi, r_bi) = best_of(lambda: baseline_one_at_a_time(poses[sl], INVERSE), 1)
     t_base_fwd, (q_bf, r_bf) = best_of(lambda: baseline_one_at_a_time(rails[sl], FORWARD), 1)

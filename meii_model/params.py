@@ -207,8 +207,7 @@ class SolverConventions:
     Used where the lab's convention is the point: the neutral rail setting (the neutral pose),
     the one-pose-at-a-time baseline of benchmarks/bench_rps.py (fixed guess, tolerance,
     iteration budget) and the test that Eq. 13 converges from the lab's guess within its
-    budget. meii-model's own solvers set their tolerances in ``kinematics/rps.py`` (the
-    forward solve iterates to 1e-13 relative; every result's residual must be below 1e-10 m).
+    budget. meii-model's own solvers set their own tolerances, in ``kinematics/rps.py``.
     ``rail_hard_stop`` is the lab simulator's; the model's rail limits are ``ACTUATED``'s.
     """
 

@@ -23,6 +23,7 @@ import tarfile
 from pathlib import Path
 
 from meii_model.errors import InputError, MeiiError
+from meii_model.files import atomic_write
 
 PREFIX = "meii-model-models"
 SUMS = "SHA256SUMS"
@@ -115,12 +116,6 @@ def _gzip(data: bytes) -> bytes:
     return out.getvalue()
 
 
-def _write_atomic(path: Path, data: bytes) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
-
-
 def make_artifacts(build_dirs: list[Path], out_dir: Path, version: str) -> Path:
     """Write the release tarball and ``SHA256SUMS`` into ``out_dir``; return the tarball."""
     if not _VERSION_RE.match(version or ""):
@@ -137,8 +132,9 @@ def make_artifacts(build_dirs: list[Path], out_dir: Path, version: str) -> Path:
         raise InputError(f"out dir '{out_dir}': exists and is not a folder")
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / f"{top}.tar.gz"
-    _write_atomic(path, tarball)
-    _write_atomic(out_dir / SUMS, f"{hashlib.sha256(tarball).hexdigest()}  {path.name}\n".encode())
+    atomic_write(path, tarball, "--out")
+    sums = f"{hashlib.sha256(tarball).hexdigest()}  {path.name}\n"
+    atomic_write(out_dir / SUMS, sums.encode(), "--out")
     return path
 
 

@@ -35,7 +35,6 @@ from meii_model.kinematics.rps import FORWARD, Status, solve_rps
 from meii_model.kinematics.serial import COORDINATE_NAMES, COORDINATES, PASSIVE
 from meii_model.kinematics.serial_map import serial_from_rps
 from meii_model.model import build_model
-from meii_model.motion import solve as motion_solve
 from meii_model.writers._format import ZERO_SNAP
 from meii_model_cli.main import cli
 from tests.conftest import REPO
@@ -237,8 +236,8 @@ pose = st.tuples(st.floats(-30 * DEG, 30 * DEG), st.floats(-30 * DEG, 30 * DEG),
 def test_encoder_solve_equals_the_inverse_solution_for_any_chunking(
     start, end, frames, chunk, sliced
 ):
-    """Any chunking of the solver (rps.CHUNK_POSES) and, with a progress callback, any
-    slicing of the recording (MIN_SLICE) gives the closed-form inverse solution."""
+    """Any chunking of the solver (rps.CHUNK_POSES), with or without a progress callback,
+    gives the closed-form inverse solution."""
     s = np.linspace(0.0, 1.0, frames)[:, None]
     wrist = np.array(start) + (np.array(end) - np.array(start)) * s
     inverse = solve_rps(wrist)
@@ -248,7 +247,6 @@ def test_encoder_solve_equals_the_inverse_solution_for_any_chunking(
     info = motion.model_info(build_model())
     with pytest.MonkeyPatch.context() as patch:
         patch.setattr(rps, "CHUNK_POSES", chunk)
-        patch.setattr(motion_solve, "MIN_SLICE", chunk)
         result = motion.solve_motion(recording(np.hstack([elbow_forearm, inverse.q[:, 3:6]])),
                                      info, progress=_ignore if sliced else None)  # fmt: skip
     assert result.bad_count == 0, result.bad_rows()
@@ -256,7 +254,7 @@ def test_encoder_solve_equals_the_inverse_solution_for_any_chunking(
 
 
 def _ignore(stage: str, done: int, total: int) -> None:
-    """A progress callback: makes solve_motion solve in slices."""
+    """A progress callback that draws nothing."""
 
 
 #: A wrist path (alpha, beta, xc) whose frames after the first the level-wrist start (with
@@ -265,10 +263,10 @@ HARD_PATH = ((0.4152, 0.3725, -0.0037), (0.4029, 0.3958, -0.0076))
 
 
 @pytest.mark.parametrize("chunk", [16384, 3, 7])
-@pytest.mark.parametrize("sliced", [False, True], ids=["one call", "slices"])
+@pytest.mark.parametrize("sliced", [False, True], ids=["one call", "progress"])
 def test_frames_the_default_start_misses_are_solved_along_the_recording(chunk, sliced):
-    """The forward solve follows the recording frame by frame: within the solver, across its
-    chunks (rps.CHUNK_POSES) and across the slices of a solve with progress (MIN_SLICE)."""
+    """The forward solve follows the recording frame by frame: within the solver and across
+    its chunks (rps.CHUNK_POSES), with or without a progress callback."""
     start, end = (np.array(p) for p in HARD_PATH)
     inverse = solve_rps(start + (end - start) * np.linspace(0.0, 1.0, 30)[:, None])
     assert np.all(inverse.ok)
@@ -280,25 +278,14 @@ def test_frames_the_default_start_misses_are_solved_along_the_recording(chunk, s
     calls = []
     with pytest.MonkeyPatch.context() as patch:
         patch.setattr(rps, "CHUNK_POSES", chunk)
-        patch.setattr(motion_solve, "MIN_SLICE", 4)
         progress = (lambda *call: calls.append(call)) if sliced else None
         result = motion.solve_motion(recording(np.hstack([elbow_forearm, rails])), info,
                                      progress=progress)  # fmt: skip
     assert np.all(result.status == Status.OK), np.flatnonzero(result.status)
     assert np.max(np.abs(result.q[:, 8:17] - serial_from_rps(inverse.q))) < 1e-10
-    if sliced:  # 7 slices of 4 or 5 frames, reported in order
-        assert [c[1] for c in calls] == [4, 8, 12, 17, 21, 25, 30]
+    if sliced:  # each of the solver's chunks, in order, then the end
+        assert [c[1] for c in calls] == [*range(chunk, 30, chunk), 30]
         assert {(c[0], c[2]) for c in calls} == {("solving", 30)}
-
-
-def test_a_long_recording_is_solved_in_slices_that_the_solver_threads():
-    assert motion_solve._slice_bounds(600_000) == [75_000 * k for k in range(9)]
-    assert motion_solve._slice_bounds(rps.PARALLEL_MIN_POSES * 2 - 1) == [0, 39_999]
-    assert motion_solve._slice_bounds(100) == [0, 100]
-    for n in (40_000, 123_457, 10**6):
-        bounds = motion_solve._slice_bounds(n)
-        assert len(bounds) - 1 <= motion_solve.SLICES and bounds[-1] == n
-        assert min(np.diff(bounds)) >= rps.PARALLEL_MIN_POSES
 
 
 def test_degrees_and_radians_give_the_same_coordinates(builds, tmp_path):

@@ -3,12 +3,12 @@
 Every module (``yourdfpy_engine``, ``pinocchio_engine``, ``mujoco_engine``, ``xacro_engine``,
 ``opensim_engine``) has the same entry point::
 
-    load(path: Path, meshes: bool | None = None, **backend_options) -> Engine
+    load(path: Path, meshes: bool = False, **backend_options) -> Engine
 
-``meshes``: None uses the file's meshes when every one exists, True requires them (an
-InputError names the first missing one), False ignores them. yourdfpy, MuJoCo and the xacro
-expansion (read by yourdfpy) honour it; Pinocchio (its kinematic and dynamic model needs no
-mesh) and OpenSim (which looks for the meshes itself and logs a missing one) accept and
+``meshes``: True requires the file's meshes (an InputError names the first missing one),
+False (the default: validation checks kinematics and dynamics) ignores them. yourdfpy, MuJoCo
+and the xacro expansion (read by yourdfpy) honour it; Pinocchio (its kinematic and dynamic
+model needs no mesh) and OpenSim (which looks for the meshes itself and logs a missing one) accept and
 ignore it. The only backend option is xacro's ``args`` (keyword only): the xacro arguments
 of the expansion.
 

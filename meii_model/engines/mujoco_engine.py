@@ -31,7 +31,7 @@ from meii_model.engines._common import (
     dynamics_per_configuration,
     parse_file,
 )
-from meii_model.engines.yourdfpy_engine import check_meshes, meshes_present, resolve_mesh
+from meii_model.engines.yourdfpy_engine import check_meshes, resolve_mesh
 from meii_model.errors import InputError, require
 from meii_model.kinematics.serial import as_q
 from meii_model.writers.urdf import MUJOCO_COMPILER
@@ -130,10 +130,11 @@ def _bodies(model, mujoco) -> dict[str, int]:
     return {mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, i): i for i in range(model.nbody)}
 
 
-def load(path: Path, meshes: bool | None = None) -> MujocoEngine:
+def load(path: Path, meshes: bool = False) -> MujocoEngine:
     """Compile a URDF file with MuJoCo.
 
-    ``meshes``: None uses them when they all exist, True requires them, False drops them.
+    ``meshes``: True requires them (an InputError names the first missing one), False drops
+    them.
     """
     mujoco = _mujoco()
     path = Path(path)
@@ -141,9 +142,7 @@ def load(path: Path, meshes: bool | None = None) -> MujocoEngine:
     if not path.is_file():
         raise InputError(f"{source}: no such file")
     tree = parse_file(path, source)
-    if meshes is None:
-        meshes = meshes_present(tree.getroot(), path.parent)
-    elif meshes:
+    if meshes:
         check_meshes(tree.getroot(), path.parent, source)
     model = mujoco.MjModel.from_xml_string(prepare(tree, path.parent, meshes).decode("utf-8"))
     check_size(source, "MuJoCo", model.nq)

@@ -121,14 +121,7 @@ class OpenSimEngine:
         for i, row in enumerate(q):
             self._set(self.state, row)
             for name, body in self.bodies.items():
-                transform = body.getTransformInGround(self.state)
-                rotation = transform.R()
-                out = poses[name][i]
-                out[:3, 3] = transform.p().to_numpy()
-                for r in range(3):
-                    for c in range(3):
-                        out[r, c] = rotation.get(r, c)
-                out[3, 3] = 1.0
+                poses[name][i] = _transform(body, self.state)
         poses[GROUND_NAME] = np.broadcast_to(np.eye(4), (n, 4, 4)).copy()
         return poses
 
@@ -238,7 +231,7 @@ class OpenSimEngine:
         return np.array([c.getValue(state) for c in self.coordinates])
 
 
-def load(path, meshes: bool | None = None) -> OpenSimEngine:
+def load(path, meshes: bool = False) -> OpenSimEngine:
     """Load ``path`` with OpenSim and assemble its default pose (``initSystem``).
 
     ``meshes`` is accepted for the common signature and ignored: OpenSim resolves the

@@ -100,7 +100,7 @@ def _joint(model, source: str, name: str):
     return joint
 
 
-def load(path: Path, meshes: bool | None = None) -> PinocchioEngine:
+def load(path: Path, meshes: bool = False) -> PinocchioEngine:
     """Build the Pinocchio model of a URDF file.
 
     ``meshes`` is accepted for the common signature and ignored: the kinematic and dynamic

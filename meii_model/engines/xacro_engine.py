@@ -139,7 +139,7 @@ def expand(source, args: dict | None = None) -> bytes:
     return doc.toprettyxml(indent="  ", encoding="UTF-8")
 
 
-def load(path, meshes: bool | None = None, *, args: dict | None = None):
+def load(path, meshes: bool = False, *, args: dict | None = None):
     """The yourdfpy engine of the expansion of ``path`` with ``args`` (meshes: see
     ``yourdfpy_engine.from_bytes``)."""
     template = read_template(path)

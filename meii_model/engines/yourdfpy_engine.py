@@ -44,12 +44,6 @@ def mesh_references(root: etree._Element) -> list[str]:
     return [el.get("filename") for el in root.iter("mesh")]
 
 
-def meshes_present(root: etree._Element, base_dir: Path) -> bool:
-    """True when the URDF references meshes and every one of them exists."""
-    refs = mesh_references(root)
-    return bool(refs) and all(resolve_mesh(uri, base_dir).is_file() for uri in refs)
-
-
 def _mesh_handler(base_dir: Path):
     return lambda fname: str(resolve_mesh(fname, base_dir))
 
@@ -127,22 +121,21 @@ def _parse(source, base_dir: Path, meshes: bool) -> yourdfpy.URDF:
 
 
 def from_bytes(
-    data: bytes, base_dir: Path, meshes: bool | None = None, source: str = "URDF"
+    data: bytes, base_dir: Path, meshes: bool = False, source: str = "URDF"
 ) -> YourdfpyEngine:
     """An engine for URDF text (e.g. a xacro expansion) whose meshes resolve from base_dir.
 
-    ``meshes``: None loads them when they all exist, True requires them, False skips them.
+    ``meshes``: True loads them (an InputError names the first missing one), False skips
+    them.
     """
     base_dir = Path(base_dir)
     root = etree.fromstring(data, SAFE_PARSER)
-    if meshes is None:
-        meshes = meshes_present(root, base_dir)
-    elif meshes:
+    if meshes:
         check_meshes(root, base_dir, source)
     return YourdfpyEngine(_parse(io.BytesIO(data), base_dir, meshes))
 
 
-def load(path: Path, meshes: bool | None = None) -> YourdfpyEngine:
+def load(path: Path, meshes: bool = False) -> YourdfpyEngine:
     """Parse a URDF file with yourdfpy (meshes: see :func:`from_bytes`)."""
     path = Path(path)
     if not path.is_file():

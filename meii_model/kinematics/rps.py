@@ -7,10 +7,8 @@ gamma, xc, yc, zc]`` (rad and m). The 9 constraints (Eq. 1, errata 1-3) are
 
 Three solvers, all vectorized over N poses:
 
-- :func:`solve_inverse` (given alpha, beta, xc): closed form. The ring's orientation is known
-  up to gamma and each bearing B_i must lie in its slider's plane n_i . B_i = a56; the n_i are
-  equally spaced, so summing the three plane equations eliminates (yc, zc) and leaves
-  ``P cos(gamma) + Q sin(gamma) = 3 a56``. No iteration at all.
+- :func:`solve_inverse` (given alpha, beta, xc): closed form, no iteration (the derivation
+  of gamma is in its docstring).
 - :func:`solve_forward` (given l1, l2, l3): Newton-Raphson on the three slider angles with the
   three side lengths of the bearing triangle (|B_i - B_j|^2 = 3 r^2) as equations.
 - :func:`solve_newton`: Eq. 13 itself, the full 12x12 Newton-Raphson, for any choice of
@@ -26,6 +24,7 @@ import enum
 import functools
 import math
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,6 +32,7 @@ import numpy as np
 from meii_model.errors import InputError, SolverError
 from meii_model.kinematics import rps_fast
 from meii_model.kinematics.rotations import rot_x, rot_y, rot_z
+from meii_model.kinematics.serial import ring_attachment_points
 from meii_model.params import ACTUATED, DEFAULT, Params
 
 #: Eq. 4, the order of q'.
@@ -124,7 +124,6 @@ class Geometry:
     def from_params(cls, params: Params = DEFAULT) -> Geometry:
         kin = params.kin
         a5 = np.asarray(kin.alpha5_i)
-        a13 = np.asarray(kin.alpha13_i)
         rot = rot_x(a5)
         rail = ACTUATED["rail1_translation"]
         return cls(
@@ -133,7 +132,7 @@ class Geometry:
             a56=kin.a56,
             slider_rot=rot,
             r_points=rot @ np.array([0.0, kin.R, kin.a56]),
-            b_points=np.stack([np.zeros(3), kin.r * np.cos(a13), kin.r * np.sin(a13)], axis=-1),
+            b_points=ring_attachment_points(kin),
             normals=rot[:, :, 2],
             rail_limits=(rail.lower, rail.upper),
         )
@@ -378,12 +377,21 @@ def neutral_pose(params: Params = DEFAULT) -> np.ndarray:
 # The public entry point.
 
 
-def solve_rps(values, given=INVERSE, guess=None, params: Params = DEFAULT) -> RPSSolution:
+def solve_rps(
+    values, given=INVERSE, guess=None, params: Params = DEFAULT,
+    workers: int | None = None, progress: Callable[[int, int], None] | None = None,
+) -> RPSSolution:  # fmt: skip
     """Solve the RPS mechanism for three independent variables (SI units).
 
     ``values`` (3,) or (N, 3) holds the ``given`` variables in that order (default alpha,
     beta, xc: inverse kinematics; ``("l1", "l2", "l3")``: forward kinematics). ``guess``
     (12,) or (N, 12) is an optional start for the iterative solvers (a warm start).
+
+    A batch is solved in chunks of :data:`CHUNK_POSES` (they stay in the CPU's caches), on
+    ``workers`` threads (None: the machine's cores for batches of at least
+    :data:`PARALLEL_MIN_POSES`, else one); a forward solve without a guess follows the
+    trajectory across the chunks (warm start). ``progress(done, total)`` is called as the
+    chunks finish, in order, the last time with ``done == total``.
 
     A single pose (shape (3,)) that cannot be solved raises :class:`SolverError`; a batch
     returns a per-pose ``status`` instead, with NaN rows where nothing could be solved.
@@ -395,7 +403,9 @@ def solve_rps(values, given=INVERSE, guess=None, params: Params = DEFAULT) -> RP
     if arr.ndim != 2 or arr.shape[1] != 3:
         raise InputError(f"values: shape {np.shape(values)}; expected (3,) or (N, 3)")
     names = tuple(VARIABLES[i] for i in idx)
-    result = _solve_in_chunks(arr, names, guess, params)
+    if workers is not None and int(workers) < 1:
+        raise InputError(f"workers = {workers}: at least 1")
+    result = _solve_in_chunks(arr, names, guess, params, workers, progress)
     if single and result.status[0] != Status.OK:
         raise SolverError(
             _describe_failure(names, arr[0], Status(int(result.status[0])), result.q[0], params)
@@ -411,10 +421,13 @@ CHUNK_POSES = 16_384
 PARALLEL_MIN_POSES = 20_000
 
 
-def _solve_in_chunks(arr: np.ndarray, names, guess, params: Params, workers: int | None = None):
+def _solve_in_chunks(arr: np.ndarray, names, guess, params: Params, workers, progress):
     n = arr.shape[0]
     if n <= CHUNK_POSES:
-        return _solve_batch(arr, names, guess, params)
+        result = _solve_batch(arr, names, guess, params)
+        if progress is not None:
+            progress(n, n)
+        return result
     from concurrent.futures import ThreadPoolExecutor
 
     starts = range(0, n, CHUNK_POSES)
@@ -426,10 +439,18 @@ def _solve_in_chunks(arr: np.ndarray, names, guess, params: Params, workers: int
         guesses = [full[i : i + CHUNK_POSES] for i in starts]
     if workers is None:
         workers = min(os.cpu_count() or 1, 8) if n >= PARALLEL_MIN_POSES else 1
-    with ThreadPoolExecutor(workers) as pool:
-        parts = list(pool.map(lambda c, g: _solve_batch(c, names, g, params), chunks, guesses))
+    parts = []
+    with ThreadPoolExecutor(int(workers)) as pool:
+        solved = pool.map(lambda c, g: _solve_batch(c, names, g, params), chunks, guesses)
+        for start, part in zip(starts[1:], solved, strict=False):  # all but the last chunk
+            parts.append(part)
+            if progress is not None:
+                progress(start, n)
+        parts.append(next(solved))
     if guess is None and set(names) != set(INVERSE):
         parts = _rejoin_trajectory(chunks, parts, names, params)
+    if progress is not None:
+        progress(n, n)
     return RPSSolution(
         np.concatenate([p.q for p in parts]),
         np.concatenate([p.iterations for p in parts]),

@@ -40,8 +40,8 @@ class Kernel:
 def inverse(k: Kernel, alpha, beta, xc, checked: bool = False):
     """q' (N, 12) in closed form for alpha, beta, xc (N,); NaN rows where unreachable.
 
-    Summing the three slider-plane equations n_i . B_i = a56 (sum n_i = 0) leaves
-    P cos(g) + Q sin(g) = 3 a56: gamma is the root nearest 0 (the working mode).
+    gamma as derived in :func:`meii_model.kinematics.rps.solve_inverse` (P, Q below), the
+    root nearest 0 (the working mode).
     With ``checked``, also returns max|phi| (N,) and the forward Jacobian's determinant
     (N,) of the returned q' (see :func:`check`).
     """

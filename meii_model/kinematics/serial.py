@@ -132,6 +132,16 @@ def _slider_transform(kin: KinematicParams, alpha5_i: float, qi: np.ndarray) -> 
     return t
 
 
+def ring_mount_rotation(kin: KinematicParams) -> np.ndarray:
+    """``12_13R`` (3, 3), the fixed rotation of the ring's mount (Section 2.3), as printed:
+    ``R_Z(alpha12) R_X(-alpha13)`` multiplied out."""
+    c12, s12 = np.cos(kin.alpha12), np.sin(kin.alpha12)
+    c13, s13 = np.cos(kin.alpha13), np.sin(kin.alpha13)
+    return np.array([[c12, -s12 * c13, -s12 * s13],
+                     [s12, c12 * c13, c12 * s13],
+                     [0.0, -s13, c13]])  # fmt: skip
+
+
 def paper_transforms(q, kin: KinematicParams) -> dict[str, np.ndarray]:
     """Every relative transform ``parent_child T`` of Sections 2.1/2.3, keyed by child frame.
 
@@ -144,16 +154,7 @@ def paper_transforms(q, kin: KinematicParams) -> dict[str, np.ndarray]:
     col = {k: q[:, k - 1] for k in range(1, 19)}
     zero = np.zeros(n)
     a5p, a5pp = kin.alpha5_i[1], kin.alpha5_i[2]
-    t12_13 = np.array(
-        [
-            [np.cos(kin.alpha12), -np.sin(kin.alpha12) * np.cos(kin.alpha13),
-             -np.sin(kin.alpha12) * np.sin(kin.alpha13), kin.a7],
-            [np.sin(kin.alpha12), np.cos(kin.alpha12) * np.cos(kin.alpha13),
-             np.cos(kin.alpha12) * np.sin(kin.alpha13), -kin.a8],
-            [0.0, -np.sin(kin.alpha13), np.cos(kin.alpha13), 0.0],
-            [0.0, 0.0, 0.0, 1.0],
-        ]
-    )  # fmt: skip
+    t12_13 = homogeneous(ring_mount_rotation(kin), np.array([kin.a7, -kin.a8, 0.0]))
     return {
         "1": homogeneous(rot_y(col[1]), np.stack([col[2], zero - kin.a0, col[3]], axis=-1)),
         "2": translation(zero, col[4], zero),

@@ -13,15 +13,10 @@ import numpy as np
 
 from meii_model.kinematics.rotations import rot_x, rot_y, rot_z, xyz_body_fixed_from_matrix
 from meii_model.kinematics.rps import angles_from_ring_rotation, geometry, ring_rotation
+from meii_model.kinematics.serial import ring_mount_rotation
 from meii_model.params import DEFAULT, Params
 
 SLIDER_OFFSET = np.pi / 2  # q9 = theta1 - pi/2 (errata 10)
-
-
-def _ring_mount_rotation(params: Params) -> np.ndarray:
-    """12_13R = R_Z(alpha12) R_X(-alpha13)."""
-    kin = params.kin
-    return rot_z(kin.alpha12) @ rot_x(-kin.alpha13)
 
 
 def serial_from_rps(qp, params: Params = DEFAULT) -> np.ndarray:
@@ -30,7 +25,7 @@ def serial_from_rps(qp, params: Params = DEFAULT) -> np.ndarray:
     q9 = qp[:, 0] - SLIDER_OFFSET
     rot_5_9 = rot_x(params.kin.alpha5) @ rot_z(q9)
     rot_5_13 = ring_rotation(qp[:, 6], qp[:, 7], qp[:, 8])
-    rot_9_12 = np.swapaxes(rot_5_9, -1, -2) @ rot_5_13 @ _ring_mount_rotation(params).T
+    rot_9_12 = np.swapaxes(rot_5_9, -1, -2) @ rot_5_13 @ ring_mount_rotation(params.kin).T
     out = np.empty((qp.shape[0], 9))
     out[:, 0:3] = qp[:, 0:3] - SLIDER_OFFSET
     out[:, 3:6] = qp[:, 3:6]
@@ -50,7 +45,7 @@ def rps_from_serial(q9_17, params: Params = DEFAULT) -> np.ndarray:
     length = s[:, 3:6]
     rot_9_12 = rot_x(s[:, 6]) @ rot_y(s[:, 7]) @ rot_z(s[:, 8])  # 9_12R = R_X R_Y R_Z
     rot_5_9 = rot_x(params.kin.alpha5) @ rot_z(s[:, 0])
-    rot_5_13 = rot_5_9 @ rot_9_12 @ _ring_mount_rotation(params)
+    rot_5_13 = rot_5_9 @ rot_9_12 @ ring_mount_rotation(params.kin)
     local = np.stack(
         [length[:, 0] * np.sin(theta[:, 0]), geo.R - length[:, 0] * np.cos(theta[:, 0]),
          np.full(s.shape[0], geo.a56)], axis=-1,

@@ -3,30 +3,20 @@
 The wrist is one :func:`~meii_model.kinematics.rps.solve_rps` call over the recording
 (forward given the rails, or the closed-form inverse), then ``serial_from_rps``. The solver
 does the batching: cache-sized chunks, threads for large batches, the continuation from the
-level wrist and the warm start along the trajectory across its chunks. With a progress
-callback the recording is solved in a few large slices instead (each large enough for the
-solver's threads), and a slice that starts on a frame the solver missed is continued from
-the frame before it, as the solver does at its own chunk boundaries.
+level wrist and the warm start along the trajectory across its chunks, and it reports its
+progress as the chunks finish.
 """
 
 from __future__ import annotations
 
 import enum
-import itertools
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from meii_model import csv_input
-from meii_model.kinematics.rps import (
-    CHUNK_POSES,
-    FORWARD,
-    INVERSE,
-    PARALLEL_MIN_POSES,
-    Status,
-    solve_rps,
-)
+from meii_model.kinematics.rps import CHUNK_POSES, FORWARD, INVERSE, Status, solve_rps
 from meii_model.kinematics.serial_map import serial_from_rps
 from meii_model.motion.model_info import ModelInfo
 from meii_model.motion.mot_format import Progress
@@ -37,10 +27,6 @@ from meii_model.params import DEFAULT, Params
 GIVEN = {ENCODERS: FORWARD, ANATOMICAL: INVERSE}
 #: Indices (q_k - 1) the RPS solution fills: q9-q17.
 SERIAL_SLICE = slice(8, 17)
-#: With a progress callback: at most this many slices, each of at least MIN_SLICE frames
-#: (so that solve_rps still spreads every slice over threads).
-SLICES = 8
-MIN_SLICE = PARALLEL_MIN_POSES
 #: A coordinate this far outside its range (rad or m) is out of range: round-off only.
 RANGE_TOLERANCE = 1e-12
 #: Statuses of the forward solve that a start from a neighbouring frame may cure.
@@ -118,45 +104,21 @@ def solve_motion(
     q[:] = info.defaults
     q[:, ELBOW_INDEX] = values[:, 0]
     q[:, FOREARM_INDEX] = values[:, 1]
-    bounds = [0, n] if progress is None else _slice_bounds(n)
-    sliced = len(bounds) > 2
-    qp = np.empty((n, 12)) if sliced else None
-    status = np.empty(n, dtype=np.int8) if sliced else None
+    def solving(done: int, total: int) -> None:  # the last report follows serial_from_rps
+        if done < total:
+            progress("solving", done, n)
+
     with np.errstate(invalid="ignore"):  # NaN rows: flagged by their status
-        for start, stop in itertools.pairwise(bounds):
-            sol = solve_rps(values[start:stop, 2:5], given, params=params)
-            if not sliced:  # one call: its arrays as they are
-                qp, status = sol.q, sol.status
-            else:
-                qp[start:stop], status[start:stop] = sol.q, sol.status
-            if start and given == FORWARD:
-                _continue_from_previous_slice(values[:, 2:5], qp, status, start, stop, params)
-            for i in range(start, stop, CHUNK_POSES):  # blocks that stay in the CPU cache
-                j = min(stop, i + CHUNK_POSES)
-                q[i:j, SERIAL_SLICE] = serial_from_rps(qp[i:j], params)
-            if progress is not None:
-                progress("solving", stop, n)
+        sol = solve_rps(values[:, 2:5], given, params=params,
+                        progress=None if progress is None else solving)  # fmt: skip
+        qp, status = sol.q, sol.status
+        for i in range(0, n, CHUNK_POSES):  # blocks that stay in the CPU cache
+            j = min(n, i + CHUNK_POSES)
+            q[i:j, SERIAL_SLICE] = serial_from_rps(qp[i:j], params)
+    if progress is not None:
+        progress("solving", n, n)
     problem = _problems(recording, info, q, status)
     return Motion(recording, info, q, problem, status)
-
-
-def _slice_bounds(n: int) -> list[int]:
-    """Bounds of up to SLICES equal slices of at least MIN_SLICE frames (one if n is small)."""
-    count = max(1, min(SLICES, n // max(1, MIN_SLICE)))
-    return [n * k // count for k in range(count + 1)]
-
-
-def _continue_from_previous_slice(lengths, qp, status, start: int, stop: int, params) -> None:
-    """Frames at the start of a slice that the solver missed, solved frame by frame from the
-    solution of the frame before (the previous slice's last, then each newly solved one);
-    the solver has done the same within the slice after its first solved frame."""
-    for i in range(start, stop):
-        if status[i] not in RETRYABLE or status[i - 1] != Status.OK:
-            return
-        sol = solve_rps(lengths[i : i + 1], FORWARD, guess=qp[i - 1 : i], params=params)
-        if sol.status[0] != Status.OK:
-            return
-        qp[i], status[i] = sol.q[0], Status.OK
 
 
 def _problems(recording: Recording, info: ModelInfo, q, status) -> np.ndarray:

@@ -21,7 +21,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 
 from meii_model.build_folder import BuildFolder
-from meii_model.errors import InputError
+from meii_model.files import atomic_write
 from meii_model.validate import loading
 from meii_model.validate.checks import (
     assembly,
@@ -146,10 +146,7 @@ def validate_build(
 
 
 def _write(report: ValidationReport) -> None:
-    try:
-        report.json_path.write_bytes(report.to_bytes())
-    except OSError as exc:
-        raise InputError(f"--json {report.json_path}: cannot write it ({exc.strerror})") from None
+    atomic_write(report.json_path, report.to_bytes(), "--json")
 
 
 __all__ = ["CheckResult", "Failure", "ValidationReport", "validate_build"]

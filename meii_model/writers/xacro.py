@@ -309,8 +309,10 @@ def template_bytes() -> bytes:
 
 def update_template() -> Path:
     """Regenerate the committed template (``python -m meii_model.writers.xacro``)."""
+    from meii_model.files import atomic_write
+
     TEMPLATE.parent.mkdir(parents=True, exist_ok=True)
-    TEMPLATE.write_bytes(template_bytes())
+    atomic_write(TEMPLATE, template_bytes(), "template")
     return TEMPLATE
 
 

@@ -160,16 +160,16 @@ def test_a_moved_slider_is_caught(tmp_path, urdf_paths, name):
 
 @pytest.mark.filterwarnings("ignore:.*Scene.dump.*:DeprecationWarning")  # yourdfpy's, not ours
 @pytest.mark.parametrize("mesh_uri", ["relative", "package"])
-def test_engines_load_the_meshes_when_they_exist(tmp_path, mesh_uri):
+def test_engines_load_the_meshes_when_asked(tmp_path, mesh_uri):
     model = MODELS["right"]
     options = WriteOptions(mesh_uri=mesh_uri)
     path = urdf.write(model, tmp_path, options)[0]
     count = write_box_meshes(model, tmp_path / options.mesh_dir)
     q = model.default_q[None, :]
 
-    robot = yourdfpy_engine.load(path)
+    robot = yourdfpy_engine.load(path, meshes=True)
     assert len(robot.urdf.scene.geometry) + len(robot.urdf.collision_scene.geometry) == count
-    mujoco = mujoco_engine.load(path)
+    mujoco = mujoco_engine.load(path, meshes=True)
     assert mujoco.model.nmesh == count // 2  # MuJoCo's URDF import keeps collision geometry
     for engine in (robot, mujoco):
         assert max(frame_errors(engine, q, "right").values()) < TOLERANCE, engine.name

@@ -135,14 +135,29 @@ def test_threaded_batch_equals_one_thread():
     n = rps.PARALLEL_MIN_POSES + 7
     poses = np.stack([rng.uniform(-0.5, 0.5, n), rng.uniform(-0.5, 0.5, n),
                       rng.uniform(0.06, 0.12, n)], axis=1)  # fmt: skip
-    threaded = solve_rps(poses)
-    serial = rps._solve_batch(poses, INVERSE, None, DEFAULT)
+    threaded = solve_rps(poses, workers=2)
+    serial = solve_rps(poses, workers=1)
     np.testing.assert_array_equal(threaded.q, serial.q)
     np.testing.assert_array_equal(threaded.status, serial.status)
     rails = threaded.q[threaded.ok, 3:6]
-    fwd = solve_rps(rails, given=FORWARD)
-    one_thread = rps._solve_batch(rails, FORWARD, None, DEFAULT)
+    fwd = solve_rps(rails, given=FORWARD, workers=2)
+    one_thread = solve_rps(rails, given=FORWARD, workers=1)
     np.testing.assert_array_equal(fwd.status, one_thread.status)
+    np.testing.assert_array_equal(fwd.q, one_thread.q)
+
+
+def test_progress_is_reported_per_chunk_in_order_to_the_end(monkeypatch):
+    monkeypatch.setattr(rps, "CHUNK_POSES", 4)
+    poses = np.tile([0.1, -0.05, 0.1], (10, 1))
+    calls = []
+    solved = solve_rps(poses, workers=2, progress=lambda done, total: calls.append((done, total)))
+    assert calls == [(4, 10), (8, 10), (10, 10)]
+    np.testing.assert_array_equal(solved.q, solve_rps(poses).q)
+    calls.clear()
+    solve_rps(poses[:3], progress=lambda done, total: calls.append((done, total)))
+    assert calls == [(3, 3)]
+    with pytest.raises(InputError, match="workers = 0"):
+        solve_rps(poses, workers=0)
 
 
 def test_general_newton_eq13_agrees_with_the_closed_form():
