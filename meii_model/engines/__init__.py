@@ -8,9 +8,9 @@ Every module (``yourdfpy_engine``, ``pinocchio_engine``, ``mujoco_engine``, ``xa
 ``meshes``: True requires the file's meshes (an InputError names the first missing one),
 False (the default: validation checks kinematics and dynamics) ignores them. yourdfpy, MuJoCo
 and the xacro expansion (read by yourdfpy) honour it; Pinocchio (its kinematic and dynamic
-model needs no mesh) and OpenSim (which looks for the meshes itself and logs a missing one) accept and
-ignore it. The only backend option is xacro's ``args`` (keyword only): the xacro arguments
-of the expansion.
+model needs no mesh) and OpenSim (which looks for the meshes itself and logs a missing one)
+accept and ignore it. The only backend option is xacro's ``args`` (keyword only): the xacro
+arguments of the expansion.
 
 An ``Engine`` has ``name: str`` and ``link_poses(q) -> dict[str, np.ndarray]``: the world
 pose (N, 4, 4) of every body named like the model's bodies, for coordinates ``q`` (N, 18)
