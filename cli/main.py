@@ -2,7 +2,8 @@
 
 Subcommands live one per module in ``cli/commands/<name>.py`` (imported as
 ``meii_model_cli.commands.<name>``), each exposing a click command named ``command``. They are
-imported lazily, and a name in ``COMMANDS`` whose module does not exist is not listed.
+imported lazily, when a command is run or its help shown; every name in ``COMMANDS`` has its
+module (a missing one is an error of the installation, not hidden).
 
 A :class:`meii_model.errors.MeiiError` raised by a subcommand becomes one line
 ``meii-model: error: <message>`` on stderr and the exit code ``exc.exit_code``; with
@@ -12,7 +13,6 @@ A :class:`meii_model.errors.MeiiError` raised by a subcommand becomes one line
 from __future__ import annotations
 
 import importlib
-import importlib.util
 import traceback
 from collections.abc import Sequence
 
@@ -30,13 +30,6 @@ def _module_name(name: str) -> str:
     return f"{_PACKAGE}.{name}"
 
 
-def _available(name: str) -> bool:
-    try:
-        return importlib.util.find_spec(_module_name(name)) is not None
-    except (ImportError, ValueError):
-        return False
-
-
 def one_line(exc: BaseException) -> str:
     """The exception's message on a single line (the class name when it has none)."""
     text = " ".join(line.strip() for line in str(exc).splitlines() if line.strip())
@@ -50,7 +43,7 @@ class LazyGroup(click.Group):
     """
 
     def list_commands(self, ctx: click.Context) -> list[str]:
-        lazy = [name for name in COMMANDS if _available(name)]
+        lazy = list(COMMANDS)
         extra = sorted(name for name in super().list_commands(ctx) if name not in lazy)
         return lazy + extra
 
@@ -58,7 +51,7 @@ class LazyGroup(click.Group):
         eager = super().get_command(ctx, cmd_name)
         if eager is not None:
             return eager
-        if cmd_name not in COMMANDS or not _available(cmd_name):
+        if cmd_name not in COMMANDS:
             return None
         module = importlib.import_module(_module_name(cmd_name))
         command = getattr(module, "command", None)

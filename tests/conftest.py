@@ -88,3 +88,20 @@ def paper_text() -> str:
 @pytest.fixture(scope="session")
 def hardware_text() -> str:
     return reference_text("hardware-facts.md")
+
+
+#: The modules whose tests load real engines or validate whole builds: ``make test`` runs them,
+#: ``make test-fast`` (``-m "not slow"``) leaves them out. Single slow tests elsewhere carry
+#: ``@pytest.mark.slow`` themselves.
+SLOW_MODULES = frozenset({
+    "tests/cli/test_validate.py", "tests/engines/test_opensim_engine.py",
+    "tests/engines/test_urdf_engines.py", "tests/test_release.py", "tests/test_render.py",
+    "tests/validate/checks/test_mirror.py", "tests/validate/test_tamper.py",
+    "tests/validate/test_validate.py",
+})  # fmt: skip
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if Path(item.fspath).relative_to(REPO).as_posix() in SLOW_MODULES:
+            item.add_marker(pytest.mark.slow)

@@ -85,6 +85,7 @@ def test_build_writes_every_format_meshes_and_the_manifest(builds, arm):
     assert mode == 0o777 & ~umask  # an ordinary folder, not mkdtemp's private 0o700
 
 
+@pytest.mark.slow
 def test_a_build_in_another_process_gives_byte_identical_files(builds, tmp_path):
     """Another process, another hash seed, output path and working directory: the same bytes,
     every file (nothing depends on set or dict order, the time or the path)."""
@@ -492,7 +493,7 @@ def _same_xml(a: etree._Element, b: etree._Element, path: str = "") -> None:
 
 @pytest.mark.parametrize("arm", ["right", "left"])
 def test_xacro_args_expand_the_build_s_xacro_into_its_urdf(builds, tmp_path, arm):
-    xacro_engine = pytest.importorskip("meii_model.engines.xacro_engine")
+    from meii_model.engines import xacro_engine
     config = tmp_path / "subject.toml"
     config.write_text("[passive]\ncart_x_m = 0.25\nhandle_position_m = -0.01\n", encoding="utf-8")
     options = WriteOptions(mesh_uri="package", package_name="meii_exo_description")

@@ -77,6 +77,7 @@ def test_mirror_plane_is_the_sagittal_plane_of_frame_0():
     assert (RIGHT.robot_name, LEFT.robot_name) == ("meii_exo_right", "meii_exo_left")
 
 
+@pytest.mark.slow
 @FAST
 @given(configurations())
 def test_every_left_pose_is_the_mirrored_right_pose(q):
@@ -86,6 +87,7 @@ def test_every_left_pose_is_the_mirrored_right_pose(q):
         np.testing.assert_allclose(left[body], M4 @ pose @ M4, atol=TOL, err_msg=body)
 
 
+@pytest.mark.slow
 @FAST
 @given(configurations())
 def test_left_frames_stay_proper_rotations(q):
@@ -97,6 +99,7 @@ def test_left_frames_stay_proper_rotations(q):
         np.testing.assert_array_equal(pose[:, 3], np.broadcast_to([0, 0, 0, 1.0], (len(q), 4)))
 
 
+@pytest.mark.slow
 @FAST
 @given(configurations())
 def test_loop_closures_hold_on_both_arms(q):
@@ -226,6 +229,7 @@ def _world_mass_properties(model, q):
     return total, first / total, second
 
 
+@pytest.mark.slow
 @FAST
 @given(configurations())
 def test_whole_robot_com_and_inertia_are_mirrored_in_the_world(q):
@@ -276,6 +280,7 @@ def test_elbow_extremes_in_the_world(model):
     np.testing.assert_allclose(_column(poses[0.0], "forearm", 0)[0], [1, 0, 0], atol=1e-12)
 
 
+@pytest.mark.slow
 @FAST
 @given(configurations(), _unit(0.01, 0.5))
 def test_forearm_rotation_has_the_same_anatomical_sense_on_both_arms(q, step):

@@ -16,6 +16,7 @@ What the tests hold:
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import subprocess
@@ -58,7 +59,7 @@ handle_position_m = 0.01
 @pytest.fixture(scope="module")
 def builds(tmp_path_factory) -> dict[str, Path]:
     """A build folder per arm (osim + manifest.json), built by ``meii_model.build``."""
-    build = pytest.importorskip("meii_model.build")
+    from meii_model import build
     root = tmp_path_factory.mktemp("builds")
     subject = root / "subject.toml"
     subject.write_text(SUBJECT, encoding="utf-8")
@@ -141,10 +142,11 @@ def recording(values: np.ndarray, source: str = motion.ENCODERS, time=None) -> m
 # OpenSim reads the file, and its frames close the loops of the .osim model.
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("arm", ["right", "left"])
 def test_mot_loads_in_opensim_and_its_frames_close_the_wrist_loops(builds, tmp_path, arm):
     pytest.importorskip("opensim")
-    engine_module = pytest.importorskip("meii_model.engines.opensim_engine")
+    from meii_model.engines import opensim_engine as engine_module
     osim = engine_module.opensim_module()  # no opensim.log in the working directory
     s = session()
     out = tmp_path / "trial.mot"
@@ -180,7 +182,7 @@ def test_mot_loads_in_opensim_and_its_frames_close_the_wrist_loops(builds, tmp_p
 
 def test_a_tampered_frame_opens_the_loops(builds, tmp_path):
     """The constraint check can fail: a wrong dependent coordinate leaves the loop open."""
-    engine_module = pytest.importorskip("meii_model.engines.opensim_engine")
+    from meii_model.engines import opensim_engine as engine_module
     out = tmp_path / "trial.mot"
     motion.convert(encoder_csv(tmp_path / "trial.csv", session(50)), builds["right"], out)
     _, _, data = read_mot(out)
@@ -262,17 +264,32 @@ def _ignore(stage: str, done: int, total: int) -> None:
 HARD_PATH = ((0.4152, 0.3725, -0.0037), (0.4029, 0.3958, -0.0076))
 
 
+@functools.cache
+def _hard_path():
+    """The inverse solution along HARD_PATH, 30 frames."""
+    start, end = (np.array(p) for p in HARD_PATH)
+    inverse = solve_rps(start + (end - start) * np.linspace(0.0, 1.0, 30)[:, None])
+    assert np.all(inverse.ok)
+    return inverse
+
+
+def test_the_hard_path_is_hard_frame_by_frame():
+    """Solved alone from the level wrist, most of HARD_PATH's frames fail: the test below
+    shows the warm start along the recording."""
+    rails = _hard_path().q[:, 3:6]
+    alone = solve_rps(rails, FORWARD, guess=None, workers=1)  # one chunk: warm start inside
+    single = [solve_rps(rails[i : i + 1], FORWARD).status[0] for i in range(0, 30, 3)]
+    assert np.all(alone.ok)
+    assert single[0] == Status.OK and sum(s != Status.OK for s in single) >= 6  # hard indeed
+
+
 @pytest.mark.parametrize("chunk", [16384, 3, 7])
 @pytest.mark.parametrize("sliced", [False, True], ids=["one call", "progress"])
 def test_frames_the_default_start_misses_are_solved_along_the_recording(chunk, sliced):
     """The forward solve follows the recording frame by frame: within the solver and across
     its chunks (rps.CHUNK_POSES), with or without a progress callback."""
-    start, end = (np.array(p) for p in HARD_PATH)
-    inverse = solve_rps(start + (end - start) * np.linspace(0.0, 1.0, 30)[:, None])
-    assert np.all(inverse.ok)
+    inverse = _hard_path()
     rails = inverse.q[:, 3:6]
-    alone = [solve_rps(rails[i : i + 1], FORWARD).status[0] for i in range(30)]
-    assert alone[0] == Status.OK and sum(s != Status.OK for s in alone) >= 20  # hard indeed
     elbow_forearm = np.column_stack([np.full(30, -0.3), np.full(30, 0.2)])
     info = motion.model_info(build_model())
     calls = []

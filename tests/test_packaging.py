@@ -114,12 +114,13 @@ def test_success_passes_through(dummy):
     assert result.stdout == "ok fine\n"
 
 
-def test_missing_command_modules_are_not_listed(monkeypatch):
+def test_a_missing_command_module_is_an_error_not_hidden(monkeypatch):
     monkeypatch.setattr(cli_main, "COMMANDS", ("no_such_module_here",))
     ctx = click.Context(cli)
-    assert cli.list_commands(ctx) == []
-    assert cli.get_command(ctx, "no_such_module_here") is None
-    assert cli.get_command(ctx, "_common") is None
+    assert cli.list_commands(ctx) == ["no_such_module_here"]
+    with pytest.raises(ModuleNotFoundError, match="no_such_module_here"):
+        cli.get_command(ctx, "no_such_module_here")
+    assert cli.get_command(ctx, "_common") is None  # not a command
 
 
 def test_commands_are_imported_lazily(monkeypatch, tmp_path):
@@ -132,7 +133,7 @@ def test_commands_are_imported_lazily(monkeypatch, tmp_path):
     )
     package = meii_model_cli.commands
     monkeypatch.setattr(package, "__path__", [*package.__path__, str(tmp_path)])
-    monkeypatch.setattr(cli_main, "COMMANDS", ("fakecmd", "absentcmd"))
+    monkeypatch.setattr(cli_main, "COMMANDS", ("fakecmd",))
     monkeypatch.delitem(sys.modules, "meii_model_cli.commands.fakecmd", raising=False)
     importlib.invalidate_caches()
 
@@ -142,7 +143,6 @@ def test_commands_are_imported_lazily(monkeypatch, tmp_path):
 
     result = CliRunner().invoke(cli, ["--help"])
     assert "fakecmd" in result.output and "A fake command." in result.output
-    assert "absentcmd" not in result.output
     result = CliRunner().invoke(cli, ["fakecmd"])
     assert result.exit_code == 0 and result.stdout == "fake ran\n"
     monkeypatch.delitem(sys.modules, "meii_model_cli.commands.fakecmd", raising=False)
@@ -151,9 +151,8 @@ def test_commands_are_imported_lazily(monkeypatch, tmp_path):
 def test_known_command_names():
     assert cli_main.COMMANDS == ("build", "validate", "solve", "meshes", "render", "motion")
     for name in cli_main.COMMANDS:
-        if (ROOT / "cli" / "commands" / f"{name}.py").exists():
-            command = cli.get_command(click.Context(cli), name)
-            assert isinstance(command, click.Command), name
+        command = cli.get_command(click.Context(cli), name)
+        assert isinstance(command, click.Command), name
 
 
 def test_main_runs_as_a_program():

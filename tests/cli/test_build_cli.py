@@ -163,6 +163,7 @@ def test_samples_must_be_positive(tmp_path):
     assert listing(tmp_path) == []
 
 
+@pytest.mark.slow
 def test_validate_passing_exits_0_and_prints_the_table(tmp_path):
     out = tmp_path / "left"
     result = run("build", "--arm", "left", "--out", str(out), "--validate", "--samples", "5")
@@ -172,6 +173,7 @@ def test_validate_passing_exits_0_and_prints_the_table(tmp_path):
     assert report["samples"] == 5 and report["seed"] == 0
 
 
+@pytest.mark.slow
 def test_validate_failing_exits_1_and_keeps_the_build(tmp_path, monkeypatch):
     # A URDF that MuJoCo cannot load (no mass bounds for the massless links) must fail.
     from meii_model.writers import urdf

@@ -312,7 +312,7 @@ def test_a_translation_after_a_rotation_cannot_be_merged(models):
 
 @pytest.mark.parametrize("arm", ARMS)
 def test_opensim_loads_it_without_a_warning(written, arm):
-    engine = pytest.importorskip("meii_model.engines.opensim_engine")
+    from meii_model.engines import opensim_engine as engine
     pytest.importorskip("opensim")
     loaded = engine.load(written[arm])
     assert loaded.log == ""

@@ -85,6 +85,7 @@ def test_expanding_the_template_gives_the_urdf_of_the_arm(arm):
     assert robot_differences(expanded, urdf.to_bytes(build_model(arm))) == []
 
 
+@pytest.mark.slow
 @settings(max_examples=12, deadline=None)
 @given(arm=st.sampled_from(ARMS), values=PASSIVE_SETTINGS, options=MESH_OPTIONS)
 def test_expansion_with_a_models_arguments_is_that_models_urdf(arm, values, options):
