@@ -34,7 +34,7 @@ import trimesh
 from meii_model.errors import InputError
 from meii_model.kinematics.rotations import homogeneous, rot_x
 from meii_model.kinematics.serial import ring_attachment_points
-from meii_model.model import MIRROR_TRANSFORM
+from meii_model.model import MIRROR_TRANSFORM, check_arm
 from meii_model.params import KinematicParams, MassProperties, Params
 from meii_model.subject import FIELD_RANGES
 
@@ -452,8 +452,7 @@ def stl_bytes(mesh: trimesh.Trimesh) -> bytes:
 
 def committed_mesh_dir(arm: str) -> Path:
     """The repository's committed meshes of one arm: ``meshes/<arm>/``."""
-    if arm not in ("right", "left"):
-        raise InputError(f"arm {arm!r}: allowed values are right, left")
+    check_arm(arm, "arm")
     return REPO_ROOT / "meshes" / arm
 
 

@@ -121,7 +121,7 @@ class OpenSimEngine:
         for i, row in enumerate(q):
             self._set(self.state, row)
             for name, body in self.bodies.items():
-                poses[name][i] = _transform(body, self.state)
+                poses[name][i] = ground_pose(body, self.state)
         poses[GROUND_NAME] = np.broadcast_to(np.eye(4), (n, 4, 4)).copy()
         return poses
 
@@ -357,8 +357,8 @@ def reload_differences(reprinted, model, state, original_log: str = "") -> list[
         if not again_bodies.contains(label):
             out.append(f"reprint body {label}: missing from the reprint")
             continue
-        ours = _transform(body, state)
-        theirs = _transform(again_bodies.get(label), again_state)
+        ours = ground_pose(body, state)
+        theirs = ground_pose(again_bodies.get(label), again_state)
         position = float(np.linalg.norm(ours[:3, 3] - theirs[:3, 3]))
         rotation = float(np.max(np.abs(ours[:3, :3] - theirs[:3, :3])))
         if not (position <= RELOAD_POSE and rotation <= RELOAD_POSE):
@@ -368,7 +368,7 @@ def reload_differences(reprinted, model, state, original_log: str = "") -> list[
     return out
 
 
-def _transform(frame, state) -> np.ndarray:
+def ground_pose(frame, state) -> np.ndarray:
     """The pose (4, 4) in ground of an OpenSim frame."""
     transform = frame.getTransformInGround(state)
     out = np.eye(4)
@@ -420,6 +420,6 @@ def _same_text(ours: str | None, theirs: str | None) -> bool:
 
 
 __all__ = [
-    "OpenSimEngine", "captured_log", "load", "opensim_module", "reload_differences",
-    "reprint_differences",
+    "OpenSimEngine", "captured_log", "ground_pose", "load", "opensim_module",
+    "reload_differences", "reprint_differences",
 ]  # fmt: skip

@@ -57,7 +57,9 @@ class _NoBar:
 
 
 @contextlib.contextmanager
-def _progress(length: int, enabled: bool) -> Iterator:
+def progress_bar(length: int, enabled: bool) -> Iterator:
+    """A click progress bar of ``length`` steps on stderr when ``enabled`` and stderr is a
+    terminal; otherwise an object whose ``update`` draws nothing."""
     if not (enabled and sys.stderr.isatty()):  # a log file gets no half-drawn bar
         yield _NoBar()
         return
@@ -131,7 +133,7 @@ def validate_build(
                       f"and subject: {first_line(exc)}")  # fmt: skip
     results: list[CheckResult] = []
     steps = _steps(ctx, results)
-    with _progress(len(steps), progress) as bar:
+    with progress_bar(len(steps), progress) as bar:
         for name, step in steps:
             ctx.timed(name, step)
             bar.update(1, current_item=name)
@@ -149,4 +151,4 @@ def _write(report: ValidationReport) -> None:
     atomic_write(report.json_path, report.to_bytes(), "--json")
 
 
-__all__ = ["CheckResult", "Failure", "ValidationReport", "validate_build"]
+__all__ = ["CheckResult", "Failure", "ValidationReport", "progress_bar", "validate_build"]

@@ -29,7 +29,7 @@ from pathlib import Path
 from lxml import etree
 
 from meii_model.kinematics.serial import PASSIVE
-from meii_model.model import RobotModel, arm_pair
+from meii_model.model import ARMS, RobotModel, arm_pair
 from meii_model.writers import urdf
 from meii_model.writers._format import WriteOptions, fmt, write_file, xml_bytes
 
@@ -38,7 +38,6 @@ USES_MESHES = True
 #: The committed template: generated from the right-arm default model, checked by a test.
 TEMPLATE = Path(__file__).resolve().parents[2] / "templates" / FILENAME
 XACRO_NS = "http://www.ros.org/wiki/xacro"
-ARM_VALUES = ("right", "left")
 UNIT_MACRO = "slider_rail_unit"
 UNIT_PARTS = ("slider", "rail")
 UNITS = (1, 2, 3)
@@ -155,12 +154,12 @@ def _fatal_unless(condition: str, message: str) -> etree._Element:
 
 
 def _properties(model: RobotModel) -> list[etree._Element]:
-    allowed = ", ".join(repr(a) for a in ARM_VALUES)
+    allowed = ", ".join(repr(a) for a in ARMS)
     out = [
         etree.Element(_x("property"), name="arm", value="$(arg arm)"),
         _fatal_unless(
             f"arm in ({allowed})",
-            f"'arm:=' + str(arm) + ': allowed values are {' or '.join(ARM_VALUES)}'",
+            f"'arm:=' + str(arm) + ': allowed values are {' or '.join(ARMS)}'",
         ),
         etree.Comment(" s: the sign the mirror M = diag(1, 1, -1) gives a z component "),
         etree.Element(_x("property"), name="s", value="${1 if arm == 'right' else -1}"),

@@ -141,7 +141,7 @@ def test_progress_draws_a_bar_on_a_terminal_only_and_no_progress_none(
     assert "validating  [" in terminal and "#" in terminal and "check mirror" in terminal
 
     def no_bar():
-        with validate._progress(3, False) as bar:
+        with validate.progress_bar(3, False) as bar:
             bar.update(1, current_item="check hashes")
 
     assert _on_a_terminal(no_bar) == ""

@@ -255,8 +255,8 @@ def test_the_reprint_loads_again_with_the_same_default_pose(engines, arm, tmp_pa
     bodies = model.getBodySet()
     for name in ("forearm", "rail2", "wrist_ring", "handle"):
         np.testing.assert_array_equal(
-            opensim_engine._transform(again.getBodySet().get(name), again_state),
-            opensim_engine._transform(bodies.get(name), state), err_msg=name,
+            opensim_engine.ground_pose(again.getBodySet().get(name), again_state),
+            opensim_engine.ground_pose(bodies.get(name), state), err_msg=name,
         )  # fmt: skip
 
 
