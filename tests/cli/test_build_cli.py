@@ -184,3 +184,19 @@ def test_validate_failing_exits_1_and_keeps_the_build(tmp_path, monkeypatch):
     assert result.exit_code == 1
     assert "validation of" in result.stderr and "meii_exo.urdf" in result.output
     assert (out / "manifest.json").is_file()  # kept, to be inspected
+
+
+def test_enumerated_options_are_choices_in_the_help_and_the_completion():
+    """--arm and --mesh-uri list their values; --formats completes each item of its list."""
+    import click
+
+    from meii_model_cli.commands import build as build_command
+
+    text = run("build", "--help").output
+    assert "--arm [right|left]" in text and "--mesh-uri [relative|package]" in text
+    ctx = click.Context(build_command.command)
+    formats = next(p for p in build_command.command.params if p.name == "formats")
+    assert [c.value for c in formats.type.shell_complete(ctx, formats, "urdf,x")] == ["urdf,xacro"]
+    assert [c.value for c in formats.type.shell_complete(ctx, formats, "")] == list(FORMATS)
+    arm = next(p for p in build_command.command.params if p.name == "arm")
+    assert [c.value for c in arm.type.shell_complete(ctx, arm, "l")] == ["left"]
