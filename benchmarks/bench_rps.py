@@ -1,4 +1,4 @@
-"""RPS solver speed (issue 3): a 100,000-pose trajectory, inverse then forward.
+"""RPS solver speed: a 100,000-pose trajectory, inverse then forward.
 
 The trajectory: alpha = 0.4 sin(2 pi t), beta = 0.3 sin(2 pi 1.3 t),
 xc = 0.095 + 0.01 sin(2 pi 0.7 t), t in [0, 10] s. Forward kinematics takes the rails of the
@@ -52,21 +52,32 @@ def _row(label: str, n: int, seconds: float, worst: float, note: str = "") -> st
     return f"  {label:<44} {n / seconds:>14,.0f} poses/s   worst residual {worst:.1e} m  {note}"
 
 
-TARGET_INVERSE = 3_000_000  # poses/s (issue 3)
+TARGET_INVERSE = 3_000_000  # poses/s
 TARGET_FORWARD = 500_000
 TARGET_RESIDUAL = 1e-12  # m
+
+
+def _one_chunk(solve):
+    """``solve()`` with the whole batch as one chunk (rps.CHUNK_POSES raised): the baseline
+    for the cache-sized chunks."""
+    saved = rps.CHUNK_POSES
+    rps.CHUNK_POSES = N_POSES
+    try:
+        return solve()
+    finally:
+        rps.CHUNK_POSES = saved
 
 
 def run() -> list[tuple[str, bool]]:
     poses = trajectory()
     cores = os.cpu_count() or 1
     t_inv, inv = best_of(lambda: solve_rps(poses))
-    t_inv1, _ = best_of(lambda: rps._solve_in_chunks(poses, INVERSE, None, DEFAULT, workers=1))
-    t_inv_whole, _ = best_of(lambda: rps._solve_batch(poses, INVERSE, None, DEFAULT))
+    t_inv1, _ = best_of(lambda: solve_rps(poses, workers=1))
+    t_inv_whole, _ = best_of(lambda: _one_chunk(lambda: solve_rps(poses, workers=1)))
     rails = inv.q[:, 3:6]
     t_fwd, fwd = best_of(lambda: solve_rps(rails, given=FORWARD))
-    t_fwd1, _ = best_of(lambda: rps._solve_in_chunks(rails, FORWARD, None, DEFAULT, workers=1))
-    t_fwd_whole, _ = best_of(lambda: rps._solve_batch(rails, FORWARD, None, DEFAULT))
+    t_fwd1, _ = best_of(lambda: solve_rps(rails, FORWARD, workers=1))
+    t_fwd_whole, _ = best_of(lambda: _one_chunk(lambda: solve_rps(rails, FORWARD, workers=1)))
     sl = slice(0, N_POSES, N_POSES // N_BASELINE)
     t_base_inv, (q_bi, r_bi) = best_of(lambda: baseline_one_at_a_time(poses[sl], INVERSE), 1)
     t_base_fwd, (q_bf, r_bf) = best_of(lambda: baseline_one_at_a_time(rails[sl], FORWARD), 1)

@@ -119,11 +119,8 @@ def _gzip(data: bytes) -> bytes:
     return out.getvalue()
 
 
-def _write_atomic(path: Path, data: bytes, inputs=()) -> None:
-    atomic_write(path, data, "--out", inputs=inputs)
-
-
 def _inputs(build_dirs) -> list[Path]:
+    """The packed files: the archive must not be written over one of them."""
     return [p for d in build_dirs for p in Path(d).rglob("*") if p.is_file()]
 
 
@@ -143,9 +140,10 @@ def make_artifacts(build_dirs: list[Path], out_dir: Path, version: str) -> Path:
         raise InputError(f"out dir '{out_dir}': exists and is not a folder")
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / f"{top}.tar.gz"
-    _write_atomic(path, tarball, inputs=_inputs(build_dirs))
-    _write_atomic(out_dir / SUMS, f"{hashlib.sha256(tarball).hexdigest()}  {path.name}\n".encode(),
-                  inputs=_inputs(build_dirs))
+    inputs = _inputs(build_dirs)
+    atomic_write(path, tarball, "--out", inputs=inputs)
+    sums = f"{hashlib.sha256(tarball).hexdigest()}  {path.name}\n"
+    atomic_write(out_dir / SUMS, sums.encode(), "--out", inputs=inputs)
     return path
 
 

@@ -138,7 +138,7 @@ def expand(source, args: dict | None = None) -> bytes:
     return doc.toprettyxml(indent="  ", encoding="UTF-8")
 
 
-def load(path, meshes: bool | None = None, *, args: dict | None = None):
+def load(path, meshes: bool = False, *, args: dict | None = None):
     """The yourdfpy engine of the expansion of ``path`` with ``args`` (meshes: see
     ``yourdfpy_engine.from_bytes``)."""
     from meii_model.engines import yourdfpy_engine  # here: the expansion alone needs no trimesh

@@ -1,4 +1,4 @@
-"""``meii-model validate``: proof that the files of a build agree (issue 7).
+"""``meii-model validate``: proof that the files of a build agree.
 
 :func:`validate_build` samples N seeded configurations across the range of motion
 (:mod:`.sampling`), loads every file in every engine once (:mod:`.loading`) and runs the
@@ -20,6 +20,7 @@ import traceback
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
+from meii_model.build_folder import BuildFolder
 from meii_model.files import atomic_write
 from meii_model.validate import confine, loading
 from meii_model.validate.checks import (
@@ -33,14 +34,13 @@ from meii_model.validate.checks import (
     mirror,
     poses,
 )
-from meii_model.validate.context import FORMAT_ROLES, REFERENCE, Context, first_line
+from meii_model.validate.context import REFERENCE, Context, first_line
 from meii_model.validate.report import (
     CheckResult,
     Failure,
     ValidationReport,
 )
 from meii_model.validate.sampling import sample_configurations
-from meii_model.writers.manifest import model_from_manifest, read_manifest
 
 DEFAULT_SAMPLES = 200
 CHECKS = {
@@ -56,7 +56,9 @@ class _NoBar:
 
 
 @contextlib.contextmanager
-def _progress(length: int, enabled: bool) -> Iterator:
+def progress_bar(length: int, enabled: bool) -> Iterator:
+    """A click progress bar of ``length`` steps on stderr when ``enabled`` and stderr is a
+    terminal; otherwise an object whose ``update`` draws nothing."""
     if not (enabled and sys.stderr.isatty()):  # a log file gets no half-drawn bar
         yield _NoBar()
         return
@@ -120,20 +122,19 @@ def validate_build(
     that fails to load is a failure in the report.
     """
     build_dir = Path(build_dir)
-    manifest = read_manifest(build_dir)
+    folder = BuildFolder.open(build_dir)
+    manifest = folder.manifest
     json_out = confine.check_build_files(build_dir, manifest, json_path)
     q = sample_configurations(manifest, int(samples), int(seed))
-    files = {role: str(entry["path"]) for role, entry in manifest["files"].items()
-             if role in FORMAT_ROLES}  # fmt: skip
-    ctx = Context(build_dir, manifest, q, files=files)
+    ctx = Context(build_dir, manifest, q, files=folder.format_files)
     try:
-        ctx.expected = model_from_manifest(manifest)
+        ctx.expected = folder.model
     except Exception as exc:  # noqa: BLE001 - a manifest the model cannot be rebuilt from
         ctx.fail_load("manifest.json", f"manifest.json: cannot rebuild the model from its arm "
                       f"and subject: {first_line(exc)}")  # fmt: skip
     results: list[CheckResult] = []
     steps = _steps(ctx, results)
-    with _progress(len(steps), progress) as bar:
+    with progress_bar(len(steps), progress) as bar:
         for name, step in steps:
             ctx.timed(name, step)
             bar.update(1, current_item=name)
@@ -154,4 +155,4 @@ def _write(report: ValidationReport, report_manifest: dict) -> None:
     atomic_write(report.json_path, report.to_bytes(), "--json", inputs=inputs)
 
 
-__all__ = ["CheckResult", "Failure", "ValidationReport", "validate_build"]
+__all__ = ["CheckResult", "Failure", "ValidationReport", "progress_bar", "validate_build"]

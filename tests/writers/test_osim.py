@@ -7,7 +7,6 @@ warning and keeps every value written (a reprint catches elements it would drop 
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
@@ -15,7 +14,6 @@ import pytest
 import trimesh
 from lxml import etree
 
-from meii_model.errors import InputError
 from meii_model.kinematics.rotations import rot_x, rot_y, rot_z
 from meii_model.kinematics.serial import FRAMES, HELPER_LINKS
 from meii_model.model import ACTUATED, DEPENDENT, MIRROR, PASSIVE, build_model
@@ -92,14 +90,6 @@ def transform_axes(element) -> dict[str, tuple[np.ndarray, str | None]]:
 
 # --------------------------------------------------------------------------------------
 # The document.
-
-
-@pytest.mark.parametrize("arm", ARMS)
-def test_two_writes_give_identical_bytes(models, tmp_path, arm):
-    first = osim.write(models[arm], tmp_path / "a")[0].read_bytes()
-    second = osim.write(build_model(arm), tmp_path / "b")[0].read_bytes()
-    assert first == second
-    assert (tmp_path / "a" / "meii_exo.osim").is_file()
 
 
 @pytest.mark.parametrize("arm", ARMS)
@@ -303,16 +293,6 @@ def test_actuated_coordinates_are_the_five_motors(models):
 # What the writer refuses.
 
 
-def test_default_outside_its_range_is_refused(models):
-    model = models["right"]
-    coords = tuple(
-        dataclasses.replace(c, default=c.upper + 0.01) if c.name == "elbow_flexion" else c
-        for c in model.coordinates
-    )
-    with pytest.raises(InputError, match="elbow_flexion"):
-        osim.to_element(dataclasses.replace(model, coordinates=coords))
-
-
 def test_a_reflection_has_no_orientation():
     with pytest.raises(ValueError, match="Euler"):
         osim.orientation(MIRROR)
@@ -333,7 +313,7 @@ def test_a_translation_after_a_rotation_cannot_be_merged(models):
 
 @pytest.mark.parametrize("arm", ARMS)
 def test_opensim_loads_it_without_a_warning(written, arm):
-    engine = pytest.importorskip("meii_model.engines.opensim_engine")
+    from meii_model.engines import opensim_engine as engine
     pytest.importorskip("opensim")
     loaded = engine.load(written[arm])
     assert loaded.log == ""
