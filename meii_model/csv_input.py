@@ -133,6 +133,76 @@ def split_header(raw: bytes, where: str, allowed: str) -> Header:
     raise InputError(f"{where}: empty file: no header; allowed: {allowed}")
 
 
+#: Bytes read at a time by :func:`read_blocks`: a block of about 100,000 rows, parsed,
+#: solved and written before the next is read, so that memory stays bounded.
+BLOCK_BYTES = 4 << 20
+#: The header must come within this many bytes (comment lines included).
+HEADER_LIMIT = 1 << 20
+
+
+def read_blocks(path, where: str, allowed: str, block_bytes: int = BLOCK_BYTES):
+    """The :class:`Header` of a CSV file (``-``: standard input), then (first line number,
+    bytes of whole lines) of the data after it, block by block of about ``block_bytes``:
+    what the streaming readers parse one block at a time, in bounded memory."""
+    import sys
+
+    from meii_model.files import STDIO
+
+    stream = sys.stdin.buffer if str(path) == STDIO else _open_input(path, where)
+    with stream if stream is not sys.stdin.buffer else _nullcontext(stream):
+        head = stream.read(HEADER_LIMIT)
+        header = split_header(head, where, allowed)
+        yield header
+        pending, line = head[header.offset :], header.line + 1
+        while True:
+            more = stream.read(block_bytes)
+            if more:
+                pending += more
+                cut = pending.rfind(b"\n") + 1
+                if cut == 0:
+                    continue
+                block, pending = pending[:cut], pending[cut:]
+            else:
+                block, pending = pending, b""
+            if block:
+                yield line, block
+                line += block.count(b"\n")
+            if not more:
+                return
+
+
+class _nullcontext:
+    def __init__(self, value):
+        self.value = value
+
+    def __enter__(self):
+        return self.value
+
+    def __exit__(self, *exc):
+        return False
+
+
+def _open_input(path, where: str):
+    """The CSV opened for reading (the refusals of :func:`read_bytes`)."""
+    import os
+    import stat
+
+    try:
+        info = os.stat(path)
+    except FileNotFoundError:
+        raise InputError(f"{where}: no such file") from None
+    except OSError as exc:
+        raise InputError(f"{where}: cannot read it ({exc.strerror})") from None
+    if stat.S_ISDIR(info.st_mode):
+        raise InputError(f"{where}: is a folder, not a CSV file")
+    if not (stat.S_ISREG(info.st_mode) or stat.S_ISFIFO(info.st_mode)):
+        raise InputError(f"{where}: is a device, not a CSV file")
+    try:
+        return open(path, "rb")  # noqa: SIM115 - closed by the caller's with
+    except OSError as exc:
+        raise InputError(f"{where}: cannot read it ({exc.strerror})") from None
+
+
 def at_line(where: str, line: int, column: str | None = None) -> str:
     """Where in a file a value is: ``--input p.csv, line 3, column beta_deg``."""
     return f"{where}, line {line}" + (f", column {column}" if column is not None else "")

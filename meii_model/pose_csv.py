@@ -69,75 +69,6 @@ def _layout(names: list[str], where: str) -> tuple[str, str, str]:
     return layout
 
 
-#: Bytes read at a time: a block of about 100,000 rows, parsed, solved and written before
-#: the next is read, so that memory stays bounded whatever the length of the file.
-BLOCK_BYTES = 4 << 20
-#: The header must come within this many bytes (comment lines included).
-HEADER_LIMIT = 1 << 20
-
-
-def _blocks(path, where: str):
-    """(first line number, bytes of whole lines) of the data after the header, block by
-    block; the header (its :class:`csv_input.Header`) comes first."""
-    import sys
-
-    from meii_model.files import STDIO
-
-    stream = sys.stdin.buffer if str(path) == STDIO else _open_input(path, where)
-    with stream if stream is not sys.stdin.buffer else _nullcontext(stream):
-        head = stream.read(HEADER_LIMIT)
-        header = csv_input.split_header(head, where, _allowed())
-        yield header
-        pending, line = head[header.offset :], header.line + 1
-        while True:
-            more = stream.read(BLOCK_BYTES)
-            if more:
-                pending += more
-                cut = pending.rfind(b"\n") + 1
-                if cut == 0:
-                    continue
-                block, pending = pending[:cut], pending[cut:]
-            else:
-                block, pending = pending, b""
-            if block:
-                yield line, block
-                line += block.count(b"\n")
-            if not more:
-                return
-
-
-class _nullcontext:
-    def __init__(self, value):
-        self.value = value
-
-    def __enter__(self):
-        return self.value
-
-    def __exit__(self, *exc):
-        return False
-
-
-def _open_input(path, where: str):
-    """The CSV opened for reading (the refusals of :func:`csv_input.read_bytes`)."""
-    import os
-    import stat
-
-    try:
-        info = os.stat(path)
-    except FileNotFoundError:
-        raise InputError(f"{where}: no such file") from None
-    except OSError as exc:
-        raise InputError(f"{where}: cannot read it ({exc.strerror})") from None
-    if stat.S_ISDIR(info.st_mode):
-        raise InputError(f"{where}: is a folder, not a CSV file")
-    if not (stat.S_ISREG(info.st_mode) or stat.S_ISFIFO(info.st_mode)):
-        raise InputError(f"{where}: is a device, not a CSV file")
-    try:
-        return open(path, "rb")  # noqa: SIM115 - closed by the caller's with
-    except OSError as exc:
-        raise InputError(f"{where}: cannot read it ({exc.strerror})") from None
-
-
 def _parse_block(where: str, line: int, block: bytes, names: list[str]) -> np.ndarray:
     """(rows, columns) floats of one block of whole lines: numpy's C reader, or, when it
     refuses the block, line by line to name the line, the column and the value."""
@@ -156,7 +87,7 @@ def _parse_block(where: str, line: int, block: bytes, names: list[str]) -> np.nd
 
 def _tables(path, where: str):
     """The layout, the header names and the parsed blocks of a pose CSV."""
-    blocks = _blocks(path, where)
+    blocks = csv_input.read_blocks(path, where, _allowed())
     header = next(blocks)
     names = header.names
     layout = _layout(names, where)
@@ -240,7 +171,7 @@ class SolveSummary:
 def solve_file(src: Path, dst: Path) -> SolveSummary:
     """Solve every pose of ``src`` and write ``dst``; rows keep their order and time.
 
-    Streamed: blocks of :data:`BLOCK_BYTES` are read, solved and written one after the
+    Streamed: blocks of :data:`csv_input.BLOCK_BYTES` are read, solved and written one after the
     other, so memory stays bounded for any length (``benchmarks/bench_streaming.py``).
     ``-`` is standard input or output. ``dst`` is checked before any work and written by
     :func:`meii_model.files.atomic_write` (nothing half-written under its name; never an

@@ -75,16 +75,14 @@ def command(input_csv: Path, model_dir: Path, output: Path | None, source: str |
     finally:
         if bars is not None:
             bars.close()
-    motion = result.motion
-    recording = motion.recording
-    if recording.ignored:
-        click.echo(f"ignored columns: {', '.join(recording.ignored)}", err=True)
+    if result.ignored:
+        click.echo(f"ignored columns: {', '.join(result.ignored)}", err=True)
     if result.skipped:
-        click.echo(f"skipped {result.skipped} bad rows of {len(recording)}:", err=True)
-        for bad in motion.bad_rows():
+        click.echo(f"skipped {result.skipped} bad rows of {result.rows}:", err=True)
+        for bad in result.bad_rows:
             click.echo(f"  {bad}", err=True)
-        if result.skipped > len(motion.bad_rows()):
-            click.echo(f"  ... and {result.skipped - len(motion.bad_rows())} more", err=True)
-    click.echo(f"wrote {result.path}: {result.frames} frames of {len(motion.info.names)} "
-               f"coordinates from {recording.source} ({motion.info.robot_name})",
+        if result.skipped > len(result.bad_rows):
+            click.echo(f"  ... and {result.skipped - len(result.bad_rows)} more", err=True)
+    click.echo(f"wrote {result.path}: {result.frames} frames of {len(result.info.names)} "
+               f"coordinates from {result.source} ({result.info.robot_name})",
                err=str(result.path) == "-")  # fmt: skip

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -9,10 +11,11 @@ import numpy as np
 
 from meii_model import __version__, csv_input
 from meii_model.errors import InputError
+from meii_model.files import temp_prefix
 from meii_model.motion.model_info import ModelInfo, load_model_info
-from meii_model.motion.mot_format import Progress, write_mot
-from meii_model.motion.recording import read_recording
-from meii_model.motion.solve import Motion, solve_motion
+from meii_model.motion.mot_format import Progress, write_mot_blocks
+from meii_model.motion.recording import read_recording_blocks
+from meii_model.motion.solve import REPORT_ROWS, BadRow, Motion, Problem, solve_motion
 from meii_model.params import DEFAULT, Params
 
 #: The option that names the output in messages (``meii-model motion -o``).
@@ -21,15 +24,86 @@ OUTPUT_OPTION = "-o"
 
 @dataclass(frozen=True, eq=False)
 class Conversion:
-    """What :func:`convert` did: the file, the frames written and the rows left out."""
+    """What :func:`convert` did: the file, the frames written, the rows read and the first
+    rows left out (with their reasons)."""
 
     path: Path
-    motion: Motion
     frames: int
+    rows: int
+    skipped: int
+    bad_rows: tuple[BadRow, ...]
+    info: ModelInfo
+    source: str
+    ignored: tuple[str, ...]
 
-    @property
-    def skipped(self) -> int:
-        return self.motion.bad_count
+
+#: Bytes of the recording read, solved and checked at a time (about 60,000 rows).
+BLOCK_BYTES = csv_input.BLOCK_BYTES
+
+
+@dataclass
+class _Tally:
+    """What the blocks seen so far add up to."""
+
+    rows: int = 0
+    frames: int = 0
+    bad: int = 0
+    first_bad: list = None  # BadRow, up to REPORT_ROWS
+    latest: tuple[float, int, int] | None = None  # (time, row, line) of the latest finite time
+    lowest: np.ndarray | None = None
+    highest: np.ndarray | None = None
+
+
+def _late_rows(motion: Motion, tally: _Tally) -> dict[int, str]:
+    """Rows of a block whose time is not later than a time of an earlier block (the block's
+    own check sees only itself): row -> reason."""
+    if tally.latest is None:
+        return {}
+    time, row, line = tally.latest
+    rec = motion.recording
+    with np.errstate(invalid="ignore"):
+        late = np.flatnonzero(rec.time <= time)
+    keep = (Problem.NOT_FINITE, Problem.UNREADABLE)
+    return {int(i): (f"time {rec.time[i]:.12g} s is not later than {time:.12g} s of row {row} "
+                     f"(line {line}): time must increase")
+            for i in late if motion.problem[i] not in keep}  # fmt: skip
+
+
+def _add_block(motion: Motion, tally: _Tally, store, skip_bad: bool, where) -> None:
+    rec = motion.recording
+    late = _late_rows(motion, tally)
+    problem = motion.problem.copy()
+    problem[list(late)] = Problem.TIME
+    ok = problem == Problem.NONE
+    bad_index = np.flatnonzero(~ok)
+    for i in bad_index[: max(0, REPORT_ROWS - len(tally.first_bad))]:
+        reason = late.get(int(i)) or motion.reason(int(i))
+        tally.first_bad.append(BadRow(tally.rows + int(i) + 1, int(rec.lines[i]), reason))
+    if bad_index.size and not skip_bad:
+        first = tally.first_bad[0]
+        raise InputError(f"{where}: {first} (--skip-bad leaves bad rows out)")
+    finite = np.flatnonzero(np.isfinite(rec.time))
+    if finite.size:
+        k = int(finite[np.argmax(rec.time[finite])])
+        if tally.latest is None or rec.time[k] > tally.latest[0]:
+            tally.latest = (float(rec.time[k]), tally.rows + k + 1, int(rec.lines[k]))
+    table = np.column_stack([rec.time[ok], motion.q[ok]])
+    if table.shape[0]:
+        _check_time(where, table[:, 0])
+        low, high = table.min(axis=0), table.max(axis=0)
+        tally.lowest = low if tally.lowest is None else np.minimum(tally.lowest, low)
+        tally.highest = high if tally.highest is None else np.maximum(tally.highest, high)
+        store.write(np.ascontiguousarray(table).tobytes())
+    tally.rows += len(rec)
+    tally.frames += table.shape[0]
+    tally.bad += int(bad_index.size)
+
+
+def _count_rows(csv_path, source) -> int | None:
+    """The rows of a recording (a first pass, for the progress bar); None for stdin."""
+    if str(csv_path) == "-":
+        return None
+    return sum(len(block) for block in read_recording_blocks(csv_path, source, BLOCK_BYTES))
 
 
 def convert(
@@ -40,41 +114,69 @@ def convert(
     """Convert a recording CSV into an OpenSim .mot file for the model of a build folder.
 
     A bad row raises InputError naming its row, line and reason, unless ``skip_bad``: then
-    it is left out (see :attr:`Conversion.motion` ``.bad_rows()``). An output that cannot be
+    it is left out (:attr:`Conversion.bad_rows` lists the first). An output that cannot be
     written is refused before any work is done where that can be known (a folder, a folder
-    that does not exist), else when it is written; either is an InputError.
+    that does not exist, a link, a device, an input), else when it is written; either is an
+    InputError.
+
+    Streamed in bounded memory: the recording is read, solved and checked block by block
+    (:data:`BLOCK_BYTES`), the frames kept go to a temporary binary file beside the output,
+    and the .mot is written from it (its header needs the number of frames first). The file
+    is the one the whole recording solved at once gives.
     """
     inputs = [csv_path]
     if not isinstance(model, ModelInfo):
         inputs.append(Path(model) if Path(model).name == "manifest.json"
                       else Path(model) / "manifest.json")  # fmt: skip
-    csv_input.check_output(out_path, OUTPUT_OPTION, inputs=inputs)
+    out = csv_input.check_output(out_path, OUTPUT_OPTION, inputs=inputs)
     info = model if isinstance(model, ModelInfo) else load_model_info(model)
-    recording = read_recording(csv_path, source)
-    motion = solve_motion(recording, info, params, progress)
-    bad = motion.bad_count
-    if bad and not skip_bad:
-        first = motion.bad_rows(1)[0]
-        more = f"; {bad} bad rows in all" if bad > 1 else ""
-        raise InputError(f"{csv_path}: {first}{more} (--skip-bad leaves bad rows out)")
-    ok = motion.ok
-    frames = int(np.count_nonzero(ok))
-    if frames == 0:
-        raise InputError(f"{csv_path}: every row is bad; first: {motion.bad_rows(1)[0]}")
-    metadata = {
-        "model": info.robot_name or "unknown",
-        "arm": info.arm or "unknown",
-        "source": recording.source,
-        "input": Path(csv_path).name,
-        "skipped_rows": str(bad),
-        "units": "SI: time in s, revolute coordinates in rad, prismatic coordinates in m",
-        "generator": f"meii-model {__version__} motion",
-    }
-    time, q = (recording.time, motion.q) if not bad else (recording.time[ok], motion.q[ok])
-    _check_time(csv_path, time)
-    path = write_mot(out_path, time, q, info.names, metadata, progress, OUTPUT_OPTION,
-                     inputs=inputs)  # fmt: skip
-    return Conversion(path, motion, frames)
+    total = _count_rows(csv_path, source) if progress is not None else None
+    tally = _Tally(first_bad=[])
+    folder = Path(tempfile.gettempdir()) if str(out) == "-" else out.parent
+    try:
+        fd, store_path = tempfile.mkstemp(dir=folder, prefix=temp_prefix(out.name))
+    except OSError as exc:
+        raise InputError(f"{OUTPUT_OPTION} {out}: cannot write there ({exc.strerror})") from None
+    recording = None
+    try:
+        with os.fdopen(fd, "wb") as store:
+            for recording in read_recording_blocks(csv_path, source, BLOCK_BYTES):
+                motion = solve_motion(recording, info, params)
+                _add_block(motion, tally, store, skip_bad, csv_path)
+                if progress is not None:
+                    progress("solving", tally.rows, max(total or 0, tally.rows))
+        if tally.frames == 0:
+            raise InputError(f"{csv_path}: every row is bad; first: {tally.first_bad[0]}")
+        metadata = {
+            "model": info.robot_name or "unknown",
+            "arm": info.arm or "unknown",
+            "source": recording.source,
+            "input": Path(csv_path).name,
+            "skipped_rows": str(tally.bad),
+            "units": "SI: time in s, revolute coordinates in rad, prismatic coordinates in m",
+            "generator": f"meii-model {__version__} motion",
+        }
+        width = 1 + len(info.names)
+
+        def blocks():
+            with open(store_path, "rb") as fh:
+                while True:
+                    table = np.fromfile(fh, dtype=float, count=ROWS_PER_WRITE * width)
+                    if not table.size:
+                        return
+                    yield table.reshape(-1, width)
+
+        ranges = list(zip(tally.lowest.tolist(), tally.highest.tolist(), strict=True))
+        path = write_mot_blocks(out_path, blocks, tally.frames, ranges, info.names, metadata,
+                                progress, OUTPUT_OPTION, inputs=inputs)  # fmt: skip
+    finally:
+        Path(store_path).unlink(missing_ok=True)
+    return Conversion(path, tally.frames, tally.rows, tally.bad, tuple(tally.first_bad), info,
+                      recording.source, recording.ignored)  # fmt: skip
+
+
+#: Frames formatted and written at a time from the temporary binary file.
+ROWS_PER_WRITE = 65_536
 
 
 #: |time| (s) a motion file holds: a hundred years; 1e300 is a broken clock.

@@ -157,7 +157,8 @@ def _column_into(out: np.ndarray, column: np.ndarray, plan: _Column) -> None:
 
 
 def format_rows(
-    columns: Sequence[np.ndarray], delimiter: str = "\t", block: int = BLOCK
+    columns: Sequence[np.ndarray], delimiter: str = "\t", block: int = BLOCK,
+    ranges: Sequence[tuple[float, float]] | None = None,
 ) -> Iterator[bytes]:
     """Text of a table, one line per row, in blocks of ``block`` rows.
 
@@ -171,7 +172,10 @@ def format_rows(
     NUL bytes stand for characters not written, and one ``bytes.translate`` removes them.
     """
     columns = [np.asarray(c, dtype=float) for c in columns]
-    plans = [_plan(c, "" if k == 0 else delimiter) for k, c in enumerate(columns)]
+    # ``ranges``: each column's (lowest, highest) over a whole table written in parts, so
+    # that every part is written as the whole would be (the plan depends on those only)
+    spans = columns if ranges is None else [np.array(r, dtype=float) for r in ranges]
+    plans = [_plan(c, "" if k == 0 else delimiter) for k, c in enumerate(spans)]
     n = columns[0].shape[0] if columns else 0
     width = sum(p.width for p in plans) + 1
     for start in range(0, n, block):
@@ -223,5 +227,31 @@ def write_mot(
             yield text
             if progress is not None:
                 progress("writing", min(n, (block + 1) * BLOCK), n)
+
+    return atomic_write(path, chunks(), option, inputs=inputs)
+
+
+def write_mot_blocks(
+    path: str | Path, blocks: Callable[[], Iterator[np.ndarray]], rows: int,
+    ranges: Sequence[tuple[float, float]], names: Sequence[str],
+    metadata: dict[str, str] | None = None, progress: Progress | None = None,
+    option: str = "-o", inputs=(),
+) -> Path:  # fmt: skip
+    """:func:`write_mot` for a table too long to hold: ``blocks()`` yields consecutive
+    (rows, 1 + len(names)) arrays of time and coordinates, ``rows`` in all, whose columns
+    span ``ranges``; the bytes are those :func:`write_mot` writes for the whole table."""
+    path = Path(path)
+    header = mot_header(path.stem, rows, len(names) + 1, metadata or {})
+    header += "\t".join(["time", *names]) + "\n"
+
+    def chunks() -> Iterator[bytes]:
+        yield header.encode("utf-8")
+        done = 0
+        for table in blocks():
+            columns = [table[:, k] for k in range(table.shape[1])]
+            yield from format_rows(columns, ranges=ranges)
+            done += table.shape[0]
+            if progress is not None:
+                progress("writing", done, rows)
 
     return atomic_write(path, chunks(), option, inputs=inputs)

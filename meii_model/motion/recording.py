@@ -140,6 +140,52 @@ def read_recording(path: str | Path, source: str | None = None) -> Recording:
                      values, line_numbers, problems, ignored)  # fmt: skip
 
 
+def read_recording_blocks(path: str | Path, source: str | None = None,
+                          block_bytes: int = csv_input.BLOCK_BYTES):
+    """A recording CSV as consecutive :class:`Recording` blocks of about ``block_bytes``
+    (``-``: standard input), in bounded memory; each block's ``lines`` are the file's line
+    numbers and its ``problems`` are keyed by the row within the block. Raises InputError
+    for a bad header, or a file with no data rows."""
+    where = str(path)
+    blocks = csv_input.read_blocks(path, where, _allowed_text(), block_bytes)
+    header = next(blocks)
+    names = header.names
+    source, columns = detect_columns(names, source, where)
+    used = [names.index(c) for c in columns]
+    factors = np.array([csv_input.si_factor(c) for c in columns[1:]])
+    ignored = tuple(h for h in names if h not in columns)
+    rows = 0
+    for line, block in blocks:
+        data, line_numbers, problems = _parse_block(where, block, line, names, columns)
+        if not data.shape[0]:
+            continue
+        rows += data.shape[0]
+        yield Recording(Path(path), source, tuple(columns),
+                        np.ascontiguousarray(data[:, used[0]]), data[:, used[1:]] * factors,
+                        line_numbers, problems, ignored)  # fmt: skip
+    if rows == 0:
+        raise InputError(f"{where}: no data rows after the header (line {header.line})")
+
+
+def _parse_block(where: str, block: bytes, line: int, names: list[str], columns: list[str]):
+    """(data, line numbers, problems) of one block of whole lines starting at ``line``."""
+    end = len(block)
+    while end and block[end - 1 : end].isspace():  # trailing blank lines are not rows
+        end -= 1
+    if end == 0:
+        return np.empty((0, len(names))), np.empty(0, dtype=np.int64), {}
+    body = block[:end]
+    data = _read_fast(io.BytesIO(body), body, 0, end, 0, len(names))
+    if data is not None:
+        return data, np.arange(line, line + data.shape[0]), {}
+    lines = csv_input.decode(body, where).split("\n")
+    keep = np.array([bool(text.strip()) for text in lines], dtype=bool)
+    line_numbers = np.arange(line, line + len(lines))[keep]
+    lines = [text for text, k in zip(lines, keep, strict=True) if k]  # blank: no row
+    data, problems = _parse_rows(lines, names, columns)
+    return data, line_numbers, problems
+
+
 def _read_fast(path: Path, raw: bytes, start: int, end: int, skip: int, width: int):
     """The data rows by numpy's C reader straight from the file, or None when the file is
     not a plain table (a bad value, a row of another length, not UTF-8, a blank line: numpy
