@@ -150,8 +150,17 @@ def read_blocks(path, where: str, allowed: str, block_bytes: int = BLOCK_BYTES):
 
     stream = sys.stdin.buffer if str(path) == STDIO else _open_input(path, where)
     with stream if stream is not sys.stdin.buffer else _nullcontext(stream):
-        head = stream.read(HEADER_LIMIT)
-        header = split_header(head, where, allowed)
+        head, more = b"", b"-"
+        while more:  # whole lines, up to the header's (within HEADER_LIMIT bytes)
+            more = stream.read(block_bytes)
+            head += more
+            cut = head.rfind(b"\n") + 1 if more else len(head)
+            try:
+                header = split_header(head[:cut], where, allowed)
+                break
+            except InputError:
+                if not more or len(head) > HEADER_LIMIT:
+                    raise
         yield header
         pending, line = head[header.offset :], header.line + 1
         while True:

@@ -87,7 +87,7 @@ def _parse_block(where: str, line: int, block: bytes, names: list[str]) -> np.nd
 
 def _tables(path, where: str):
     """The layout, the header names and the parsed blocks of a pose CSV."""
-    blocks = csv_input.read_blocks(path, where, _allowed())
+    blocks = csv_input.read_blocks(path, where, _allowed(), csv_input.BLOCK_BYTES)
     header = next(blocks)
     names = header.names
     layout = _layout(names, where)
@@ -137,9 +137,37 @@ OUTPUT_HEADER = (*RPS_COLUMNS, *SERIAL_COLUMNS, "iterations", "residual", "statu
 _STATUS_TEXT = np.array([STATUS_NAMES[s] for s in sorted(Status)], dtype=object)
 
 
+_STATUS_BYTES = np.array([STATUS_NAMES[s].encode("ascii") for s in sorted(Status)],
+                         dtype=object)  # fmt: skip
+
+
 def _text(table: PoseTable, sol: RPSSolution) -> bytes:
-    """The output rows of one block: every float as its shortest exact repr (``%r``), in
-    one formatting call for the whole block."""
+    """The output rows of one block, every float the shortest digits that read back as the
+    same double: by orjson (Ryu, in Rust: about 20 times faster than ``repr``), or, where a
+    value is not finite (orjson writes null) or orjson is missing, by ``%r``."""
+    floats = [sol.q, serial_from_rps(sol.q)]
+    if table.time is not None:
+        floats.insert(0, table.time[:, None])
+    matrix = np.ascontiguousarray(np.hstack(floats))
+    try:
+        import orjson
+    except ImportError:  # pragma: no cover - a declared dependency
+        orjson = None
+    if orjson is not None and np.isfinite(matrix).all() and np.isfinite(sol.residual).all():
+        option = orjson.OPT_SERIALIZE_NUMPY
+        numbers = orjson.dumps(matrix, option=option)[2:-2].split(b"],[")
+        iterations = orjson.dumps(sol.iterations.astype(np.int64), option=option)
+        residuals = orjson.dumps(np.ascontiguousarray(sol.residual), option=option)
+        status = _STATUS_BYTES[sol.status.astype(np.intp)].tolist()
+        rows = map(b",".join, zip(numbers, iterations[1:-1].split(b","),
+                                  residuals[1:-1].split(b","), status, strict=True))
+        return b"\n".join(rows) + b"\n"
+    return _text_repr(table, sol)
+
+
+def _text_repr(table: PoseTable, sol: RPSSolution) -> bytes:
+    """:func:`_text` by ``%r`` (NaN and infinity as ``nan``, ``inf``), in one formatting
+    call for the whole block."""
     columns = [sol.q, serial_from_rps(sol.q), sol.iterations[:, None].astype(float),
                sol.residual[:, None]]  # fmt: skip
     if table.time is not None:

@@ -25,7 +25,7 @@ STEPS = (
     "locked", "recovered", "work-created", "formats-written", "manifest-written",
     "before-unmark", "unmarked", "old-moved-aside", "new-in-place", "backup-removed",
 )  # fmt: skip
-FORMATS = "urdf,srdf"
+FORMATS = "srdf"  # one file and the manifest: quick to build, whole or not
 
 
 def _whole(folder: Path) -> bytes | None:

@@ -198,6 +198,7 @@ def test_a_xacro_bomb_is_stopped_by_the_memory_limit(small_build, tmp_path):
         xacro_sandbox.expand_untrusted(template, {}, tmp_path)
 
 
+@pytest.mark.slow
 def test_a_xacro_busy_loop_is_stopped_by_the_cpu_limit(small_build, tmp_path, monkeypatch):
     from meii_model.engines import xacro_engine, xacro_sandbox
     from meii_model.errors import InputError
