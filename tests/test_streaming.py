@@ -101,7 +101,7 @@ def test_motion_is_the_same_streamed_and_whole(model_dir, tmp_path, monkeypatch)
     assert list(np.flatnonzero(~ok) + 1) == [121, 301]
     meta = streamed.decode().split("endheader")[0]
     header = dict(line.split("=", 1) for line in meta.splitlines() if "=" in line)
-    motion.write_mot(tmp_path / "whole" / "t.mot", whole.recording.time[ok], whole.q[ok], info.names,
-                     {k: v for k, v in header.items()
+    motion.write_mot(tmp_path / "whole" / "t.mot", whole.recording.time[ok], whole.q[ok],
+                     info.names, {k: v for k, v in header.items()
                       if k not in ("version", "nRows", "nColumns", "inDegrees")})  # fmt: skip
     assert (tmp_path / "whole" / "t.mot").read_bytes() == streamed
