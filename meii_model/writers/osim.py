@@ -12,8 +12,9 @@ the tests that hold them: ``docs/opensim.md``.
 - Every other moving joint is a one-coordinate CustomJoint with the model's axis written as
   it is (no axis-aligning frames, so no gimbal-locked Euler angles and the mirrored left arm
   needs nothing special); the fixed ring mount ``12_13T`` is a WeldJoint.
-- Loop closures are PointConstraints; Table 2 viscous friction an
-  ExpressionBasedCoordinateForce; the five actuated coordinates have CoordinateActuators.
+- Loop closures are PointConstraints; Table 2's friction (``model.friction``) and the hard
+  stops (``meii_model.physics``) are forces OpenSim applies; the five actuated coordinates
+  have CoordinateActuators.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from pathlib import Path
 import numpy as np
 from lxml import etree
 
+from meii_model import physics
 from meii_model.errors import InputError
 from meii_model.kinematics.rotations import rot_x, rot_y, rot_z, xyz_body_fixed_from_matrix
 from meii_model.kinematics.serial import FIXED, PRISMATIC, REVOLUTE, JointSpec
@@ -302,11 +304,8 @@ def _constraints(parent: etree._Element, model: RobotModel) -> None:
 
 def _forces(parent: etree._Element, model: RobotModel) -> None:
     objects = _set(parent, "ForceSet", "forceset")
-    for spec in model.coordinates:
-        if spec.damping > 0:  # Table 2 viscous friction: tau = -b qdot
-            element = _sub(objects, "ExpressionBasedCoordinateForce", name=f"{spec.name}_damping")
-            _sub(element, "coordinate", spec.name)
-            _sub(element, "expression", f"-{fmt(spec.damping)}*qdot")
+    _friction_forces(objects, model)
+    _stop_forces(objects, model)
     for spec in model.coordinates:
         if spec.role == ACTUATED:
             # Controls in [-1, 1] times optimal_force: the hardware effort limit holds.
@@ -315,6 +314,71 @@ def _forces(parent: etree._Element, model: RobotModel) -> None:
             _sub(element, "max_control", "1")
             _sub(element, "coordinate", spec.name)
             _sub(element, "optimal_force", fmt(spec.effort))
+
+
+# --------------------------------------------------------------------------------------
+# The simulated robot: friction and hard stops (``meii_model.physics``, docs/opensim.md).
+
+#: The cyclic axis permutation P (x -> y -> z -> x) as X-Y-Z body-fixed angles (rad):
+#: ``P^T R_Y(a) R_Z(b) R_X(c) P = R_X(a) R_Y(b) R_Z(c)``, so a BushingForce between frame 5
+#: and the ring, both frames turned by P, deflects by exactly (alpha, beta, gamma) (Eq. 1).
+RPS_FRAME_ORIENTATION = (np.pi / 2, np.pi / 2, 0.0)
+#: The BushingForce that carries Table 2's wrist rows about alpha and beta.
+WRIST_BUSHING = "wrist_rps_friction"
+
+
+def _friction_forces(objects: etree._Element, model: RobotModel) -> None:
+    """Table 2 (``model.friction``): the elbow and forearm rows as ExpressionBasedCoordinate
+    Forces ``-b*qdot-s*tanh(qdot/v0)``; the wrist rows' viscous part exactly, as a
+    BushingForce whose deflection angles are (alpha, beta, gamma); their static part as its
+    per-rail equivalent (``physics.rail_friction``) on q12-q14."""
+    for row in physics.coordinate_friction(model):
+        element = _sub(objects, "ExpressionBasedCoordinateForce", name=f"{row.variable}_friction")
+        _sub(element, "coordinate", row.variable)
+        _sub(element, "expression", physics.coordinate_expression(row, fmt))
+    rows = {row.variable: row for row in physics.rps_friction(model)}
+    if rows:
+        _wrist_bushing(objects, model, rows)
+        for rail in physics.rail_friction(model):
+            name = f"{rail.coordinate}_static_friction"
+            element = _sub(objects, "ExpressionBasedCoordinateForce", name=name)
+            _sub(element, "coordinate", rail.coordinate)
+            _sub(element, "expression", physics.rail_static_expression(rail, fmt))
+
+
+def _wrist_bushing(objects: etree._Element, model: RobotModel, rows: dict) -> None:
+    bodies = model.frame_bodies
+    base, ring = bodies["5"], bodies["13"]
+    element = _sub(objects, "BushingForce", name=WRIST_BUSHING)
+    _sub(element, "socket_frame1", f"{base}_rps_frame")
+    _sub(element, "socket_frame2", f"{ring}_rps_frame")
+    frames = _sub(element, "frames")
+    for body in (base, ring):
+        frame = _sub(frames, "PhysicalOffsetFrame", name=f"{body}_rps_frame")
+        _sub(frame, "socket_parent", _frame_path(body))
+        _sub(frame, "translation", "0 0 0")
+        _sub(frame, "orientation", fmt_vec(RPS_FRAME_ORIENTATION))
+    damping = [rows[v].viscous if v in rows else 0.0 for v in ("alpha", "beta", "gamma")]
+    _sub(element, "rotational_stiffness", "0 0 0")
+    _sub(element, "translational_stiffness", "0 0 0")
+    _sub(element, "rotational_damping", fmt_vec(damping))
+    _sub(element, "translational_damping", "0 0 0")
+
+
+def _stop_forces(objects: etree._Element, model: RobotModel) -> None:
+    """A CoordinateLimitForce per hard stop. OpenSim reads a rotational coordinate's limits
+    and transition in degrees, its stiffness in N m/deg and its damping in N m s/deg."""
+    for stop in physics.hard_stops(model):
+        w = 1.0 if physics.is_prismatic(stop) else np.pi / 180.0  # SI per file unit
+        element = _sub(objects, "CoordinateLimitForce", name=f"{stop.coordinate}_stop")
+        _sub(element, "coordinate", stop.coordinate)
+        _sub(element, "upper_stiffness", fmt(stop.stiffness * w))
+        _sub(element, "upper_limit", fmt(stop.upper / w))
+        _sub(element, "lower_stiffness", fmt(stop.stiffness * w))
+        _sub(element, "lower_limit", fmt(stop.lower / w))
+        _sub(element, "damping", fmt(stop.damping * w))
+        _sub(element, "transition", fmt(stop.transition / w))
+        _sub(element, "compute_dissipation_energy", "false")
 
 
 def to_element(model: RobotModel, options: WriteOptions | None = None) -> etree._Element:

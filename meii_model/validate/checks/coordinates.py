@@ -26,12 +26,14 @@ from collections.abc import Iterator
 
 from lxml import etree
 
+from meii_model import physics
 from meii_model.kinematics.serial import DEPENDENT, PASSIVE, PRISMATIC, REVOLUTE
 from meii_model.model import ACTUATED, RobotModel
 from meii_model.params import DEFAULT, KinematicParams
 from meii_model.validate import tolerances
 from meii_model.validate.context import Context
 from meii_model.validate.report import CheckResult, Failure, count_check
+from meii_model.writers import osim as osim_writer
 from meii_model.writers._format import fmt
 from meii_model.writers.manifest import TABLE5, frame_key
 
@@ -270,7 +272,7 @@ def check_osim_xml(file: str, root: etree._Element, model: RobotModel) -> Findin
                      _flag(el.findtext("is_free_to_satisfy_constraints")),
                      spec.role == DEPENDENT)  # fmt: skip
     actuators = {a.findtext("coordinate"): a for a in root.iter("CoordinateActuator")}
-    dampers = {f.findtext("coordinate"): f for f in root.iter("ExpressionBasedCoordinateForce")}
+    dampers = {f.get("name"): f for f in root.iter("ExpressionBasedCoordinateForce")}
     for spec in model.coordinates:
         if spec.role == ACTUATED:
             actuator = actuators.get(spec.name)
@@ -279,15 +281,50 @@ def check_osim_xml(file: str, root: etree._Element, model: RobotModel) -> Findin
             else:
                 found.expect(f"CoordinateActuator {spec.name}", "optimal_force",
                              actuator.findtext("optimal_force"), spec.effort)  # fmt: skip
-        if spec.damping > 0:
-            damper = dampers.get(spec.name)
-            element = f"ExpressionBasedCoordinateForce {spec.name}"
-            if damper is None:
-                found.fail(element, "missing (Table 2 viscous damping)")
-            else:
-                found.expect(element, "expression", damper.findtext("expression"),
-                             f"-{fmt(spec.damping)}*qdot", "Table 2")  # fmt: skip
+    check_osim_physics(root, model, found, dampers)
     return found
+
+
+def check_osim_physics(root, model: RobotModel, found: Findings, forces: dict) -> None:
+    """Table 2's friction and the hard stops as the .osim's forces (``meii_model.physics``)."""
+    expected = {f"{row.variable}_friction": (row.variable, physics.coordinate_expression(row, fmt))
+                for row in physics.coordinate_friction(model)}  # fmt: skip
+    if physics.rps_friction(model):
+        for rail in physics.rail_friction(model):
+            expected[f"{rail.coordinate}_static_friction"] = (
+                rail.coordinate, physics.rail_static_expression(rail, fmt))
+    for name, (coordinate, expression) in expected.items():
+        element = f"ExpressionBasedCoordinateForce {name}"
+        force = forces.get(name)
+        if force is None:
+            found.fail(element, "missing (Table 2 friction)")
+            continue
+        found.expect(element, "coordinate", force.findtext("coordinate"), coordinate)
+        found.expect(element, "expression", force.findtext("expression"), expression, "Table 2")
+    bushings = {b.get("name"): b for b in root.iter("BushingForce")}
+    rows = {row.variable: row.viscous for row in physics.rps_friction(model)}
+    if rows:
+        bushing = bushings.get(osim_writer.WRIST_BUSHING)
+        element = f"BushingForce {osim_writer.WRIST_BUSHING}"
+        if bushing is None:
+            found.fail(element, "missing (Table 2 wrist rows about alpha, beta)")
+        else:
+            damping = (bushing.findtext("rotational_damping") or "").split()
+            want = [rows.get(v, 0.0) for v in ("alpha", "beta", "gamma")]
+            for axis, have, value in zip("xyz", damping + [None] * 3, want, strict=False):
+                found.expect(element, f"rotational_damping {axis}", have, value, "Table 2")
+    stops = {f.findtext("coordinate"): f for f in root.iter("CoordinateLimitForce")}
+    for stop in physics.hard_stops(model):
+        element = f"CoordinateLimitForce {stop.coordinate}"
+        force = stops.get(stop.coordinate)
+        if force is None:
+            found.fail(element, "missing (hard stop)")
+            continue
+        w = 1.0 if physics.is_prismatic(stop) else math.pi / 180.0
+        for key, want in (("upper_limit", stop.upper / w), ("lower_limit", stop.lower / w),
+                          ("upper_stiffness", stop.stiffness * w),
+                          ("lower_stiffness", stop.stiffness * w), ("damping", stop.damping * w)):
+            found.expect(element, key, force.findtext(key), want, "hardware facts")
 
 
 def check_osim_api(file: str, engine, model: RobotModel) -> Findings:
