@@ -51,8 +51,12 @@ class _ProgressBars:
 @click.option("--skip-bad", is_flag=True,
               help="Leave out bad rows (NaN, time not increasing, pose out of reach, rail "
                    "outside its travel) and report them, instead of stopping at the first.")
+@click.option("--states", "states", metavar="FILE.sto", type=click.Path(
+              dir_okay=False, path_type=Path),
+              help="Also write an OpenSim states file (every coordinate's value and speed) "
+                   "and, beside the .mot, an AnalyzeTool setup (BodyKinematics) for it.")
 def command(input_csv: Path, model_dir: Path, output: Path | None, source: str | None,
-            skip_bad: bool) -> None:  # fmt: skip
+            skip_bad: bool, states: Path | None) -> None:  # fmt: skip
     """Convert a recorded session into an OpenSim motion file of the model's coordinates.
 
     INPUT.csv has a time column (s) and the joints the robot measures or the anatomical
@@ -66,7 +70,7 @@ def command(input_csv: Path, model_dir: Path, output: Path | None, source: str |
     bars = _ProgressBars() if sys.stderr.isatty() else None
     try:
         result = convert(input_csv, model_dir, output, source=source, skip_bad=skip_bad,
-                         progress=bars)  # fmt: skip
+                         progress=bars, states_path=states)  # fmt: skip
     finally:
         if bars is not None:
             bars.close()

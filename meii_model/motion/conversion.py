@@ -35,7 +35,7 @@ class Conversion:
 def convert(
     csv_path: str | Path, model: str | Path | ModelInfo, out_path: str | Path,
     source: str | None = None, skip_bad: bool = False, params: Params = DEFAULT,
-    progress: Progress | None = None,
+    progress: Progress | None = None, states_path: str | Path | None = None,
 ) -> Conversion:  # fmt: skip
     """Convert a recording CSV into an OpenSim .mot file for the model of a build folder.
 
@@ -68,4 +68,13 @@ def convert(
     }
     time, q = (recording.time, motion.q) if not bad else (recording.time[ok], motion.q[ok])
     path = write_mot(out_path, time, q, info.names, metadata, progress, OUTPUT_OPTION)
+    if states_path is not None:  # values and speeds, and an AnalyzeTool setup beside the .mot
+        from meii_model.motion.analysis_setup import write_analysis_files
+        from meii_model.motion.solve import GIVEN
+        from meii_model.motion.states import motion_speeds, write_states
+
+        u = motion_speeds(time, q, GIVEN[recording.source], info, params)
+        write_states(states_path, time, q, u, info, metadata)
+        if not isinstance(model, ModelInfo):
+            write_analysis_files(Path(model), path, Path(states_path), time)
     return Conversion(path, motion, frames)

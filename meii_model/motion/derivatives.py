@@ -1,0 +1,54 @@
+"""Speeds and accelerations of recorded signals: a Savitzky-Golay differentiator.
+
+:func:`differentiate` fits a quadratic by least squares to every window of ``window``
+consecutive samples (centred where it can be, shifted at both ends so that every fit uses
+``window`` real samples) and returns the fit's first and second derivatives at the sample.
+Times need not be equally spaced (each window is fitted in its own times), so this is the
+Savitzky-Golay filter of degree 2 generalised to any sampling. A quadratic is reproduced
+exactly (velocity and acceleration), a linear signal's acceleration is 0.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: Samples per fit (odd): 11 samples at 100 Hz span 0.1 s.
+DEFAULT_WINDOW = 11
+DEGREE = 2
+
+
+def differentiate(time, values, window: int = DEFAULT_WINDOW) -> tuple[np.ndarray, np.ndarray]:
+    """(velocity, acceleration) of ``values`` (N,) or (N, k) sampled at increasing ``time``
+    (N,) s, by local quadratic least squares over ``window`` samples (odd, >= 3)."""
+    t = np.asarray(time, dtype=float)
+    y = np.asarray(values, dtype=float)
+    flat = y.ndim == 1
+    y2 = y[:, None] if flat else y
+    n = t.shape[0]
+    if window < 3 or window % 2 == 0:
+        raise ValueError(f"window = {window}: an odd number of samples >= 3 is needed")
+    if y2.shape[0] != n:
+        raise ValueError(f"values have {y2.shape[0]} rows for {n} times")
+    if n < 3:
+        raise ValueError(f"{n} samples: at least 3 are needed to differentiate")
+    if not np.all(np.diff(t) > 0):
+        raise ValueError("time must be strictly increasing")
+    w = min(window, n if n % 2 else n - 1)
+    half = w // 2
+    start = np.clip(np.arange(n) - half, 0, n - w)
+    index = start[:, None] + np.arange(w)  # (N, w)
+    dt = t[index] - t[:, None]  # times relative to the sample: derivatives at dt = 0
+    scale = np.max(np.abs(dt), axis=1, keepdims=True)
+    x = dt / scale
+    vander = np.stack([np.ones_like(x), x, x * x], axis=-1)  # (N, w, 3)
+    normal = np.einsum("nwi,nwj->nij", vander, vander)
+    rhs = np.einsum("nwi,nwk->nik", vander, y2[index])  # (N, 3, k)
+    coef = np.linalg.solve(normal, rhs)
+    velocity = coef[:, 1, :] / scale
+    acceleration = 2.0 * coef[:, 2, :] / scale**2
+    if flat:
+        return velocity[:, 0], acceleration[:, 0]
+    return velocity, acceleration
+
+
+__all__ = ["DEFAULT_WINDOW", "differentiate"]
