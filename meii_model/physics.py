@@ -11,9 +11,10 @@ can only hold per-joint terms. Writers translate these; they compute nothing the
   chain, so a format with per-joint friction only (URDF ``<dynamics>``, an OpenSim
   ExpressionBasedCoordinateForce) cannot hold the wrist rows exactly. :func:`rail_friction`
   gives the best per-rail equivalent: with ``J = d(alpha, beta) / d(l1, l2, l3)`` at the
-  subject's neutral pose (the velocity map rho*, Eq. 12), rail i gets
+  level wrist with all rails at 0.12 m (the velocity map rho*, Eq. 12), rail i gets
   ``b_i = sum_rows b J_row,i^2`` and the static terms ``s |J_row,i| tanh(v |J_row,i| / v0)``:
-  exact whenever one rail moves alone at the neutral pose (docs/opensim.md measures the rest).
+  exact whenever one rail moves alone at that pose (docs/opensim.md measures the rest).
+  :func:`urdf_dynamics` is what URDF's ``<dynamics damping friction>`` can say of it.
 """
 
 from __future__ import annotations
@@ -25,7 +26,6 @@ import numpy as np
 
 from meii_model.kinematics.rps import FORWARD, VARIABLE_INDEX, velocity_map
 from meii_model.kinematics.serial import ACTUATED, PRISMATIC
-from meii_model.kinematics.serial_map import rps_from_serial
 from meii_model.model import FrictionSpec, RobotModel
 
 #: Hard-stop stiffness of the MAHI lab's simulator (hardware facts): N m/rad or N/m.
@@ -77,16 +77,24 @@ def rps_friction(model: RobotModel) -> tuple[FrictionSpec, ...]:
     return tuple(f for f in model.friction if f.variable in RPS_FRICTION_VARIABLES)
 
 
-def neutral_rps(model: RobotModel) -> np.ndarray:
-    """q' (12,) of Eq. 4 at the model's default (neutral) pose. The mirror keeps coordinate
-    values, so the right arm's kinematics give it for either arm."""
-    return rps_from_serial(model.default_q[8:17], model.params)[0]
+#: Rail lengths (m) of the pose at which the wrist rows are mapped onto the rails: the level
+#: wrist at the hardware's neutral rail setting (hardware facts: l1 = l2 = l3 = 0.12 m). A
+#: fixed pose, so the per-rail values are the same for every subject, arm and file.
+REFERENCE_RAILS = (0.12, 0.12, 0.12)
+
+
+def reference_rps(model: RobotModel) -> np.ndarray:
+    """q' (12,) of Eq. 4 at :data:`REFERENCE_RAILS` (forward kinematics, working mode). The
+    mirror keeps coordinate values, so the right arm's kinematics serve either arm."""
+    from meii_model.kinematics.rps import solve_rps
+
+    return solve_rps(np.array(REFERENCE_RAILS), given=FORWARD, params=model.params).q[0]
 
 
 def wrist_jacobian(model: RobotModel, qp: np.ndarray | None = None) -> np.ndarray:
     """``d(v) / d(l1, l2, l3)`` (rows: the variables of :func:`rps_friction`, 3 columns) at
-    q' (default: the neutral pose), from the velocity map rho* given the rails (Eq. 12)."""
-    qp = neutral_rps(model) if qp is None else np.asarray(qp, float)
+    q' (default: the reference pose, :data:`REFERENCE_RAILS`), from the velocity map rho* given the rails (Eq. 12)."""
+    qp = reference_rps(model) if qp is None else np.asarray(qp, float)
     rho = velocity_map(qp[None, :], FORWARD, model.params)[0]
     return np.array([rho[VARIABLE_INDEX[f.variable]] for f in rps_friction(model)])
 
@@ -127,6 +135,18 @@ def rail_friction(model: RobotModel) -> tuple[RailFriction, ...]:
     return tuple(out)
 
 
+def urdf_dynamics(model: RobotModel) -> dict[str, tuple[float, float]]:
+    """coordinate -> (damping, friction) for URDF's ``<dynamics>``: viscous and Coulomb
+    magnitude. The elbow and forearm rows exactly (URDF's Coulomb term is the unsmoothed
+    limit of ``s tanh(v / v0)``); the wrist rows as their per-rail equivalents, the Coulomb
+    part as the sum of the static terms (their value at speeds well above v0)."""
+    out = {row.variable: (row.viscous, row.static) for row in coordinate_friction(model)}
+    if rps_friction(model):
+        for rail in rail_friction(model):
+            out[rail.coordinate] = (rail.viscous, float(sum(rail.static)))
+    return out
+
+
 def rail_static_expression(rail: RailFriction, fmt) -> str:
     """The static part of ``rail`` as an OpenSim expression in ``qdot`` (no whitespace)."""
     terms = [f"{fmt(s)}*tanh(qdot/{fmt(v0)})" for s, v0 in zip(rail.static, rail.smoothing,
@@ -145,8 +165,8 @@ def is_prismatic(stop: HardStop) -> bool:
 
 
 __all__ = [
-    "RAILS", "RPS_FRICTION_VARIABLES", "STOP_DAMPING", "STOP_STIFFNESS", "STOP_TRANSITION",
+    "RAILS", "REFERENCE_RAILS", "RPS_FRICTION_VARIABLES", "STOP_DAMPING", "STOP_STIFFNESS", "STOP_TRANSITION",
     "HardStop", "RailFriction", "coordinate_expression", "coordinate_friction", "hard_stops",
-    "is_prismatic", "neutral_rps", "rail_friction", "rail_static_expression", "rps_friction",
+    "is_prismatic", "rail_friction", "reference_rps", "urdf_dynamics", "rail_static_expression", "rps_friction",
     "wrist_jacobian",
 ]  # fmt: skip

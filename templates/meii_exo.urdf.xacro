@@ -65,7 +65,7 @@
   <xacro:property name="rail_iyy" value="0.00146169"/>
   <xacro:property name="rail_iyz" value="0"/>
   <xacro:property name="rail_izz" value="0.00144578"/>
-  <xacro:macro name="slider_rail_unit" params="index xyz rpy">
+  <xacro:macro name="slider_rail_unit" params="index xyz rpy damping friction">
     <link name="slider${index}">
       <inertial>
         <origin xyz="${slider_com}" rpy="0 0 0"/>
@@ -113,6 +113,7 @@
       <origin xyz="0 0 ${-0.027282*s}" rpy="0 0 0"/>
       <axis xyz="1 0 0"/>
       <limit lower="0.05" upper="0.133" effort="50" velocity="0.4"/>
+      <dynamics damping="${damping}" friction="${friction}"/>
     </joint>
   </xacro:macro>
   <link name="world"/>
@@ -268,9 +269,9 @@
     <limit lower="-1.7278759594743862" upper="1.8849555921538759" effort="10" velocity="5.235987755982989"/>
     <dynamics damping="0.0167" friction="0.139"/>
   </joint>
-  <xacro:slider_rail_unit index="1" xyz="0 0.10149061454744565 ${0.036640418394196995*s}" rpy="${0.09451666500000001*s} 0 0"/>
-  <xacro:slider_rail_unit index="2" xyz="0 -0.019013774139057586 ${-0.10621365964088095*s}" rpy="${-1.9998784373931953*s} 0 0"/>
-  <xacro:slider_rail_unit index="3" xyz="0 -0.08247684040838804 ${0.06957324124668399*s}" rpy="${2.1889117673931953*s} 0 0"/>
+  <xacro:slider_rail_unit index="1" xyz="0 0.10149061454744565 ${0.036640418394196995*s}" rpy="${0.09451666500000001*s} 0 0" damping="4.396279970344183" friction="1.690739653196786"/>
+  <xacro:slider_rail_unit index="2" xyz="0 -0.019013774139057586 ${-0.10621365964088095*s}" rpy="${-1.9998784373931953*s} 0 0" damping="5.3167246672728865" friction="2.0405096494964443"/>
+  <xacro:slider_rail_unit index="3" xyz="0 -0.08247684040838804 ${0.06957324124668399*s}" rpy="${2.1889117673931953*s} 0 0" damping="5.146633362321146" friction="2.1439497382426564"/>
   <link name="bearing1_roll_link"/>
   <joint name="bearing1_roll" type="revolute">
     <parent link="rail1"/>

@@ -7,7 +7,8 @@ Everything comes from :class:`meii_model.model.RobotModel`; this module only tra
   the others carry the Section 4 values exactly as the model holds them (COM as the inertial
   origin, rpy 0, inertia about the COM in the body frame).
 - one movable joint per coordinate of Table 6, named as the coordinate, with ``<limit>`` from
-  the coordinate and ``<dynamics>`` where Table 2 gives damping or friction; the fixed ring
+  the coordinate and ``<dynamics>`` where Table 2's friction acts (``physics.urdf_dynamics``:
+  the wrist rows as their per-rail equivalents on the rails); the fixed ring
   mount ``12_13T``.
 - the two loop closures of the 3-RPS wrist as pairs of massless frame links: ``rail<i>_tip``
   on rail i and ``wrist_ring_b<i>`` on the ring, which coincide wherever the wrist is solved.
@@ -26,6 +27,7 @@ from pathlib import Path
 import numpy as np
 from lxml import etree
 
+from meii_model import physics
 from meii_model.kinematics.rotations import rpy_from_matrix
 from meii_model.kinematics.serial import FIXED, PRISMATIC, REVOLUTE, JointSpec
 from meii_model.model import Body, CoordinateSpec, Inertial, LoopClosure, RobotModel
@@ -124,9 +126,11 @@ def link_element(body: Body, style: Style) -> etree._Element:
 
 
 def joint_element(
-    joint: JointSpec, coordinate: CoordinateSpec | None, style: Style
-) -> etree._Element:
-    """``<joint>``: origin (xyz, URDF rpy), axis, limit and dynamics of one joint."""
+    joint: JointSpec, coordinate: CoordinateSpec | None, style: Style,
+    dynamics: tuple[float, float] | None = None,
+) -> etree._Element:  # fmt: skip
+    """``<joint>``: origin (xyz, URDF rpy), axis, limit and dynamics of one joint;
+    ``dynamics`` (damping, friction) where Table 2's friction acts (``physics.urdf_dynamics``)."""
     el = etree.Element("joint", name=joint.name, type=joint.kind)
     etree.SubElement(el, "parent", link=joint.parent)
     etree.SubElement(el, "child", link=joint.child)
@@ -142,10 +146,9 @@ def joint_element(
         lower=style.scalar(coordinate.lower), upper=style.scalar(coordinate.upper),
         effort=style.scalar(coordinate.effort), velocity=style.scalar(coordinate.velocity),
     )  # fmt: skip
-    if coordinate.damping or coordinate.friction:
+    if dynamics is not None:
         etree.SubElement(
-            el, "dynamics",
-            damping=style.scalar(coordinate.damping), friction=style.scalar(coordinate.friction),
+            el, "dynamics", damping=style.scalar(dynamics[0]), friction=style.scalar(dynamics[1]),
         )  # fmt: skip
     return el
 
@@ -188,11 +191,13 @@ def mujoco_element(options: WriteOptions) -> etree._Element:
 def robot_elements(model: RobotModel, style: Style) -> list[etree._Element]:
     """Links and joints in tree order (each link, then the joint that carries it)."""
     coordinates = {c.name: c for c in model.coordinates}
+    dynamics = physics.urdf_dynamics(model)
     root = model.joints[0].parent
     out = [link_element(model.body(root), style)]
     for joint in model.joints:  # parents first
         out.append(link_element(model.body(joint.child), style))
-        out.append(joint_element(joint, coordinates.get(joint.coordinate or ""), style))
+        out.append(joint_element(joint, coordinates.get(joint.coordinate or ""), style,
+                                 dynamics.get(joint.coordinate or "")))  # fmt: skip
     for closure in model.closures:
         out.extend(closure_elements(closure, style))
     return out

@@ -155,6 +155,10 @@ def _properties(model: RobotModel) -> list[etree._Element]:
 # The slider/rail unit.
 
 
+#: The rail joint's ``<dynamics>`` attributes, passed per unit to the macro.
+UNIT_DYNAMICS = ("damping", "friction")
+
+
 def _unit_names(model: RobotModel, i: int) -> tuple[str, ...]:
     """Links and joints of unit i: slider i, its joint, rail i, its joint."""
     names = []
@@ -186,6 +190,12 @@ def _unit_body(elements: list[etree._Element], i: int):
     call = {"xyz": origin.get("xyz"), "rpy": origin.get("rpy")}
     origin.set("xyz", "${xyz}")
     origin.set("rpy", "${rpy}")
+    # Each rail carries its own share of the wrist's friction (physics.urdf_dynamics).
+    dynamics = body[3].find("dynamics")
+    if dynamics is not None:
+        for key in UNIT_DYNAMICS:
+            call[key] = dynamics.get(key)
+            dynamics.set(key, f"${{{key}}}")
     props: dict[str, str] = {}
     for part, link in zip(UNIT_PARTS, (body[0], body[2]), strict=True):
         inertial = link.find("inertial")
@@ -212,7 +222,8 @@ def unit_macro(model: RobotModel, by_name: dict[str, etree._Element]):
         props.append(unit_props)
     if not all(_same(b, bodies[0]) and p == props[0] for b, p in zip(bodies, props, strict=True)):
         raise ValueError("the three slider/rail units differ beyond their origins: no macro")
-    macro = etree.Element(_x("macro"), name=UNIT_MACRO, params="index xyz rpy")
+    params = " ".join(["index", "xyz", "rpy", *(k for k in UNIT_DYNAMICS if k in calls[0].attrib)])
+    macro = etree.Element(_x("macro"), name=UNIT_MACRO, params=params)
     macro.extend(bodies[0])
     properties = [etree.Element(_x("property"), name=k, value=v) for k, v in props[0].items()]
     return macro, calls, properties

@@ -277,13 +277,20 @@ def test_loop_closures_are_point_constraints(trees, models, arm):
 
 
 @pytest.mark.parametrize("arm", ARMS)
-def test_table2_damping_and_actuators_at_the_effort_limits(trees, arm):
+def test_table2_friction_and_actuators_at_the_effort_limits(trees, arm):
     forces = trees[arm].find("Model/ForceSet/objects")
-    damping = {
-        e.findtext("coordinate"): e.findtext("expression")
+    friction = {
+        e.get("name"): (e.findtext("coordinate"), e.findtext("expression"))
         for e in forces.iterfind("ExpressionBasedCoordinateForce")
     }
-    assert damping == {name: f"-{b}*qdot" for name, b in TABLE2_VISCOUS.items()}
+    static = {"elbow_flexion": 0.9491, "forearm_pronation": 0.139}  # Table 2, N m
+    for name, b in TABLE2_VISCOUS.items():  # viscous plus smoothed static, v0 = 0.01 rad/s
+        assert friction.pop(f"{name}_friction") == (name, f"-{b}*qdot-{static[name]}"
+                                                           "*tanh(qdot/0.01)")  # fmt: skip
+    # the rest: the wrist rows' static part on each rail (tests/engines/test_opensim_physics)
+    assert sorted(friction) == [f"rail{i}_translation_static_friction" for i in (1, 2, 3)]
+    for coordinate, expression in friction.values():
+        assert expression.startswith("-(") and expression.count("tanh(qdot/") == 2
     actuators = {e.get("name"): e for e in forces.iterfind("CoordinateActuator")}
     assert set(actuators) == {f"{name}_actuator" for name in EFFORT}
     for name, effort in EFFORT.items():
@@ -374,3 +381,33 @@ def test_reprint_catches_what_opensim_drops_or_changes(written, tmp_path):
     assert len(differences) == 2
     assert "Body[upper_arm]/mass_centre: dropped" in differences[0]
     assert "Coordinate[elbow_flexion]/clamped" in differences[1]
+
+
+@pytest.mark.parametrize("arm", ["right", "left"])
+def test_hard_stops_at_the_hardware_limits_in_opensim_units(trees, arm):
+    """CoordinateLimitForce reads a rotational coordinate's limits in deg, K in N m/deg and
+    B in N m s/deg: K = 20000 N m/rad, B = 100 N m s/rad (the lab's simulator)."""
+    forces = trees[arm].find("Model/ForceSet/objects")
+    stops = {e.findtext("coordinate"): e for e in forces.iterfind("CoordinateLimitForce")}
+    limits = {"elbow_flexion": (-91.5, 3.0), "forearm_pronation": (-99.0, 108.0)}
+    assert set(stops) == set(EFFORT)
+    for name, element in stops.items():
+        value = {k: float(element.findtext(k)) for k in (
+            "lower_limit", "upper_limit", "lower_stiffness", "upper_stiffness", "damping")}
+        if name in limits:
+            assert (value["lower_limit"], value["upper_limit"]) == pytest.approx(limits[name])
+            w = math.pi / 180
+        else:
+            assert (value["lower_limit"], value["upper_limit"]) == (0.05, 0.133)
+            w = 1.0
+        assert value["lower_stiffness"] == value["upper_stiffness"] == pytest.approx(20000 * w)
+        assert value["damping"] == pytest.approx(100 * w)
+
+
+def test_wrist_bushing_frames_turn_alpha_beta_gamma_into_x_y_z():
+    """P^T R_Y(a) R_Z(b) R_X(c) P = R_X(a) R_Y(b) R_Z(c) for the bushing frames' P."""
+    p = rot_x(osim.RPS_FRAME_ORIENTATION[0]) @ rot_y(osim.RPS_FRAME_ORIENTATION[1]) @ rot_z(
+        osim.RPS_FRAME_ORIENTATION[2])
+    a, b, c = 0.3, -0.2, 0.7
+    assert np.allclose(p.T @ rot_y(a) @ rot_z(b) @ rot_x(c) @ p, rot_x(a) @ rot_y(b) @ rot_z(c),
+                       atol=1e-15)  # fmt: skip

@@ -152,10 +152,25 @@ def test_limits_and_dynamics_are_the_coordinates(arm):
         assert got == [c.lower, c.upper, c.effort, c.velocity], c.name
     dynamics = {n: el.find("dynamics") for n, el in joints.items()}
     dynamics = {n: el for n, el in dynamics.items() if el is not None}
-    assert set(dynamics) == {"elbow_flexion", "forearm_pronation"}
+    rails = [f"rail{i}_translation" for i in (1, 2, 3)]
+    assert set(dynamics) == {"elbow_flexion", "forearm_pronation", *rails}
     for name, row in (("elbow_flexion", "elbow"), ("forearm_pronation", "forearm")):
         assert float(dynamics[name].get("damping")) == TABLE2[row].viscous
         assert float(dynamics[name].get("friction")) == TABLE2[row].static_friction
+    # The rails: the wrist rows' per-rail equivalent. Moving one rail alone at the level
+    # wrist (rails at 0.12 m), its damping dissipates what Table 2's rows about alpha and
+    # beta do, and its Coulomb value is their torque's pull on it.
+    from meii_model.kinematics.rps import FORWARD, solve_rps, velocity_map
+
+    qp = solve_rps(np.array([0.12, 0.12, 0.12]), given=FORWARD).q
+    rho = velocity_map(qp, FORWARD)[0]
+    for i, name in enumerate(rails):
+        alpha, beta = rho[6, i], rho[7, i]  # rates per m/s of rail i
+        b = TABLE2["wrist_flexion"].viscous * alpha**2 + TABLE2["wrist_deviation"].viscous * beta**2
+        f = (TABLE2["wrist_flexion"].static_friction * abs(alpha)
+             + TABLE2["wrist_deviation"].static_friction * abs(beta))  # fmt: skip
+        assert float(dynamics[name].get("damping")) == pytest.approx(b, rel=1e-12)
+        assert float(dynamics[name].get("friction")) == pytest.approx(f, rel=1e-12)
 
 
 @pytest.mark.parametrize("arm", ARMS)

@@ -123,7 +123,8 @@ def test_one_macro_for_the_three_slider_rail_units():
     root = etree.fromstring(xacro_writer.TEMPLATE.read_bytes())
     macros = root.findall(f"{X}macro")
     assert [m.get("name") for m in macros] == [xacro_writer.UNIT_MACRO]
-    assert macros[0].get("params") == "index xyz rpy"
+    # each rail's share of the wrist friction is an argument (physics.urdf_dynamics)
+    assert macros[0].get("params") == "index xyz rpy damping friction"
     calls = root.findall(f"{X}{xacro_writer.UNIT_MACRO}")
     assert [c.get("index") for c in calls] == ["1", "2", "3"]
     # The units are not written out a second time.

@@ -170,6 +170,7 @@ def check_urdf(file: str, root: etree._Element, model: RobotModel) -> Findings:
         if joint.get("type") not in ("fixed", None) and name not in names:
             found.fail(f"joint {name}", f"a {joint.get('type')} joint that is no coordinate of "
                        "the model (Table 6)")  # fmt: skip
+    expected_dynamics = physics.urdf_dynamics(model)
     for spec in model.coordinates:
         element = f"joint {spec.name}"
         joint = joints.get(spec.name)
@@ -184,8 +185,11 @@ def check_urdf(file: str, root: etree._Element, model: RobotModel) -> Findings:
             found.expect(element, f"limit {key}", limit.get(key), want)
         dynamics = joint.find("dynamics")
         dynamics = dynamics.attrib if dynamics is not None else {}
-        found.expect(element, "dynamics damping", dynamics.get("damping", 0.0), spec.damping)
-        found.expect(element, "dynamics friction", dynamics.get("friction", 0.0), spec.friction)
+        damping, friction = expected_dynamics.get(spec.name, (0.0, 0.0))
+        found.expect(element, "dynamics damping", dynamics.get("damping", 0.0), damping,
+                     "Table 2, physics.urdf_dynamics")  # fmt: skip
+        found.expect(element, "dynamics friction", dynamics.get("friction", 0.0), friction,
+                     "Table 2, physics.urdf_dynamics")  # fmt: skip
     return found
 
 
