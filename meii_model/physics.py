@@ -93,7 +93,8 @@ def reference_rps(model: RobotModel) -> np.ndarray:
 
 def wrist_jacobian(model: RobotModel, qp: np.ndarray | None = None) -> np.ndarray:
     """``d(v) / d(l1, l2, l3)`` (rows: the variables of :func:`rps_friction`, 3 columns) at
-    q' (default: the reference pose, :data:`REFERENCE_RAILS`), from the velocity map rho* given the rails (Eq. 12)."""
+    q' (default: the reference pose, :data:`REFERENCE_RAILS`), from the velocity map rho*
+    given the rails (Eq. 12)."""
     qp = reference_rps(model) if qp is None else np.asarray(qp, float)
     rho = velocity_map(qp[None, :], FORWARD, model.params)[0]
     return np.array([rho[VARIABLE_INDEX[f.variable]] for f in rps_friction(model)])
@@ -165,8 +166,9 @@ def is_prismatic(stop: HardStop) -> bool:
 
 
 __all__ = [
-    "RAILS", "REFERENCE_RAILS", "RPS_FRICTION_VARIABLES", "STOP_DAMPING", "STOP_STIFFNESS", "STOP_TRANSITION",
-    "HardStop", "RailFriction", "coordinate_expression", "coordinate_friction", "hard_stops",
-    "is_prismatic", "rail_friction", "reference_rps", "urdf_dynamics", "rail_static_expression", "rps_friction",
+    "RAILS", "REFERENCE_RAILS", "RPS_FRICTION_VARIABLES", "STOP_DAMPING", "STOP_STIFFNESS",
+    "STOP_TRANSITION", "HardStop", "RailFriction", "coordinate_expression",
+    "coordinate_friction", "hard_stops", "is_prismatic", "rail_friction",
+    "rail_static_expression", "reference_rps", "rps_friction", "urdf_dynamics",
     "wrist_jacobian",
 ]  # fmt: skip

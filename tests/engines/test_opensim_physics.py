@@ -208,3 +208,20 @@ def test_example_script_simulates_a_build(osim_builds):
     )  # fmt: skip
     assert result.returncode == 0, result.stderr
     assert "loop gap" in result.stdout
+
+
+def test_motion_command_writes_the_states_and_the_setup(osim_builds, tmp_path):
+    from click.testing import CliRunner
+
+    from meii_model_cli.main import cli
+
+    mot, states = tmp_path / "trial.mot", tmp_path / "states.sto"
+    result = CliRunner().invoke(cli, [
+        "motion", str(REPO / "examples" / "trial_encoders.csv"), "--model",
+        str(osim_builds["left"]), "-o", str(mot), "--states", str(states)])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    labels, values = opensim_analysis.read_table(states)
+    assert len(labels) == 37 and values.shape == (200, 37)
+    assert labels[0] == "/jointset/cart/cart_rotation/value"
+    assert (tmp_path / "trial_analyze.xml").is_file()
+    assert (tmp_path / "trial_analysis.osim").is_file()

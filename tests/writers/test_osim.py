@@ -289,7 +289,8 @@ def test_table2_friction_and_actuators_at_the_effort_limits(trees, arm):
                                                            "*tanh(qdot/0.01)")  # fmt: skip
     # the rest: the wrist rows' static part on each rail (tests/engines/test_opensim_physics)
     assert sorted(friction) == [f"rail{i}_translation_static_friction" for i in (1, 2, 3)]
-    for coordinate, expression in friction.values():
+    for name, (coordinate, expression) in friction.items():
+        assert name == f"{coordinate}_static_friction"
         assert expression.startswith("-(") and expression.count("tanh(qdot/") == 2
     actuators = {e.get("name"): e for e in forces.iterfind("CoordinateActuator")}
     assert set(actuators) == {f"{name}_actuator" for name in EFFORT}
