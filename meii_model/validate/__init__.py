@@ -27,6 +27,7 @@ from meii_model.validate.checks import (
     closures,
     coordinates,
     dynamics,
+    friction,
     hashes,
     inertia,
     load,
@@ -47,7 +48,7 @@ DEFAULT_SAMPLES = 200
 CHECKS = {
     "load": load.run, "poses": poses.run, "closures": closures.run, "assembly": assembly.run,
     "inertia": inertia.run, "dynamics": dynamics.run, "coordinates": coordinates.run,
-    "mirror": mirror.run,
+    "friction": friction.run, "mirror": mirror.run,
 }  # fmt: skip
 
 

@@ -77,11 +77,18 @@ DYNAMICS_DEFINITE = 1e-12
 #: A rotation block's determinant must be +1 within this (a reflection gives -1): the test
 #: that the left arm's frames are right-handed.
 DETERMINANT = 1e-12
+#: Configurations of the friction check (each costs two OpenSim inverse-dynamics solves).
+FRICTION_SAMPLES = 20
+#: The .osim's friction power against the model's, relative: the same expressions in double
+#: precision, through OpenSim's force and Jacobian computations (measured 1e-13 .. 1e-11; the
+#: speeds from the velocity map carry the central difference's ~1e-10). A bushing frame
+#: turned by 90 deg or a damping swapped between alpha and beta gives 1e-2 or more.
+FRICTION_POWER = 1e-8
 
 
 __all__ = [
     "ASSEMBLY", "ASSEMBLY_MAX_CONDITION", "ASSEMBLY_MIN_XC", "ASSEMBLY_SAMPLES", "CLOSURE",
     "COORDINATE_VALUES", "DETERMINANT", "DYNAMICS", "DYNAMICS_DEFINITE", "DYNAMICS_MUJOCO",
-    "DYNAMICS_SAMPLES", "DYNAMICS_SYMMETRY", "MASS_RELATIVE", "POSE_POSITION", "POSE_ROTATION",
+    "DYNAMICS_SAMPLES", "DYNAMICS_SYMMETRY", "FRICTION_POWER", "FRICTION_SAMPLES", "MASS_RELATIVE", "POSE_POSITION", "POSE_ROTATION",
     "TRIANGLE_SLACK",
 ]  # fmt: skip

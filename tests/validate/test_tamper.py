@@ -101,6 +101,19 @@ TAMPERS = {
         "meii_exo.urdf", "joint[@name='slider2_rotation']/origin", shift("xyz", 2, 1e-4),
         "slider2_rotation", arm="left",
     ),
+    # Friction: an engine-level change the text checks do not read (the bushing's frame on
+    # frame 5 turned, so its angles are no longer alpha, beta, gamma; turning the ring's
+    # frame about the ring's x axis would only shift the undamped gamma), and a URDF rail's
+    # share.
+    "osim wrist friction frame turned": Tamper(
+        "meii_exo.osim",
+        "//BushingForce/frames/PhysicalOffsetFrame[@name='wrist_base_rps_frame']/orientation",
+        shift(None, 0, 0.3), "friction power",
+    ),
+    "left urdf rail damping": Tamper(
+        "meii_exo.urdf", "joint[@name='rail3_translation']/dynamics", shift("damping", 0, 0.01),
+        "rail3_translation", arm="left",
+    ),
     "left osim orientation sign": Tamper(  # the right arm's rotation about x
         "meii_exo.osim",
         "//CustomJoint[@name='slider1_rotation']/frames/PhysicalOffsetFrame/orientation",

@@ -1,8 +1,8 @@
 """The checks of ``meii-model validate``, one module per kind; each has ``run(ctx)``.
 
 They run in this order (:data:`ORDER`): hashes, load, poses, closures, assembly, inertia,
-dynamics, coordinates, mirror.
+dynamics, coordinates, friction, mirror.
 """
 
 ORDER = ("hashes", "load", "poses", "closures", "assembly", "inertia", "dynamics", "coordinates",
-         "mirror")  # fmt: skip
+         "friction", "mirror")  # fmt: skip
