@@ -4,8 +4,8 @@ Figures (docs/opensim.md quotes them), each beside its baseline measured in the 
 
 - a 1 s passive drop from neutral: how far past its limits each actuated joint goes, with
   the file as written and with the friction forces switched off (the stops alone);
-- the loop gap and the wall time per simulated second at integrator accuracies 1e-3..1e-7
-  (RungeKuttaMerson): the recommended 1e-6 must keep the gap below 1e-6 m;
+- the loop gap and the wall time per simulated second for RungeKuttaMerson and CPodes at
+  accuracies 1e-4, 1e-6, 1e-8: the recommended settings must keep the gap below 1e-6 m;
 - ``Model::assemble`` per frame on frames already closed, for the file as written and with
   each suspect removed (clamped ranges, free-to-satisfy coordinates, the constraints);
 - the route from a recording to analyses for 200 frames (target < 2 s each): TableReporter
@@ -30,13 +30,18 @@ from meii_model import physics
 from meii_model.build import build
 from meii_model.engines import opensim_analysis
 from meii_model.engines.opensim_engine import opensim_module
-from meii_model.engines.opensim_simulation import LOOP_TOLERANCE, simulate
+from meii_model.engines.opensim_simulation import (
+    LOOP_TOLERANCE,
+    RECOMMENDED_ACCURACY,
+    RECOMMENDED_INTEGRATOR,
+    simulate,
+)
 from meii_model.kinematics.rps import FORWARD, INVERSE, solve_rps, velocity_map
 from meii_model.model import build_model
 from meii_model.motion import convert
 
 REPO = Path(__file__).resolve().parents[1]
-ACCURACIES = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7)
+ACCURACIES = (1e-4, 1e-6, 1e-8)
 ROUTE_TARGET = 2.0  # s for 200 frames
 FRICTION = ("elbow_flexion_friction", "forearm_pronation_friction", "wrist_rps_friction",
             "rail1_translation_static_friction", "rail2_translation_static_friction",
@@ -56,7 +61,7 @@ def _excursions(model, sim) -> str:
 
 
 def drops(paths, targets) -> None:
-    print("1 s passive drop from neutral (accuracy 1e-6): beyond the limits")
+    print("1 s passive drop from neutral (recommended settings): beyond the limits")
     for arm, path in paths.items():
         model = build_model(arm)
         full = simulate(path, 1.0)
@@ -74,13 +79,17 @@ def drops(paths, targets) -> None:
 
 
 def integrator(path, targets) -> None:
-    print("integrator accuracy -> loop gap over 1 s, wall per simulated second (RKMerson)")
-    for accuracy in ACCURACIES:
-        sim = simulate(path, 1.0, accuracy)
-        print(f"  {accuracy:.0e}: gap {sim.loop_gap.max():.2e} m, {sim.wall:.2f} s wall")
-        if accuracy == 1e-6:
-            targets.append(("recommended 1e-6 keeps the loops within 1e-6 m",
-                            sim.loop_gap.max() < LOOP_TOLERANCE))  # fmt: skip
+    print("integrator, accuracy -> loop gap over a 1 s drop, wall per simulated second")
+    for method in ("RungeKuttaMerson", "CPodes"):
+        for accuracy in ACCURACIES:
+            sim = simulate(path, 1.0, accuracy, integrator=method)
+            top = sim.coordinate("rail1_translation").max()
+            print(f"  {method:16s} {accuracy:.0e}: gap {sim.loop_gap.max():.2e} m, "
+                  f"{sim.wall:.2f} s wall, rail 1 max {top:.6f} m, "
+                  f"energy lost {sim.energy[0] - sim.energy[-1]:.6f} J")  # fmt: skip
+            if (method, accuracy) == (RECOMMENDED_INTEGRATOR, RECOMMENDED_ACCURACY):
+                targets.append(("recommended settings keep the loops within 1e-6 m",
+                                sim.loop_gap.max() < LOOP_TOLERANCE))  # fmt: skip
 
 
 def assembly(path, mot) -> None:

@@ -7,8 +7,8 @@ variable; a ``.mot`` holds values only. :func:`motion_speeds` gives the speeds:
   or alpha, beta, xc from anatomical input) by the Savitzky-Golay differentiator
   (:mod:`meii_model.motion.derivatives`);
 - every other RPS rate from the velocity map, ``q'_dot = rho*(q') q*_dot`` (Eq. 12), and
-  q9-q17's rates from it (q9-q11 = theta_i - pi/2, q12-q14 = l_i, q15-q17 by the derivative
-  of the atan2 map along q'_dot);
+  q9-q17's rates from it (``velocities.serial_velocity_map``, the derivative of
+  ``serial_from_rps``);
 - the passive (locked) coordinates at their values, speed 0.
 
 The speeds are therefore consistent with the loops (the PointConstraints' velocity errors
@@ -24,7 +24,8 @@ from pathlib import Path
 import numpy as np
 
 from meii_model.kinematics.rps import VARIABLE_INDEX, velocity_map
-from meii_model.kinematics.serial_map import rps_from_serial, serial_from_rps
+from meii_model.kinematics.serial_map import rps_from_serial
+from meii_model.kinematics.velocities import serial_velocity_map
 from meii_model.motion.derivatives import DEFAULT_WINDOW, differentiate
 from meii_model.motion.model_info import ModelInfo
 from meii_model.motion.mot_format import write_mot
@@ -32,20 +33,10 @@ from meii_model.params import DEFAULT, Params
 
 #: q6 and q8 (0-based indices): differentiated directly.
 SERIAL_MEASURED = (5, 7)
-#: Relative step of the central difference of serial_from_rps along q'_dot (its error is
-#: ~1e-12 of the rate; the map is smooth in the working range).
-_STEP = 1e-6
-
-
 def serial_rates(qp: np.ndarray, qp_dot: np.ndarray, params: Params = DEFAULT) -> np.ndarray:
-    """d(q9..q17)/dt (N, 9) at RPS solutions ``qp`` (N, 12) moving at ``qp_dot`` (N, 12)."""
-    norm = np.maximum(np.max(np.abs(qp_dot), axis=1, keepdims=True), 1e-300)
-    h = _STEP / norm
-    ahead = serial_from_rps(qp + h * qp_dot, params)
-    behind = serial_from_rps(qp - h * qp_dot, params)
-    rates = (ahead - behind) / (2.0 * h)
-    rates[np.all(qp_dot == 0, axis=1)] = 0.0
-    return rates
+    """d(q9..q17)/dt (N, 9) at RPS solutions ``qp`` (N, 12) moving at ``qp_dot`` (N, 12):
+    the analytic derivative of ``serial_from_rps`` (``velocities.serial_velocity_map``)."""
+    return np.einsum("nij,nj->ni", serial_velocity_map(qp, params), qp_dot)
 
 
 def motion_speeds(

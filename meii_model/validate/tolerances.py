@@ -81,10 +81,10 @@ DETERMINANT = 1e-12
 #: Configurations of the friction check (each costs two OpenSim inverse-dynamics solves).
 FRICTION_SAMPLES = 20
 #: The .osim's friction power against the model's, relative: the same expressions in double
-#: precision, through OpenSim's force and Jacobian computations (measured 1e-13 .. 1e-11; the
-#: speeds from the velocity map carry the central difference's ~1e-10). A bushing frame
-#: turned by 90 deg or a damping swapped between alpha and beta gives 1e-2 or more.
-FRICTION_POWER = 1e-8
+#: precision through OpenSim's force and Jacobian computations, round-off only (measured
+#: 7e-16, both arms). The bushing's frame on frame 5 turned by 0.3 rad gives 4e-3; a damping
+#: swapped between alpha and beta some 1e-2.
+FRICTION_POWER = 1e-12
 
 
 __all__ = [

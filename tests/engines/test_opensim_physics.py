@@ -132,7 +132,7 @@ def test_osim_friction_is_table2(osim_builds, arm):
         assert _friction_power(path, q, u, {force}) == pytest.approx(want, rel=1e-12)
     alpha_dot, beta_dot = qp_dot[6], qp_dot[7]
     want = -(rows["alpha"].viscous * alpha_dot**2 + rows["beta"].viscous * beta_dot**2)
-    assert _friction_power(path, q, u, {"wrist_rps_friction"}) == pytest.approx(want, rel=1e-9)
+    assert _friction_power(path, q, u, {"wrist_rps_friction"}) == pytest.approx(want, rel=1e-12)
 
 
 def test_rail_equivalent_is_exact_for_one_rail_alone():
@@ -187,7 +187,7 @@ def test_states_file_route_to_reporter_and_analyze_tool(osim_builds, route, arm)
     for state in opensim_analysis.states_trajectory(full, states):
         full.realizeVelocity(state)
         assert np.max(np.abs(state.getQErr().to_numpy())) < 1e-12
-        assert np.max(np.abs(state.getUErr().to_numpy())) < 1e-9
+        assert np.max(np.abs(state.getUErr().to_numpy())) < 1e-12
     api, api_log = opensim_analysis.analyze(osim_builds[arm] / "meii_exo.osim", states,
                                             folder / "api")  # fmt: skip
     xml, xml_log = opensim_analysis.run_setup(folder / "trial_analyze.xml")
