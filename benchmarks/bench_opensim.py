@@ -78,11 +78,24 @@ def drops(paths, targets) -> None:
         targets.append((f"{arm}: drop within +-1 mm / +-1 deg", ok))
 
 
+def cpodes_impact(path) -> None:
+    """CPodes on the frictionless drop, where a rail hits its stop at about 0.5 m/s."""
+    try:
+        sim = simulate(path, 1.0, 1e-8, disabled=FRICTION, integrator="CPodes")
+        print(f"CPodes 1e-8, friction off: gap {sim.loop_gap.max():.1e} m, {sim.wall:.2f} s")
+    except RuntimeError as exc:
+        print(f"CPodes 1e-8, friction off: failed ({' '.join(str(exc).split())[-90:]})")
+
+
 def integrator(path, targets) -> None:
     print("integrator, accuracy -> loop gap over a 1 s drop, wall per simulated second")
     for method in ("RungeKuttaMerson", "CPodes"):
         for accuracy in ACCURACIES:
-            sim = simulate(path, 1.0, accuracy, integrator=method)
+            try:
+                sim = simulate(path, 1.0, accuracy, integrator=method)
+            except RuntimeError as exc:
+                print(f"  {method:16s} {accuracy:.0e}: failed ({str(exc).splitlines()[-1]})")
+                continue
             top = sim.coordinate("rail1_translation").max()
             print(f"  {method:16s} {accuracy:.0e}: gap {sim.loop_gap.max():.2e} m, "
                   f"{sim.wall:.2f} s wall, rail 1 max {top:.6f} m, "
@@ -241,6 +254,7 @@ def run():
         print("machine: shared 2-core box, other developers' tests running (figures inflated)")
         drops(paths, targets)
         integrator(paths["right"], targets)
+        cpodes_impact(paths["right"])
         route_dir = folder / "route"
         route_dir.mkdir()
         route(paths["right"].parent, route_dir, targets)

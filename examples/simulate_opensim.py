@@ -3,8 +3,8 @@
     python examples/simulate_opensim.py build/right [--duration 1.0]
 
 Loads ``DIR/meii_exo.osim``, starts from its default (neutral) pose with the actuators off
-(no controller: no control, no force), integrates with OpenSim's CPodes at accuracy 1e-8
-(docs/opensim.md: this keeps the wrist's loops closed within 1e-6 m, fast), and prints the
+(no controller: no control, no force), integrates with OpenSim's RungeKuttaMerson at accuracy
+1e-6 (docs/opensim.md: this keeps the wrist's loops closed within 1e-6 m), and prints the
 elbow, the forearm and the rails at the end, the largest loop gap and the wall time.
 """
 

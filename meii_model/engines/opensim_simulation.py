@@ -21,11 +21,11 @@ from meii_model.engines.opensim_engine import captured_log, opensim_module
 from meii_model.kinematics.serial import COORDINATE_NAMES
 
 #: The integrator and accuracy this project recommends for the built models (docs/opensim.md):
-#: the stops and the smoothed static friction make the equations stiff, which OpenSim's
-#: implicit CPodes integrates 3-4 times faster than its explicit Runge-Kutta methods, and at
-#: 1e-8 it holds the loops to about 2e-9 m (measured, benchmarks/bench_opensim.py).
-RECOMMENDED_INTEGRATOR = "CPodes"
-RECOMMENDED_ACCURACY = 1e-8
+#: OpenSim's default RungeKuttaMerson at 1e-6 holds the loops to about 1e-9 m over a 1 s
+#: drop (measured, benchmarks/bench_opensim.py). The implicit CPodes is 3-4 times faster on
+#: the stiff stops and friction when it succeeds, but it failed on a rail hitting its stop.
+RECOMMENDED_INTEGRATOR = "RungeKuttaMerson"
+RECOMMENDED_ACCURACY = 1e-6
 #: The loop gap (m) the recommended settings must keep.
 LOOP_TOLERANCE = 1e-6
 
