@@ -20,6 +20,7 @@ import numpy as np
 from lxml import etree
 
 from meii_model.engines._common import SAFE_PARSER
+from meii_model.errors import InputError
 from meii_model.files import atomic_write
 from meii_model.writers._format import fmt, xml_bytes
 
@@ -49,6 +50,7 @@ def analyze_setup_element(name: str, model_file: str, states_file: str, results:
                           start: float, end: float) -> etree._Element:  # fmt: skip
     """An AnalyzeTool setup running BodyKinematics (every body, SI units) on a states file."""
     root = etree.Element("OpenSimDocument", Version=DOCUMENT_VERSION)
+    root.append(etree.Comment(f" written by {MARKER.decode()} motion (states file setup) "))
     tool = _sub(root, "AnalyzeTool", name=name)
     _sub(tool, "model_file", model_file)
     _sub(tool, "replace_force_set", "false")
@@ -82,6 +84,28 @@ def _relative(target: Path, start: Path) -> str:
     return Path(os.path.relpath(target.resolve(), start.resolve())).as_posix()
 
 
+#: Every file written here carries this (the model's credits, the setup's comment): a file
+#: without it is the user's, and is never replaced.
+MARKER = b"meii-model"
+
+
+def check_analysis_paths(mot_path: Path, protected: tuple[Path, ...]) -> tuple[Path, Path]:
+    """The analysis files beside ``mot_path``, refused (InputError) where one would replace
+    a ``protected`` file (the inputs and the other outputs) or a file meii-model did not
+    write."""
+    out = analysis_paths(mot_path)
+    taken = {p.resolve() for p in protected}
+    for path in out:
+        if path.resolve() in taken:
+            raise InputError(f"{path}: would replace an input or another output")
+        if path.is_symlink() or (path.exists() and not path.is_file()):
+            raise InputError(f"{path}: exists and is not a regular file; not replaced")
+        if path.exists() and MARKER not in path.read_bytes()[:4096]:
+            raise InputError(f"{path}: exists and was not written by meii-model; not replaced "
+                             "(move it away, or write the motion elsewhere)")  # fmt: skip
+    return out
+
+
 def write_analysis_files(build_dir: Path, mot_path: Path, states_path: Path,
                          time: np.ndarray) -> tuple[Path, Path]:  # fmt: skip
     """Write the analysis model and the AnalyzeTool setup beside ``mot_path``."""
@@ -97,5 +121,6 @@ def write_analysis_files(build_dir: Path, mot_path: Path, states_path: Path,
 
 
 __all__ = [
-    "analysis_model_element", "analysis_paths", "analyze_setup_element", "write_analysis_files",
+    "MARKER", "analysis_model_element", "analysis_paths", "analyze_setup_element",
+    "check_analysis_paths", "write_analysis_files",
 ]  # fmt: skip

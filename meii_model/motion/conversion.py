@@ -17,6 +17,7 @@ from meii_model.params import DEFAULT, Params
 
 #: The option that names the output in messages (``meii-model motion -o``).
 OUTPUT_OPTION = "-o"
+STATES_OPTION = "--states"
 
 
 @dataclass(frozen=True, eq=False)
@@ -32,6 +33,17 @@ class Conversion:
         return self.motion.bad_count
 
 
+def _check_states_paths(csv_path: Path, out_path: Path, states_path: Path, setup: bool) -> None:
+    """The states file and the analysis files may replace neither an input nor each other."""
+    from meii_model.motion.analysis_setup import check_analysis_paths
+
+    csv_input.check_output(states_path, STATES_OPTION)
+    if states_path.resolve() in {csv_path.resolve(), out_path.resolve()}:
+        raise InputError(f"{STATES_OPTION} {states_path}: is the input or the -o file")
+    if setup:
+        check_analysis_paths(out_path, (csv_path, out_path, states_path))
+
+
 def convert(
     csv_path: str | Path, model: str | Path | ModelInfo, out_path: str | Path,
     source: str | None = None, skip_bad: bool = False, params: Params = DEFAULT,
@@ -45,6 +57,9 @@ def convert(
     that does not exist), else when it is written; either is an InputError.
     """
     csv_input.check_output(out_path, OUTPUT_OPTION)
+    if states_path is not None:
+        _check_states_paths(Path(csv_path), Path(out_path), Path(states_path),
+                            not isinstance(model, ModelInfo))  # fmt: skip
     info = model if isinstance(model, ModelInfo) else load_model_info(model)
     recording = read_recording(csv_path, source)
     motion = solve_motion(recording, info, params, progress)
