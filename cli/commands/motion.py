@@ -86,3 +86,9 @@ def command(input_csv: Path, model_dir: Path, output: Path | None, source: str |
             click.echo(f"  ... and {result.skipped - len(motion.bad_rows())} more", err=True)
     click.echo(f"wrote {result.path}: {result.frames} frames of {len(motion.info.names)} "
                f"coordinates from {recording.source} ({motion.info.robot_name})")
+    if states is not None:
+        from meii_model.motion.analysis_setup import analysis_paths
+
+        model_file, setup = analysis_paths(result.path)
+        click.echo(f"wrote {states}: every coordinate's value and speed; AnalyzeTool setup "
+                   f"{setup} (model {model_file.name})")
