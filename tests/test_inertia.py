@@ -1,7 +1,7 @@
 """The inertias about the COM: Section 4's printed tensors converted (docs/errata.md item 18).
 
 The reference figures are the lab's own SolidWorks mass-property exports of the same parts,
-as quoted in errata item 18 (shared/reference/errata.md; docs/errata.md): principal moments
+as quoted in errata item 18 (docs/errata.md): principal moments
 at the COM, and the forearm with its counterweight as one body. The printed tensors taken as
 the COM tensors miss every one of them; converted, they match to the printed digits.
 """
