@@ -49,3 +49,13 @@ def test_a_model_in_memory_gets_the_states_without_a_setup(tmp_path):
     header = text[text.index("endheader") + 1].split("\t")
     assert header[0] == "time" and len(header) == 1 + 36 + 1
     assert not any(p.exists() for p in analysis_paths(mot))
+
+
+def test_a_build_without_the_osim_is_refused_before_any_work(tmp_path):
+    from meii_model.build import build
+
+    urdf_only = build("right", out=tmp_path / "b", formats="urdf").out_dir
+    mot = tmp_path / "trial.mot"
+    with pytest.raises(InputError, match="--states needs the build's .osim"):
+        convert(TRIAL, urdf_only, mot, states_path=tmp_path / "s.sto")
+    assert not mot.exists()

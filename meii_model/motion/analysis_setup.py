@@ -24,7 +24,6 @@ from meii_model.errors import InputError
 from meii_model.files import atomic_write
 from meii_model.writers._format import fmt, xml_bytes
 
-OSIM_NAME = "meii_exo.osim"
 DOCUMENT_VERSION = "40600"
 
 
@@ -106,11 +105,18 @@ def check_analysis_paths(mot_path: Path, protected: tuple[Path, ...]) -> tuple[P
     return out
 
 
+def build_osim(build_dir: Path) -> Path:
+    """The ``.osim`` of a build folder (InputError when the build has none)."""
+    from meii_model.build_folder import BuildFolder
+
+    return BuildFolder.open(build_dir).file("osim")
+
+
 def write_analysis_files(build_dir: Path, mot_path: Path, states_path: Path,
                          time: np.ndarray) -> tuple[Path, Path]:  # fmt: skip
     """Write the analysis model and the AnalyzeTool setup beside ``mot_path``."""
     model_path, setup_path = analysis_paths(mot_path)
-    atomic_write(model_path, xml_bytes(analysis_model_element(build_dir / OSIM_NAME)), "-o")
+    atomic_write(model_path, xml_bytes(analysis_model_element(build_osim(build_dir))), "-o")
     folder = setup_path.parent
     setup = analyze_setup_element(
         mot_path.stem, model_path.name, _relative(states_path, folder),
@@ -121,6 +127,6 @@ def write_analysis_files(build_dir: Path, mot_path: Path, states_path: Path,
 
 
 __all__ = [
-    "MARKER", "analysis_model_element", "analysis_paths", "analyze_setup_element",
+    "MARKER", "analysis_model_element", "analysis_paths", "analyze_setup_element", "build_osim",
     "check_analysis_paths", "write_analysis_files",
 ]  # fmt: skip

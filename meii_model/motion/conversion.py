@@ -61,6 +61,13 @@ def convert(
         _check_states_paths(Path(csv_path), Path(out_path), Path(states_path),
                             not isinstance(model, ModelInfo))  # fmt: skip
     info = model if isinstance(model, ModelInfo) else load_model_info(model)
+    if states_path is not None and not isinstance(model, ModelInfo):
+        from meii_model.motion.analysis_setup import build_osim
+
+        try:  # the AnalyzeTool setup runs the build's .osim: refuse a build without it
+            build_osim(Path(model))
+        except InputError as exc:
+            raise InputError(f"--states needs the build's .osim: {exc}") from None
     recording = read_recording(csv_path, source)
     motion = solve_motion(recording, info, params, progress)
     bad = motion.bad_count

@@ -360,11 +360,17 @@ def _wrist_bushing(objects: etree._Element, model: RobotModel, rows: dict) -> No
     _sub(element, "translational_damping", "0 0 0")
 
 
+def limit_force_unit(stop: physics.HardStop) -> float:
+    """SI units per CoordinateLimitForce unit: OpenSim reads a rotational coordinate's limits
+    and transition in degrees, its stiffness in N m/deg and its damping in N m s/deg (rad per
+    deg); a translational one's in SI (1)."""
+    return 1.0 if physics.is_prismatic(stop) else np.pi / 180.0
+
+
 def _stop_forces(objects: etree._Element, model: RobotModel) -> None:
-    """A CoordinateLimitForce per hard stop. OpenSim reads a rotational coordinate's limits
-    and transition in degrees, its stiffness in N m/deg and its damping in N m s/deg."""
+    """A CoordinateLimitForce per hard stop (:func:`limit_force_unit`)."""
     for stop in physics.hard_stops(model):
-        w = 1.0 if physics.is_prismatic(stop) else np.pi / 180.0  # SI per file unit
+        w = limit_force_unit(stop)
         element = _sub(objects, "CoordinateLimitForce", name=f"{stop.coordinate}_stop")
         _sub(element, "coordinate", stop.coordinate)
         _sub(element, "upper_stiffness", fmt(stop.stiffness * w))
@@ -406,6 +412,7 @@ def write(model: RobotModel, out_dir: Path, options: WriteOptions | None = None)
 
 
 __all__ = [
-    "DOCUMENT_VERSION", "FILENAME", "GRAVITY", "OsimJoint", "TransformAxis", "osim_joints",
+    "DOCUMENT_VERSION", "FILENAME", "GRAVITY", "RPS_FRAME_ORIENTATION", "WRIST_BUSHING",
+    "limit_force_unit", "OsimJoint", "TransformAxis", "osim_joints",
     "orientation", "spatial_transform", "to_element", "write",
 ]  # fmt: skip

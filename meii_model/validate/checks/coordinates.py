@@ -324,7 +324,7 @@ def check_osim_physics(root, model: RobotModel, found: Findings, forces: dict) -
         if force is None:
             found.fail(element, "missing (hard stop)")
             continue
-        w = 1.0 if physics.is_prismatic(stop) else math.pi / 180.0
+        w = osim_writer.limit_force_unit(stop)
         for key, want in (("upper_limit", stop.upper / w), ("lower_limit", stop.lower / w),
                           ("upper_stiffness", stop.stiffness * w),
                           ("lower_stiffness", stop.stiffness * w), ("damping", stop.damping * w)):
