@@ -102,6 +102,11 @@ def test_mujoco_keeps_the_papers_masses_and_table2_dynamics(engines):
         dof = model.jnt_dofadr[model.joint(joint).id]
         assert model.dof_damping[dof] == TABLE2[row].viscous
         assert model.dof_frictionloss[dof] == TABLE2[row].static_friction
+    from meii_model import physics
+
+    for joint, (damping, friction) in physics.urdf_dynamics(MODELS["right"]).items():
+        dof = model.jnt_dofadr[model.joint(joint).id]  # the rails: the wrist rows' share
+        assert model.dof_damping[dof] == damping and model.dof_frictionloss[dof] == friction
 
 
 @pytest.mark.parametrize("name", list(LOADERS))
