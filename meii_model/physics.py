@@ -55,6 +55,22 @@ class HardStop:
     transition: float
 
 
+    def engagement(self, q):
+        """0 within the range, rising to 1 over :attr:`transition` beyond either limit by
+        the smooth step ``10x^3 - 15x^4 + 6x^5`` (OpenSim's CoordinateLimitForce)."""
+        q = np.asarray(q, dtype=float)
+
+        def step(x):
+            x = np.clip(x, 0.0, 1.0)
+            return x**3 * (10.0 - 15.0 * x + 6.0 * x * x)
+
+        return step((q - self.upper) / self.transition) + step((self.lower - q) / self.transition)
+
+    def damping_force(self, q, velocity):
+        """The stop's damping force (N m or N) at ``q`` moving at ``velocity``."""
+        return -self.damping * self.engagement(q) * np.asarray(velocity, dtype=float)
+
+
 def hard_stops(model: RobotModel) -> tuple[HardStop, ...]:
     """One stop per actuated coordinate (q6, q8, q12-q14) at the model's range of it, which
     is the hardware facts' position limits (``params.ACTUATED``)."""

@@ -62,6 +62,34 @@ def test_passive_drop_stays_within_the_stops_with_the_loops_closed(drops, arm):
     assert np.all(np.diff(sim.energy) < 1e-6)  # passive: friction and stops only dissipate
 
 
+def test_the_drop_loses_energy_exactly_as_its_friction_and_stops_say(osim_builds):
+    """E(0) - E(t) equals the work of Table 2's friction (the model's law, the wrist rows as
+    the file carries them) and of the stops' damping, integrated along the trajectory: no
+    force in the file does work the model does not give it."""
+    from meii_model.kinematics.rps import VARIABLE_INDEX
+    from meii_model.kinematics.velocities import coordinate_velocity_map
+    from meii_model.validate.checks.friction import model_power
+
+    model = build_model("right")
+    sim = simulate(osim_builds["right"] / "meii_exo.osim", 0.2, interval=5e-4)
+    names = [c.name for c in model.coordinates]
+    power = []
+    for q, u, jac in zip(sim.q, sim.u, coordinate_velocity_map(sim.q), strict=True):
+        independent = np.linalg.lstsq(jac, u, rcond=None)[0]  # q6, q8, alpha, beta, xc rates
+        qp_dot = np.zeros(12)
+        qp_dot[VARIABLE_INDEX["alpha"]], qp_dot[VARIABLE_INDEX["beta"]] = independent[2:4]
+        p = model_power(model, q, u, qp_dot)
+        for stop in physics.hard_stops(model):
+            k = names.index(stop.coordinate)
+            p += float(stop.damping_force(q[k], u[k])) * u[k]
+        power.append(p)
+    power = np.array(power)
+    work = np.sum((power[1:] + power[:-1]) / 2 * np.diff(sim.time))
+    lost = sim.energy[-1] - sim.energy[0]
+    assert sim.coordinate("rail1_translation").max() > physics.hard_stops(model)[2].upper
+    assert lost < 0 and work == pytest.approx(lost, rel=1e-2)  # trapezoid rule at 0.5 ms
+
+
 def test_the_stops_alone_hold_the_joints(osim_builds):
     """Friction off: the fall is faster, and the stops still stop it near the limits."""
     model = build_model("right")
