@@ -7,7 +7,8 @@ sources (reference kinematics, URDF in yourdfpy / Pinocchio / MuJoCo, expanded x
 .osim in OpenSim); the loop closures; OpenSim's assembler with the rails locked; mass
 properties against the paper and their physical validity; the mass matrix and gravity
 force of every engine (and the model); coordinate names, limits,
-defaults and roles; and, for a left build, the mirror relation to the right arm.
+defaults and roles; the friction OpenSim applies against the model's (Table 2); and, for a
+left build, the mirror relation to the right arm.
 
 Every tolerance and its reason: :mod:`.tolerances` and docs/validation.md.
 """

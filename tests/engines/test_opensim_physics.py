@@ -103,34 +103,12 @@ def test_the_stops_alone_hold_the_joints(osim_builds):
     assert abs(elbow[-1] - model.coordinate("elbow_flexion").upper) < math.radians(0.1)
 
 
-def _friction_power(engine_path, q, u, only):
-    """Power (W) of the named forces of the .osim at (q, u), from OpenSim's own force
-    computation: the inverse dynamics residual at udot = 0 with and without them applied
-    differs by exactly their generalized force, dotted here with u."""
-    from meii_model.engines.opensim_engine import opensim_module
-    from meii_model.kinematics.serial import COORDINATE_NAMES
+def _friction_power(path, q, u, only):
+    """Power (W) of the named forces as OpenSim applies them (validation's own probe)."""
+    from meii_model.engines.opensim_engine import load
+    from meii_model.validate.checks.friction import opensim_power
 
-    osim = opensim_module()
-    model = osim.Model(str(engine_path))
-    state = model.initSystem()
-    for name, value, speed in zip(COORDINATE_NAMES, q, u, strict=True):
-        coordinate = model.getCoordinateSet().get(name)
-        coordinate.setLocked(state, False)
-        coordinate.setValue(state, float(value), False)
-        coordinate.setSpeedValue(state, float(speed))
-    forces = model.getForceSet()
-    solver = osim.InverseDynamicsSolver(model)
-    zero = osim.Vector(state.getNU(), 0.0)
-
-    def residual(applied: bool) -> np.ndarray:
-        for i in range(forces.getSize()):
-            force = forces.get(i)
-            force.setAppliesForce(state, applied and force.getName() in only)
-        model.realizeDynamics(state)
-        return solver.solve(state, zero).to_numpy().copy()
-
-    generalized = residual(False) - residual(True)
-    return float(np.dot(generalized, state.getU().to_numpy()))
+    return opensim_power(load(path), q, u, sorted(only))
 
 
 @pytest.mark.parametrize("arm", ARMS)

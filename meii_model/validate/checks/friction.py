@@ -57,14 +57,15 @@ def model_power(model, q: np.ndarray, u: np.ndarray, qp_dot: np.ndarray) -> floa
     return power
 
 
-def opensim_power(engine, q: np.ndarray, u: np.ndarray, names: list[str]) -> float:
-    """The power (W) of the forces ``names`` as OpenSim applies them at (q, u)."""
+def opensim_power(engine, q: np.ndarray, u: np.ndarray, names) -> float:
+    """The power (W) of the forces ``names`` of an :class:`~meii_model.engines.opensim_engine.
+    OpenSimEngine` as OpenSim applies them at coordinates q (18,) and speeds u (18,)."""
     from meii_model.engines.opensim_engine import opensim_module
 
     osim = opensim_module()
-    state = osim.State(engine.state)
-    engine._set(state, q)
-    for coordinate, speed in zip(engine.coordinates, u, strict=True):
+    state = osim.State(engine.state)  # every coordinate unlocked
+    for coordinate, value, speed in zip(engine.coordinates, q, u, strict=True):
+        coordinate.setValue(state, float(value), False)
         coordinate.setSpeedValue(state, float(speed))
     forces = engine.model.getForceSet()
     solver = osim.InverseDynamicsSolver(engine.model)
