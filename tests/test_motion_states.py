@@ -59,3 +59,11 @@ def test_a_build_without_the_osim_is_refused_before_any_work(tmp_path):
     with pytest.raises(InputError, match="--states needs the build's .osim"):
         convert(TRIAL, urdf_only, mot, states_path=tmp_path / "s.sto")
     assert not mot.exists()
+
+
+def test_too_short_a_recording_for_speeds_is_one_line(tmp_path):
+    short = tmp_path / "short.csv"
+    short.write_text("\n".join(TRIAL.read_text().splitlines()[:3]) + "\n")  # two frames
+    info = model_info(build_model("right"))
+    with pytest.raises(InputError, match="--states .*at least 3"):
+        convert(short, info, tmp_path / "s.mot", states_path=tmp_path / "s.sto")

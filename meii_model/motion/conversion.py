@@ -95,7 +95,10 @@ def convert(
         from meii_model.motion.solve import GIVEN
         from meii_model.motion.states import motion_speeds, write_states
 
-        u = motion_speeds(time, q, GIVEN[recording.source], info, params)
+        try:
+            u = motion_speeds(time, q, GIVEN[recording.source], info, params)
+        except ValueError as exc:  # e.g. fewer than 3 frames: no speed to differentiate
+            raise InputError(f"{STATES_OPTION} {states_path}: {exc}") from None
         write_states(states_path, time, q, u, info, metadata)
         if not isinstance(model, ModelInfo):
             write_analysis_files(Path(model), path, Path(states_path), time)
