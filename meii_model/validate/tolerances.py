@@ -82,8 +82,8 @@ DETERMINANT = 1e-12
 FRICTION_SAMPLES = 20
 #: The .osim's friction power against the model's, relative: the same expressions in double
 #: precision through OpenSim's force and Jacobian computations, round-off only (measured
-#: 1.3e-15, both arms). The bushing's frame on frame 5 turned by 0.3 rad gives 4e-3; a
-#: damping swapped between alpha and beta some 1e-2.
+#: 1.3e-15, both arms). The bushing's frame on frame 5 turned by 0.3 rad gives 4e-3
+#: (measured; tests/validate/test_tamper.py).
 FRICTION_POWER = 1e-12
 
 
