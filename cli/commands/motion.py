@@ -53,8 +53,12 @@ class _ProgressBars:
 @click.option("--skip-bad", is_flag=True,
               help="Leave out bad rows (NaN, time not increasing, pose out of reach, rail "
                    "outside its travel) and report them, instead of stopping at the first.")
+@click.option("--states", "states", metavar="FILE.sto", type=click.Path(
+              dir_okay=False, path_type=Path),
+              help="Also write an OpenSim states file (every coordinate's value and speed) "
+                   "and, beside the .mot, an AnalyzeTool setup (BodyKinematics) for it.")
 def command(input_csv: Path, model_dir: Path, output: Path | None, source: str | None,
-            skip_bad: bool) -> None:  # fmt: skip
+            skip_bad: bool, states: Path | None) -> None:  # fmt: skip
     """Convert a recorded session into an OpenSim motion file of the model's coordinates.
 
     INPUT.csv has a time column (s) and the joints the robot measures or the anatomical
@@ -71,7 +75,7 @@ def command(input_csv: Path, model_dir: Path, output: Path | None, source: str |
     bars = _ProgressBars() if sys.stderr.isatty() else None
     try:
         result = convert(input_csv, model_dir, output, source=source, skip_bad=skip_bad,
-                         progress=bars)  # fmt: skip
+                         progress=bars, states_path=states)  # fmt: skip
     finally:
         if bars is not None:
             bars.close()
@@ -86,3 +90,9 @@ def command(input_csv: Path, model_dir: Path, output: Path | None, source: str |
     click.echo(f"wrote {result.path}: {result.frames} frames of {len(result.info.names)} "
                f"coordinates from {result.source} ({result.info.robot_name})",
                err=str(result.path) == "-")  # fmt: skip
+    if states is not None:
+        from meii_model.motion.analysis_setup import analysis_paths
+
+        model_file, setup = analysis_paths(result.path)
+        click.echo(f"wrote {states}: every coordinate's value and speed; AnalyzeTool setup "
+                   f"{setup} (model {model_file.name})")

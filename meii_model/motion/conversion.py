@@ -20,6 +20,7 @@ from meii_model.params import DEFAULT, Params
 
 #: The option that names the output in messages (``meii-model motion -o``).
 OUTPUT_OPTION = "-o"
+STATES_OPTION = "--states"
 
 
 @dataclass(frozen=True, eq=False)
@@ -106,10 +107,21 @@ def _count_rows(csv_path, source) -> int | None:
     return sum(len(block) for block in read_recording_blocks(csv_path, source, BLOCK_BYTES))
 
 
+def _check_states_paths(csv_path: Path, out_path: Path, states_path: Path, setup: bool) -> None:
+    """The states file and the analysis files may replace neither an input nor each other."""
+    from meii_model.motion.analysis_setup import check_analysis_paths
+
+    csv_input.check_output(states_path, STATES_OPTION)
+    if states_path.resolve() in {csv_path.resolve(), out_path.resolve()}:
+        raise InputError(f"{STATES_OPTION} {states_path}: is the input or the -o file")
+    if setup:
+        check_analysis_paths(out_path, (csv_path, out_path, states_path))
+
+
 def convert(
     csv_path: str | Path, model: str | Path | ModelInfo, out_path: str | Path,
     source: str | None = None, skip_bad: bool = False, params: Params = DEFAULT,
-    progress: Progress | None = None,
+    progress: Progress | None = None, states_path: str | Path | None = None,
 ) -> Conversion:  # fmt: skip
     """Convert a recording CSV into an OpenSim .mot file for the model of a build folder.
 
@@ -129,7 +141,17 @@ def convert(
         inputs.append(Path(model) if Path(model).name == "manifest.json"
                       else Path(model) / "manifest.json")  # fmt: skip
     out = csv_input.check_output(out_path, OUTPUT_OPTION, inputs=inputs)
+    if states_path is not None:
+        _check_states_paths(Path(csv_path), Path(out_path), Path(states_path),
+                            not isinstance(model, ModelInfo))  # fmt: skip
     info = model if isinstance(model, ModelInfo) else load_model_info(model)
+    if states_path is not None and not isinstance(model, ModelInfo):
+        from meii_model.motion.analysis_setup import build_osim
+
+        try:  # the AnalyzeTool setup runs the build's .osim: refuse a build without it
+            build_osim(Path(model))
+        except InputError as exc:
+            raise InputError(f"--states needs the build's .osim: {exc}") from None
     total = _count_rows(csv_path, source) if progress is not None else None
     tally = _Tally(first_bad=[])
     folder = Path(tempfile.gettempdir()) if str(out) == "-" else out.parent
@@ -169,10 +191,29 @@ def convert(
         ranges = list(zip(tally.lowest.tolist(), tally.highest.tolist(), strict=True))
         path = write_mot_blocks(out_path, blocks, tally.frames, ranges, info.names, metadata,
                                 progress, OUTPUT_OPTION, inputs=inputs)  # fmt: skip
+        if states_path is not None:  # the speeds need every frame: read back into memory
+            table = np.fromfile(store_path, dtype=float).reshape(-1, width)
+            _write_states(table[:, 0], table[:, 1:], recording.source, info, params, metadata,
+                          model, path, Path(states_path))  # fmt: skip
     finally:
         Path(store_path).unlink(missing_ok=True)
     return Conversion(path, tally.frames, tally.rows, tally.bad, tuple(tally.first_bad), info,
                       recording.source, recording.ignored)  # fmt: skip
+
+
+def _write_states(time, q, source, info, params, metadata, model, path, states_path) -> None:
+    """Values and speeds (an OpenSim states file), and an AnalyzeTool setup beside the .mot."""
+    from meii_model.motion.analysis_setup import write_analysis_files
+    from meii_model.motion.solve import GIVEN
+    from meii_model.motion.states import motion_speeds, write_states
+
+    try:
+        u = motion_speeds(time, q, GIVEN[source], info, params)
+    except ValueError as exc:  # e.g. fewer than 3 frames: no speed to differentiate
+        raise InputError(f"{STATES_OPTION} {states_path}: {exc}") from None
+    write_states(states_path, time, q, u, info, metadata)
+    if not isinstance(model, ModelInfo):
+        write_analysis_files(Path(model), path, states_path, time)
 
 
 #: Frames formatted and written at a time from the temporary binary file.
