@@ -12,6 +12,7 @@ and ``#`` comment lines before the header are accepted).
 from __future__ import annotations
 
 import csv
+import functools
 import io
 import itertools
 from dataclasses import dataclass
@@ -153,16 +154,42 @@ def _text(table: PoseTable, sol: RPSSolution) -> bytes:
         import orjson
     except ImportError:  # pragma: no cover - a declared dependency
         orjson = None
-    if orjson is not None and np.isfinite(matrix).all() and np.isfinite(sol.residual).all():
-        option = orjson.OPT_SERIALIZE_NUMPY
-        numbers = orjson.dumps(matrix, option=option)[2:-2].split(b"],[")
-        iterations = orjson.dumps(sol.iterations.astype(np.int64), option=option)
-        residuals = orjson.dumps(np.ascontiguousarray(sol.residual), option=option)
-        status = _STATUS_BYTES[sol.status.astype(np.intp)].tolist()
-        rows = map(b",".join, zip(numbers, iterations[1:-1].split(b","),
-                                  residuals[1:-1].split(b","), status, strict=True))
-        return b"\n".join(rows) + b"\n"
-    return _text_repr(table, sol)
+    if orjson is None or np.isinf(matrix).any() or np.isinf(sol.residual).any():
+        return _text_repr(table, sol)  # orjson writes infinity as null, like NaN
+    iterations = sol.iterations.astype(np.int64)
+    values = np.unique(iterations)
+    if values.min() < 0 or values.max() >= _MARKERS or np.isin(matrix, _MARKER_VALUES).any():
+        return _text_repr(table, sol)
+    # One orjson call for the whole block: the integer iterations and the status text go
+    # in as marker numbers (7.NNNe+300, never a pose value) replaced by their text after.
+    table_values = np.column_stack([matrix, _MARKER_VALUES[iterations], sol.residual,
+                                    _MARKER_VALUES[_STATUS_MARK + sol.status.astype(np.intp)]])
+    text = orjson.dumps(np.ascontiguousarray(table_values), option=orjson.OPT_SERIALIZE_NUMPY)
+    text = text[2:-2].replace(b"null", b"nan")
+    marks = _marker_text()
+    for value in values.tolist():
+        text = text.replace(b"," + marks[value] + b",", b",%d," % value)
+    for code in np.unique(sol.status).tolist():
+        name, mark = _STATUS_BYTES[code], b"," + marks[_STATUS_MARK + code]
+        text = text.replace(mark + b"],[", b"," + name + b"\n")
+        if text.endswith(mark):
+            text = text[: -len(mark)] + b"," + name
+    return text + b"\n"
+
+
+#: Marker numbers of :func:`_text`: 7.000e+300 .. 7.999e+300 (iterations below 500, then
+#: the statuses); no pose, rail or time of this tool's files is near them.
+_MARKERS = 500
+_STATUS_MARK = _MARKERS
+_MARKER_VALUES = np.array([float(f"7.{k:03d}e300") for k in range(_MARKERS + 100)])
+
+
+@functools.cache
+def _marker_text() -> list[bytes]:
+    """The markers as orjson writes them (7e+300, 7.001e+300, ...)."""
+    import orjson
+
+    return orjson.dumps(_MARKER_VALUES, option=orjson.OPT_SERIALIZE_NUMPY)[1:-1].split(b",")
 
 
 def _text_repr(table: PoseTable, sol: RPSSolution) -> bytes:

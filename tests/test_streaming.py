@@ -105,3 +105,24 @@ def test_motion_is_the_same_streamed_and_whole(model_dir, tmp_path, monkeypatch)
                      info.names, {k: v for k, v in header.items()
                       if k not in ("version", "nRows", "nColumns", "inDegrees")})  # fmt: skip
     assert (tmp_path / "whole" / "t.mot").read_bytes() == streamed
+
+
+def test_the_fast_text_reads_as_the_exact_one(tmp_path):
+    """orjson with marker numbers for the integers and the statuses gives the values, the
+    iterations and the statuses that ``%r`` gives, NaN rows and varying iterations
+    included (a forward solve)."""
+    import csv
+
+    from meii_model.kinematics.rps import FORWARD, solve_rps
+
+    rails = np.array([[0.12, 0.12, 0.12], [0.11, 0.125, 0.1], [0.3, 0.1, 0.1],
+                      [np.nan, 0.12, 0.12], [0.115, 0.118, 0.121]])  # fmt: skip
+    table = pose_csv.PoseTable(FORWARD, rails, np.arange(5.0) * 1e-5)
+    sol = solve_rps(rails, given=FORWARD)
+    assert len(set(sol.status.tolist())) > 1 and len(set(sol.iterations.tolist())) > 1
+    fast = list(csv.reader(pose_csv._text(table, sol).decode().splitlines()))
+    exact = list(csv.reader(pose_csv._text_repr(table, sol).decode().splitlines()))
+    assert len(fast) == len(exact) == 5
+    for a, b in zip(fast, exact, strict=True):
+        assert a[-1] == b[-1] and a[-3] == b[-3]  # status, iterations: the same text
+        np.testing.assert_array_equal(np.array(a[:-1], float), np.array(b[:-1], float))
