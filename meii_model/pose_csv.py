@@ -144,28 +144,34 @@ _STATUS_BYTES = np.array([STATUS_NAMES[s].encode("ascii") for s in sorted(Status
 
 def _text(table: PoseTable, sol: RPSSolution) -> bytes:
     """The output rows of one block, every float the shortest digits that read back as the
-    same double: by orjson (Ryu, in Rust: about 20 times faster than ``repr``), or, where a
-    value is not finite (orjson writes null) or orjson is missing, by ``%r``."""
-    floats = [sol.q, serial_from_rps(sol.q)]
-    if table.time is not None:
-        floats.insert(0, table.time[:, None])
-    matrix = np.ascontiguousarray(np.hstack(floats))
+    same double: by orjson (Ryu, in Rust: about 20 times faster than ``repr``) in one call
+    for the block, or by ``%r`` where a value is infinite (orjson writes null) or near the
+    markers, or orjson is missing."""
     try:
         import orjson
     except ImportError:  # pragma: no cover - a declared dependency
-        orjson = None
-    if orjson is None or np.isinf(matrix).any() or np.isinf(sol.residual).any():
-        return _text_repr(table, sol)  # orjson writes infinity as null, like NaN
-    iterations = sol.iterations.astype(np.int64)
-    values = np.unique(iterations)
-    if values.min() < 0 or values.max() >= _MARKERS or np.isin(matrix, _MARKER_VALUES).any():
         return _text_repr(table, sol)
-    # One orjson call for the whole block: the integer iterations and the status text go
-    # in as marker numbers (7.NNNe+300, never a pose value) replaced by their text after.
-    table_values = np.column_stack([matrix, _MARKER_VALUES[iterations], sol.residual,
-                                    _MARKER_VALUES[_STATUS_MARK + sol.status.astype(np.intp)]])
-    text = orjson.dumps(np.ascontiguousarray(table_values), option=orjson.OPT_SERIALIZE_NUMPY)
-    text = text[2:-2].replace(b"null", b"nan")
+    n, first = len(sol), 0 if table.time is None else 1
+    floats = first + sol.q.shape[1] + len(SERIAL_COLUMNS)
+    out = np.empty((n, floats + 3))  # ..., iterations, residual, status
+    if first:
+        out[:, 0] = table.time
+    out[:, first : first + sol.q.shape[1]] = sol.q
+    out[:, first + sol.q.shape[1] : floats] = serial_from_rps(sol.q)
+    out[:, floats + 1] = sol.residual
+    biggest = max(np.fmax.reduce(np.abs(out[:, :floats]), axis=None, initial=0.0),
+                  np.fmax.reduce(np.abs(sol.residual), initial=0.0))  # NaN ignored
+    iterations = sol.iterations.astype(np.intp)
+    values = np.unique(iterations)
+    if not biggest < 1e300 or values.min() < 0 or values.max() >= _MARKERS:
+        return _text_repr(table, sol)  # an infinity, or a value near the markers
+    # The integer iterations and the status text go in as marker numbers (7.NNNe+300,
+    # never a pose value), replaced by their text after.
+    out[:, floats] = _MARKER_VALUES[iterations]
+    out[:, floats + 2] = _MARKER_VALUES[_STATUS_MARK + sol.status.astype(np.intp)]
+    text = orjson.dumps(out, option=orjson.OPT_SERIALIZE_NUMPY)[2:-2]
+    if b"null" in text:
+        text = text.replace(b"null", b"nan")  # NaN, the values of a pose not solved
     marks = _marker_text()
     for value in values.tolist():
         text = text.replace(b"," + marks[value] + b",", b",%d," % value)
