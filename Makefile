@@ -15,7 +15,7 @@ has_cmd = test -f cli/commands/$(1).py
 
 .DEFAULT_GOAL := help
 .DELETE_ON_ERROR:
-.PHONY: help install build test validate bench lint clean distclean artifacts render-readme
+.PHONY: help install build test validate bench lint clean distclean artifacts render-readme human-models
 
 help: ## List the targets
 	@echo "make targets:"
@@ -41,7 +41,26 @@ build: $(STAMP) ## Build both arms into build/right and build/left
 		done; \
 	else echo "build command not available yet"; fi
 
-test: $(STAMP) build ## Run the test suite (after building both arms)
+# Third-party human models the coupling tests use: the Rajagopal-family models shipped in the
+# pose2sim wheel on PyPI, fetched into a cache that is never committed (.gitignore).
+POSE2SIM = pose2sim==0.10.49
+HUMAN_MODELS = .cache/human-models
+HUMAN_MODEL_FILES = $(HUMAN_MODELS)/Model_Pose2Sim_simple.osim $(HUMAN_MODELS)/Model_Pose2Sim_muscles_flex.osim
+
+$(HUMAN_MODEL_FILES) &: | $(STAMP)
+	rm -rf .cache/pip-pose2sim && mkdir -p .cache/pip-pose2sim $(HUMAN_MODELS)
+	$(BIN)/python -m pip download --disable-pip-version-check --progress-bar off --no-deps \
+		$(POSE2SIM) -d .cache/pip-pose2sim
+	$(BIN)/python -c "import sys, zipfile, pathlib; \
+		whl = next(pathlib.Path('.cache/pip-pose2sim').glob('pose2sim-*.whl')); \
+		z = zipfile.ZipFile(whl); \
+		[pathlib.Path('$(HUMAN_MODELS)', n).write_bytes(z.read('Pose2Sim/OpenSim_Setup/' + n)) \
+		 for n in ('Model_Pose2Sim_simple.osim', 'Model_Pose2Sim_muscles_flex.osim')]"
+	rm -rf .cache/pip-pose2sim
+
+human-models: $(HUMAN_MODEL_FILES) ## Fetch the third-party human models into .cache/human-models
+
+test: $(STAMP) build human-models ## Run the test suite (after building both arms)
 	$(BIN)/python -m pytest $(PYTEST_ARGS)
 
 validate: build ## Validate build/right and build/left

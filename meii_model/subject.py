@@ -25,7 +25,7 @@ class Range:
     unit: str  # "deg" or "m"
 
     def to_si(self, value: float) -> float:
-        return math.radians(value) if self.unit == "deg" else value
+        return math.radians(value) if self.unit == "deg" else value  # m and kg are SI
 
 
 @dataclass(frozen=True)
@@ -72,6 +72,26 @@ SCHEMA: dict[str, dict[str, tuple[str, Range]]] = {
     },
 }
 
+#: The subject's body, for the embedded arm of ``meii-model couple`` (meii_model.coupling.arm):
+#: segment lengths scale with the height, masses with the body mass. Not part of the robot's
+#: settings (no robot file depends on them), but accepted by ``build --config`` so that the
+#: subject file ``couple`` writes is one file. Ranges: adults, with room for unit slips to fail.
+BODY_SCHEMA: dict[str, dict[str, tuple[str, Range]]] = {
+    "body": {
+        "height_m": ("height", Range(1.2, 2.3, "m")),
+        "mass_kg": ("mass", Range(30.0, 200.0, "kg")),
+    },
+}
+
+
+@dataclass(frozen=True)
+class BodySize:
+    """Stature (m) and body mass (kg); the defaults are de Leva's (1996) male reference."""
+
+    height: float = 1.741
+    mass: float = 73.0
+
+
 #: The allowed range of every SubjectSettings field, in SI units.
 FIELD_RANGES: dict[str, tuple[float, float]] = {
     field: (rng.to_si(rng.lower), rng.to_si(rng.upper))
@@ -104,11 +124,13 @@ def _span(rng: Range) -> str:
 def settings_from_mapping(data: dict, source: str = "subject") -> SubjectSettings:
     """Check a parsed TOML document against :data:`SCHEMA` and convert it to SI."""
     values: dict[str, float] = {}
+    body_size_from_mapping(data, source)  # [body] is checked here, used by couple only
     for table, content in data.items():
+        if table in BODY_SCHEMA:
+            continue
         if table not in SCHEMA:
-            raise InputError(
-                f"{source}: unknown table [{table}]; allowed: {', '.join(sorted(SCHEMA))}"
-            )
+            allowed = ", ".join(sorted([*SCHEMA, *BODY_SCHEMA]))
+            raise InputError(f"{source}: unknown table [{table}]; allowed: {allowed}")
         if not isinstance(content, dict):
             raise InputError(f"{source}: '{table}' must be a table [{table}]")
         for key, value in content.items():
@@ -120,6 +142,41 @@ def settings_from_mapping(data: dict, source: str = "subject") -> SubjectSetting
     settings = SubjectSettings(**values)
     check_neutral_reachable(settings, source)
     return settings
+
+
+def body_size_from_mapping(data: dict, source: str = "subject") -> BodySize:
+    """The ``[body]`` table of a parsed subject file (absent keys: :class:`BodySize`'s)."""
+    content = data.get("body", {})
+    if not isinstance(content, dict):
+        raise InputError(f"{source}: 'body' must be a table [body]")
+    values: dict[str, float] = {}
+    for key, value in content.items():
+        if key not in BODY_SCHEMA["body"]:
+            allowed = ", ".join(sorted(BODY_SCHEMA["body"]))
+            raise InputError(f"{source}: unknown key body.{key}; allowed: {allowed}")
+        field, rng = BODY_SCHEMA["body"][key]
+        values[field] = rng.to_si(_check_value(f"{source}: body.{key}", value, rng))
+    return BodySize(**values)
+
+
+def load_subject_file(path: str | Path | None) -> tuple[SubjectSettings, BodySize]:
+    """The robot's settings and the subject's body size from one TOML file."""
+    if path is None:
+        return SubjectSettings(), BodySize()
+    path = Path(path)
+    data = _read_toml(path)
+    return settings_from_mapping(data, source=str(path)), body_size_from_mapping(data, str(path))
+
+
+def _read_toml(path: Path) -> dict:
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError(f"--config {path}: no such file") from None
+    except (UnicodeDecodeError, IsADirectoryError):
+        raise InputError(f"--config {path}: not a UTF-8 text file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"--config {path}: not valid TOML ({exc})") from None
 
 
 def check_neutral_reachable(
