@@ -91,6 +91,9 @@ render-readme: build ## Render the README pictures docs/img/right.png and docs/i
 			cmd="$(BIN)/meii-model render build/$$arm --pose elbow=-45,forearm=30,alpha=10,beta=0,xc=0.095 --size 560x700 -o docs/img/$$arm.png"; \
 			echo "$$cmd"; MPLBACKEND=Agg $$cmd; \
 		done; \
+		$(BIN)/meii-model couple --side right --out build/couple_right --force; \
+		MPLBACKEND=Agg $(BIN)/meii-model render build/couple_right --size 560x700 \
+			-o docs/img/coupled_right.png; \
 	else echo "render command not available yet"; fi
 
 clean: ## Remove build/, dist/ and caches (keeps .venv)

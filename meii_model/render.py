@@ -170,13 +170,15 @@ def render_pose(
     size: tuple[int, int] = DEFAULT_SIZE,
     show_frames: bool = False,
     mesh_dir: Path | None = None,
+    overlay: list[tuple[np.ndarray, str, float]] | None = None,
 ) -> Path:
     """Draw ``model`` at ``pose`` into the PNG file ``out`` of ``size`` = (width, height) px.
 
     ``pose``: any of elbow, forearm, alpha, beta (deg) and xc (m); missing keys take the
     model's neutral pose. ``show_frames`` adds the Table 7 frames as small RGB axes (x, y, z)
     with their labels. ``mesh_dir``: a folder of ``<link>.stl`` files (a build's ``meshes/``);
-    None draws freshly generated meshes."""
+    None draws freshly generated meshes. ``overlay``: polylines drawn over the meshes, each
+    (points (N, 3) in frame 0, colour, line width), e.g. a coupled arm's segments."""
     width, height = _check_size(size)
     q = pose_coordinates(model, pose)
     triangles, colours, poses = _scene(model, q, load_meshes(model, mesh_dir))
@@ -194,7 +196,12 @@ def render_pose(
         plot_triangles, facecolors=colours, edgecolors=colours, linewidths=0.6
     )
     axes.add_collection3d(collection)
-    _fit(axes, plot_triangles.reshape(-1, 3), width, height)
+    lines = [(np.asarray(points) @ WORLD_TO_PLOT.T, c, w) for points, c, w in overlay or []]
+    _fit(axes, np.concatenate([plot_triangles.reshape(-1, 3), *(p for p, _, _ in lines)]),
+         width, height)  # fmt: skip
+    for points, colour, line_width in lines:
+        axes.plot(*points.T, color=colour, linewidth=line_width, solid_capstyle="round",
+                  marker="o", markersize=line_width * 0.9, zorder=9)  # fmt: skip
     if show_frames:
         _draw_frames(axes, model, poses)
     out = Path(out)

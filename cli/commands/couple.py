@@ -42,12 +42,14 @@ from meii_model.coupling.couple import couple, summary
               help="The human's elbow flexion at the reference pose, degrees.")  # fmt: skip
 @click.option("--counterweight", is_flag=True,
               help="Set the counterweight q7 to balance the forearm and hand about the elbow.")
+@click.option("--compatibility", is_flag=True,
+              help="Add the kinematic compatibility analysis to coupling.json (a few seconds).")
 @click.option("--out", type=click.Path(path_type=Path), default=None, metavar="DIR",
               help="Output folder. Default: build/couple_<side>.")  # fmt: skip
 @click.option("--force", is_flag=True, help="Replace an existing output folder (a coupling).")
 def command(
     human: Path | None, side: str, config: Path | None, coupling: Path | None, elbow_deg: float,
-    counterweight: bool, out: Path | None, force: bool,
+    counterweight: bool, compatibility: bool, out: Path | None, force: bool,
 ) -> None:  # fmt: skip
     """Fit the exo's passive settings to a person's arm and write the coupled OpenSim model.
 
@@ -58,6 +60,7 @@ def command(
     Example: meii-model couple --human Model_Pose2Sim_simple.osim --side right --out coupled
     """
     result = couple(human, side, config=config, out=out, coupling=coupling,
-                    elbow_deg=elbow_deg, counterweight=counterweight, force=force)  # fmt: skip
+                    elbow_deg=elbow_deg, counterweight=counterweight, force=force,
+                    compatibility=compatibility)  # fmt: skip
     for line in summary(result):
         click.echo(line)

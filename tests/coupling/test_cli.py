@@ -1,0 +1,37 @@
+"""``meii-model couple`` and ``meii-model render`` of its folder, as a user runs them."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+from click.testing import CliRunner
+from PIL import Image
+
+from meii_model_cli.main import cli
+
+
+def test_couple_writes_the_folder_and_prints_the_summary(tmp_path):
+    out = tmp_path / "coupled"
+    result = CliRunner().invoke(cli, ["couple", "--side", "left", "--counterweight",
+                                      "--out", str(out)])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    assert sorted(p.name for p in out.iterdir()) == [
+        "coupling.json", "exo", "exo_human.osim", "subject.toml"]
+    lines = result.output.splitlines()
+    assert lines[0].startswith("coupled the left arm of meii_embedded_arm_left")
+    assert any(line.strip().startswith("elbow") and "deg apart" in line for line in lines)
+    report = json.loads((out / "coupling.json").read_text())
+    assert 0.0 < report["fitted"]["counterweight_m"] <= 0.15
+    assert report["load_check"]["warnings"] == 0
+
+    picture = tmp_path / "coupled.png"
+    drawn = CliRunner().invoke(cli, ["render", str(out), "--size", "200x240", "-o",
+                                     str(picture)])  # fmt: skip
+    assert drawn.exit_code == 0, drawn.output
+    pixels = np.asarray(Image.open(picture).convert("RGB")).astype(int)
+    red = (pixels[..., 0] > 170) & (pixels[..., 1] < 110) & (pixels[..., 2] < 110)
+    assert red.sum() > 50  # the arm's segments are drawn
+    refused = CliRunner().invoke(cli, ["render", str(out), "--pose", "elbow=-30", "-o",
+                                       str(tmp_path / "x.png")])  # fmt: skip
+    assert refused.exit_code == 2 and "reference pose" in refused.stderr
