@@ -72,7 +72,7 @@ class Pair:
             one = exo_poses[cuff.exo_body] @ cuff.in_exo
             two = human_poses[SEGMENT_OF_CUFF[cuff.name]] @ cuff.in_human
             rel = np.linalg.inv(one) @ two
-            out.append((rel[:3, 3].copy(), Rotation.from_matrix(rel[:3, :3]).as_rotvec()))
+            out.append((rel[:3, 3].copy(), _rotation_vector(rel[:3, :3])))
         return out
 
     def spring_residuals(self, exo_poses, human_poses) -> np.ndarray:
@@ -96,6 +96,16 @@ class Pair:
         """The human's angles the mapping predicts for the exo's anatomical coordinates."""
         signs = np.array([self.signs[r] for r in ROLES])
         return self.human_reference() + signs * (exo_anatomical - self.exo_reference())
+
+
+def _rotation_vector(rot: np.ndarray) -> np.ndarray:
+    """The rotation vector of a rotation well short of 180 deg (a cuff's small deflection);
+    scipy's general conversion costs ten times as much here."""
+    skew = np.array([rot[2, 1] - rot[1, 2], rot[0, 2] - rot[2, 0], rot[1, 0] - rot[0, 1]])
+    angle = math.acos(max(-1.0, min(1.0, (np.trace(rot) - 1.0) / 2.0)))
+    if angle > 3.0:
+        return Rotation.from_matrix(rot).as_rotvec()
+    return skew * (0.5 if angle < 1e-8 else angle / (2.0 * math.sin(angle)))
 
 
 def _human_bounds(human: HumanArm):

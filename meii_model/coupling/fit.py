@@ -11,8 +11,8 @@ angles weighted by :data:`ANGLE_WEIGHT` (m per rad):
 - the exo's wrist-flexion axis (alpha) along the human's (the handle's long axis across the
   palm), which sets q8.
 
-scipy.optimize.least_squares (trust-region reflective, bounds) from a few starting headings;
-the best is kept. The residual misalignment is reported per joint pair (:func:`misalignment`).
+scipy.optimize.least_squares (trust-region reflective, bounds) from the cart heading 0, then
+90, -90 and 180 deg while no start has fitted well (:data:`GOOD_COST`); the best is kept. The residual misalignment is reported per joint pair (:func:`misalignment`).
 """
 
 from __future__ import annotations
@@ -36,6 +36,10 @@ UNKNOWNS = ("cart_rotation", "cart_x", "cart_z", "slide_height", "shoulder_abduc
 #: A fit whose axis lines or grip stay further apart than this is refused: the exo cannot be
 #: set up for this arm (m).
 REACH_TOLERANCE = 0.01
+#: A least-squares cost (half the sum of squared residuals, m^2) below which no further start
+#: is tried: the residual vector is shorter than 4 REACH_TOLERANCE (a start on a wrong branch,
+#: the exo turned away from the arm, ends at tens of centimetres).
+GOOD_COST = 0.5 * (4 * REACH_TOLERANCE) ** 2
 
 
 @dataclass(frozen=True)
@@ -100,6 +104,8 @@ def fit(exo: ExoAxes, human: HumanArm, frame0: np.ndarray) -> Fit:
                                xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=400)  # fmt: skip
         if best is None or result.cost < best.cost - 1e-15:
             best = result
+        if best.cost < GOOD_COST:  # the usual case: the first heading finds it
+            break
     x = best.x
     span = upper - lower
     at_bound = tuple(n for n, v, lo, hi, s in zip(UNKNOWNS, x, lower, upper, span, strict=True)

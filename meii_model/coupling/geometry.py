@@ -7,6 +7,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from meii_model.kinematics.rotations import rot_axis
+
 
 @dataclass(frozen=True, eq=False)
 class Axis:
@@ -65,7 +67,7 @@ def line_distance(a: Axis, b: Axis) -> float:
 
 def rotation_about(axis: Axis, angle: float) -> np.ndarray:
     """4x4 rigid motion: rotation by ``angle`` about the line ``axis``."""
-    rot = Rotation.from_rotvec(axis.direction * angle).as_matrix()
+    rot = rot_axis(axis.direction, angle).reshape(3, 3)
     out = np.eye(4)
     out[:3, :3] = rot
     out[:3, 3] = axis.point - rot @ axis.point
