@@ -12,7 +12,8 @@ angles weighted by :data:`ANGLE_WEIGHT` (m per rad):
   palm), which sets q8.
 
 scipy.optimize.least_squares (trust-region reflective, bounds) from the cart heading 0, then
-90, -90 and 180 deg while no start has fitted well (:data:`GOOD_COST`); the best is kept. The residual misalignment is reported per joint pair (:func:`misalignment`).
+90, -90 and 180 deg while no start has fitted well (:data:`GOOD_COST`); the best is kept.
+The residual misalignment is reported per joint pair (:func:`misalignment`).
 """
 
 from __future__ import annotations
