@@ -219,8 +219,16 @@ def couple(
     options: CouplingOptions = load_options(coupling)
     target = Path(os.path.abspath(out if out is not None else Path("build") / f"couple_{side}"))
     _check_target(target, force)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    work = Path(tempfile.mkdtemp(dir=target.parent, prefix=f".{target.name}.tmp-"))
+    for given, name in ((human_path, "--human"), (config, "--config"), (coupling, "--coupling")):
+        if given is not None and Path(os.path.abspath(given)).is_relative_to(target):
+            raise InputError(f"{name} {given}: inside the output folder {target}, which is "
+                             "replaced; copy it elsewhere first")  # fmt: skip
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        work = Path(tempfile.mkdtemp(dir=target.parent, prefix=f".{target.name}.tmp-"))
+    except OSError as exc:
+        raise InputError(f"--out {target}: cannot write into {target.parent} "
+                         f"({exc.strerror})") from None  # fmt: skip
     try:
         work.chmod(0o755)
         if human_path is None:

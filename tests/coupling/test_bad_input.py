@@ -92,3 +92,15 @@ def test_an_existing_folder_is_kept_without_force(tmp_path):
         result = CliRunner().invoke(cli, ["couple", "--out", str(out), *extra])
         assert result.exit_code == 2
         assert (out / "mine.txt").read_text() == "keep"
+
+
+def test_an_input_inside_the_output_folder_is_refused(tmp_path, coupled_embedded):
+    import shutil
+
+    out = tmp_path / "out"
+    shutil.copytree(coupled_embedded["right"].out_dir, out)
+    source = _arm(out)
+    result = CliRunner().invoke(cli, ["couple", "--human", str(source), "--out", str(out),
+                                      "--force"])  # fmt: skip
+    assert result.exit_code == 2 and "inside the output folder" in result.stderr
+    assert source.is_file()

@@ -196,3 +196,37 @@ def test_two_couplings_give_byte_identical_files(coupled_embedded, tmp_path):
     first = coupled_embedded["right"].out_dir
     for name in (COUPLED_NAME, SUBJECT_NAME, REPORT_NAME, "exo/meii_exo.osim"):
         assert (again.out_dir / name).read_bytes() == (first / name).read_bytes(), name
+
+
+def _gravity_torque_about_the_elbows(path, exo_elbow, human_elbow):
+    """dV/dq of gravity when the exo's and the human's elbows turn together (OpenSim)."""
+    osim = opensim_module()
+    model = osim.Model(str(path))
+    state = model.initSystem()
+    bodies = model.getBodySet()
+    g = -model.getGravity().to_numpy()
+    coords = model.getCoordinateSet()
+
+    def potential(delta):
+        for name in (exo_elbow, human_elbow):
+            coord = coords.get(name)
+            coord.setValue(state, coord.getDefaultValue() + delta, False)
+        model.realizePosition(state)
+        return sum(bodies.get(i).getMass() * (g @ bodies.get(i).findStationLocationInGround(
+            state, bodies.get(i).getMassCenter()).to_numpy()) for i in range(bodies.getSize()))
+
+    h = 1e-6
+    return (potential(h) - potential(-h)) / (2 * h)
+
+
+def test_the_counterweight_balances_the_forearm_and_hand_about_the_elbow(tmp_path,
+                                                                        coupled_embedded):
+    balanced = couple(None, "right", out=tmp_path / "cw", counterweight=True)
+    q7 = balanced.report["fitted"]["counterweight_m"]
+    assert 0.0 < q7 < 0.15  # inside its travel, so the balance is exact
+    unbalanced = _gravity_torque_about_the_elbows(
+        coupled_embedded["right"].out_dir / COUPLED_NAME, "elbow_flexion", "elbow_flex_r")
+    torque = _gravity_torque_about_the_elbows(balanced.out_dir / COUPLED_NAME,
+                                              "elbow_flexion", "elbow_flex_r")
+    assert abs(unbalanced) > 0.5  # N m: without it the forearm side pulls
+    assert abs(torque) < 1e-6 * abs(unbalanced) + 1e-6
