@@ -14,7 +14,7 @@ from meii_model_cli.main import cli
 def test_couple_writes_the_folder_and_prints_the_summary(tmp_path):
     out = tmp_path / "coupled"
     result = CliRunner().invoke(cli, ["couple", "--side", "left", "--counterweight",
-                                      "--out", str(out)])  # fmt: skip
+                                      "--compatibility", "--out", str(out)])  # fmt: skip
     assert result.exit_code == 0, result.output
     assert sorted(p.name for p in out.iterdir()) == [
         "coupling.json", "exo", "exo_human.osim", "subject.toml"]
@@ -24,6 +24,8 @@ def test_couple_writes_the_folder_and_prints_the_summary(tmp_path):
     report = json.loads((out / "coupling.json").read_text())
     assert 0.0 < report["fitted"]["counterweight_m"] <= 0.15
     assert report["load_check"]["warnings"] == 0
+    assert report["compatibility"]["reverse"]["driven"] == "human"
+    assert any(line.strip().startswith("reverse (human driven)") for line in lines)
 
     picture = tmp_path / "coupled.png"
     drawn = CliRunner().invoke(cli, ["render", str(out), "--size", "200x240", "-o",

@@ -120,3 +120,20 @@ def test_a_shifted_arm_moves_the_exo_by_the_shift_and_stays_aligned(tmp_path, co
     for name in ("cart_x", "cart_z", "slide_height"):  # frame 0 follows the shoulder
         assert report["fitted"]["values"][name] == pytest.approx(
             base["fitted"]["values"][name], abs=1e-7)
+
+
+def test_the_full_body_model_with_muscles_couples_like_the_simple_one(tmp_path,
+                                                                     coupled_pose2sim):
+    from meii_model.engines.opensim_engine import captured_log, opensim_module
+    from tests.coupling.conftest import MUSCLES, human_model
+
+    result = couple(human_model(MUSCLES), "right", out=tmp_path / "muscles")
+    simple = coupled_pose2sim["right"].report
+    for role in POSE2SIM_TOLERANCE:
+        assert result.report["misalignment"][role]["angle_deg"] == pytest.approx(
+            simple["misalignment"][role]["angle_deg"], abs=1e-6)
+    with captured_log() as sink:
+        model = opensim_module().Model(str(result.out_dir / "exo_human.osim"))
+        model.initSystem()
+        assert sink.getString() == ""
+    assert model.getMuscles().getSize() > 300
