@@ -31,6 +31,13 @@ def _no_arm(root):
             axis.find("coordinates").text = text.replace("_r", "_x")
 
 
+def _no_deviation(root):
+    root.find(".//Coordinate[@name='wrist_dev_r']").set("name", "tilt")
+    for axis in root.iter("TransformAxis"):
+        if axis.find("coordinates").text == "wrist_dev_r":
+            axis.find("coordinates").text = "tilt"
+
+
 def _long_forearm(root):
     joint = root.find(".//CustomJoint[@name='radius_hand_r']")
     joint.find("frames/PhysicalOffsetFrame/translation").text = "0 -0.42 0"
@@ -38,6 +45,8 @@ def _long_forearm(root):
 
 CASES = {
     "no arm": (lambda p: _arm(p, _no_arm), "right", "no right arm"),
+    "no deviation": (lambda p: _arm(p, _no_deviation), "right",
+                     "lacks the coordinate 'wrist_dev_r'"),
     "wrong side": (lambda p: _arm(p), "left", "no left arm (the model has a right arm)"),
     "unreachable": (lambda p: _arm(p, _long_forearm), "right", "cannot be set up for this arm"),
     "corrupt": (lambda p: _truncated(p), "right", "not an OpenSim model"),
