@@ -27,7 +27,7 @@ from meii_model.coupling.exo import CUFF_BODIES
 from meii_model.coupling.human import HumanArm
 from meii_model.coupling.options import CUFFS, Cuff
 from meii_model.model import RobotModel
-from meii_model.writers._format import fmt, fmt_vec
+from meii_model.writers._format import fmt_vec
 from meii_model.writers.osim import orientation, to_element
 
 EXO_PREFIX = "exo_"
@@ -216,4 +216,4 @@ def coupled_element(human: HumanArm, exo: RobotModel, frame0: np.ndarray,
     return Coupled(root, renamed, copied, dropped, cuffs)
 
 
-__all__ = ["Coupled", "CuffPlacement", "coupled_element", "cuff_placements", "fmt"]
+__all__ = ["Coupled", "CuffPlacement", "coupled_element", "cuff_placements"]
