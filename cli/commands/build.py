@@ -70,6 +70,14 @@ _DEFAULTS = WriteOptions()
 )
 @click.option("--force", is_flag=True, help="Replace an existing output folder (a previous build).")
 @click.option(
+    "--human",
+    type=click.Path(path_type=Path, dir_okay=False),
+    default=None,
+    metavar="MODEL.osim",
+    help="Fit the exo to this OpenSim human model and write the coupled model instead: the "
+    "same as meii-model couple --human MODEL.osim --side ARM (docs/coupling.md).",
+)
+@click.option(
     "--validate",
     "do_validate",
     is_flag=True,
@@ -85,7 +93,8 @@ _DEFAULTS = WriteOptions()
 )
 def command(
     arm: str, config: Path | None, out: Path | None, formats: str, mesh_uri: str,
-    package_name: str, mesh_dir: Path | None, force: bool, do_validate: bool, samples: int,
+    package_name: str, mesh_dir: Path | None, force: bool, human: Path | None,
+    do_validate: bool, samples: int,
 ) -> None:  # fmt: skip
     """Write the model of one arm: URDF, xacro, SRDF, OpenSim .osim, meshes and a manifest.
 
@@ -95,6 +104,12 @@ def command(
 
     Example: meii-model build --arm left --config subject.toml --out build/left --force
     """
+    if human is not None:
+        from meii_model.coupling.couple import couple, summary
+
+        for line in summary(couple(human, arm, config=config, out=out, force=force)):
+            click.echo(line)
+        return
     if package_name is not None and mesh_uri != "package":
         raise InputError(f"--package-name {package_name}: goes with --mesh-uri package")
     options = WriteOptions(mesh_uri=mesh_uri, package_name=package_name or _DEFAULTS.package_name)

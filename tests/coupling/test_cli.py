@@ -37,3 +37,12 @@ def test_couple_writes_the_folder_and_prints_the_summary(tmp_path):
     refused = CliRunner().invoke(cli, ["render", str(out), "--pose", "elbow=-30", "-o",
                                        str(tmp_path / "x.png")])  # fmt: skip
     assert refused.exit_code == 2 and "reference pose" in refused.stderr
+
+
+def test_build_with_a_human_model_couples_it(tmp_path, simple_model):
+    out = tmp_path / "coupled"
+    result = CliRunner().invoke(cli, ["build", "--human", str(simple_model), "--arm", "left",
+                                      "--out", str(out)])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    report = json.loads((out / "coupling.json").read_text())
+    assert report["human"]["side"] == "left" and report["human"]["bodies"]["hand"] == "hand_l"
