@@ -34,7 +34,8 @@ def run() -> list[tuple[str, bool]]:
     print(f"machine: {platform.processor() or platform.machine()}, {platform.python_version()}"
           " (shared, loaded by other jobs: figures are inflated)")
     baseline, _ = _fresh([sys.executable, "-c",
-                          "import opensim as o; o.Logger.setLevelString('off'); "
+                          "import opensim as o; o.Logger.removeFileSink(); "
+                          "o.Logger.setLevelString('off'); "
                           f"m = o.Model({str(MODEL)!r}); m.initSystem()"])  # fmt: skip
     with tempfile.TemporaryDirectory() as folder:
         seconds, code = _fresh([sys.executable, "-m", "meii_model_cli.main", "couple",
