@@ -19,7 +19,8 @@ STEPS = 40
 LOOP_TOLERANCE = 1e-6
 
 
-def _simulate(path, bushing_damping: bool, friction: bool):
+def _simulate(path, bushing_damping: bool, friction: bool, duration: float = DURATION,
+              steps: int = STEPS):
     osim = opensim_module()
     model = osim.Model(str(path))
     forces = model.getForceSet()
@@ -58,15 +59,15 @@ def _simulate(path, bushing_damping: bool, friction: bool):
         return sum(b * coords.get(name).getSpeedValue(s) ** 2 for name, b in viscous.items())
 
     energies, loops, speeds, power = [energy(state)], [], [], [friction_power(state)]
-    for k in range(1, STEPS + 1):
-        s = manager.integrate(DURATION * k / STEPS)
+    for k in range(1, steps + 1):
+        s = manager.integrate(duration * k / steps)
         energies.append(energy(s))
         power.append(friction_power(s))
         qerr = s.getQErr()
         loops.append(max(abs(qerr.get(i)) for i in range(qerr.size())))
         speeds.append(abs(model.getCoordinateSet().get("elbow_flexion").getSpeedValue(s)))
     dissipated = np.concatenate([[0.0], np.cumsum(
-        0.5 * (np.array(power[1:]) + np.array(power[:-1])) * DURATION / STEPS)])  # fmt: skip
+        0.5 * (np.array(power[1:]) + np.array(power[:-1])) * duration / steps)])  # fmt: skip
     return np.array(energies), np.array(loops), np.array(speeds), dissipated
 
 
@@ -96,3 +97,10 @@ def test_the_energy_lost_to_friction_is_the_work_of_table_2_s_viscous_rows(runs)
     lost = energies[0] - energies
     assert dissipated[-1] > 1e-4
     assert np.allclose(lost, dissipated, rtol=0.02, atol=2e-6)
+
+
+def test_the_fetched_full_body_model_simulates_with_the_exo(coupled_pose2sim):
+    energies, loops, speeds, _ = _simulate(coupled_pose2sim["right"].out_dir / COUPLED_NAME,
+                                           True, True, duration=0.1, steps=5)  # fmt: skip
+    assert loops.max() <= LOOP_TOLERANCE
+    assert np.all(np.diff(energies) <= 1e-9) and speeds.max() > 0.05
