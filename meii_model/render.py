@@ -141,13 +141,14 @@ def _shaded(colour, normals: np.ndarray) -> np.ndarray:
     return np.column_stack([rgb, np.ones(len(rgb))])
 
 
-def _scene(model, q: np.ndarray, meshes: dict[str, trimesh.Trimesh]):
+def _scene(model, q: np.ndarray, meshes: dict[str, trimesh.Trimesh],
+           azimuth: float = CAMERA_AZIMUTH):  # fmt: skip
     """World triangles (N, 3, 3) facing the camera, their face colours (N, 4), link poses.
 
     Faces turned away from the camera are dropped (every mesh is closed and outward) and long
     faces are split, so that sorting the triangles by depth draws them in the right order."""
     poses = model.link_poses(q[None])
-    toward_camera = WORLD_TO_PLOT.T @ _screen_axes()[2]
+    toward_camera = WORLD_TO_PLOT.T @ _screen_axes(azimuth)[2]
     triangles, colours = [], []
     for name, mesh in meshes.items():
         t = poses[name][0]
@@ -171,6 +172,7 @@ def render_pose(
     show_frames: bool = False,
     mesh_dir: Path | None = None,
     overlay: list[tuple[np.ndarray, str, float]] | None = None,
+    azimuth: float = CAMERA_AZIMUTH,
 ) -> Path:
     """Draw ``model`` at ``pose`` into the PNG file ``out`` of ``size`` = (width, height) px.
 
@@ -178,17 +180,18 @@ def render_pose(
     model's neutral pose. ``show_frames`` adds the Table 7 frames as small RGB axes (x, y, z)
     with their labels. ``mesh_dir``: a folder of ``<link>.stl`` files (a build's ``meshes/``);
     None draws freshly generated meshes. ``overlay``: polylines drawn over the meshes, each
-    (points (N, 3) in frame 0, colour, line width), e.g. a coupled arm's segments."""
+    (points (N, 3) in frame 0, colour, line width), e.g. a coupled arm's segments.
+    ``azimuth``: the camera's heading about the vertical (deg; 0 from the front)."""
     width, height = _check_size(size)
     q = pose_coordinates(model, pose)
-    triangles, colours, poses = _scene(model, q, load_meshes(model, mesh_dir))
+    triangles, colours, poses = _scene(model, q, load_meshes(model, mesh_dir), azimuth)
     plot_triangles = triangles @ WORLD_TO_PLOT.T
 
     figure = Figure(figsize=(width / DPI, height / DPI), dpi=DPI, facecolor=BACKGROUND)
     FigureCanvasAgg(figure)
     axes = figure.add_axes(_square_axes_rect(width, height), projection="3d")
     axes.set_proj_type("ortho")
-    axes.view_init(elev=CAMERA_ELEVATION, azim=CAMERA_AZIMUTH, roll=0.0)
+    axes.view_init(elev=CAMERA_ELEVATION, azim=azimuth, roll=0.0)
     axes.set_axis_off()
     axes.set_facecolor(BACKGROUND)
     axes.computed_zorder = False  # frames drawn over the meshes, meshes sorted among themselves
@@ -198,7 +201,7 @@ def render_pose(
     axes.add_collection3d(collection)
     lines = [(np.asarray(points) @ WORLD_TO_PLOT.T, c, w) for points, c, w in overlay or []]
     _fit(axes, np.concatenate([plot_triangles.reshape(-1, 3), *(p for p, _, _ in lines)]),
-         width, height)  # fmt: skip
+         width, height, azimuth)  # fmt: skip
     for points, colour, line_width in lines:
         axes.plot(*points.T, color=colour, linewidth=line_width, solid_capstyle="round",
                   marker="o", markersize=line_width * 0.9, zorder=9)  # fmt: skip
@@ -210,15 +213,16 @@ def render_pose(
     return out
 
 
-def _screen_axes() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _screen_axes(azimuth: float = CAMERA_AZIMUTH) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The camera's right, up and towards-viewer directions in plot coordinates."""
-    el, az = math.radians(CAMERA_ELEVATION), math.radians(CAMERA_AZIMUTH)
+    el, az = math.radians(CAMERA_ELEVATION), math.radians(azimuth)
     right = np.array([-math.sin(az), math.cos(az), 0.0])
     up = np.array([-math.sin(el) * math.cos(az), -math.sin(el) * math.sin(az), math.cos(el)])
     return right, up, np.cross(right, up)
 
 
-def _fit(axes, points: np.ndarray, width: int, height: int) -> None:
+def _fit(axes, points: np.ndarray, width: int, height: int,
+         azimuth: float = CAMERA_AZIMUTH) -> None:  # fmt: skip
     """Centre the scene's picture in the image and zoom it to span :data:`FILL` of it.
 
     Equal scale on all axes, limits a cube about the scene. matplotlib settles the 3D axes'
@@ -226,7 +230,7 @@ def _fit(axes, points: np.ndarray, width: int, height: int) -> None:
     so one draw measures the scene in pixels; the zoom and a shift of the limits along the
     camera's right and up directions then centre it exactly (so the left arm's picture is the
     right's mirrored pixel for pixel)."""
-    right, up, toward = _screen_axes()
+    right, up, toward = _screen_axes(azimuth)
     screen = points @ np.column_stack([right, up, toward])
     middle = (screen.min(axis=0) + screen.max(axis=0)) / 2
     centre = middle[0] * right + middle[1] * up + middle[2] * toward

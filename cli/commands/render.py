@@ -65,13 +65,13 @@ def command(directory, arm, pose, size_text, frames, output):
     values = parse_key_floats(pose, "--pose", POSE_KEYS)
     size = parse_size(size_text)
     output_file(output, "-o", suffix=".png")
-    overlay = None
+    view = {}
     if (Path(directory) / "coupling.json").is_file():  # meii-model couple's folder
-        from meii_model.coupling.picture import arm_overlay, exo_folder
+        from meii_model.coupling.picture import arm_overlay, azimuth, exo_folder
 
-        overlay = arm_overlay(directory, values)
+        view = {"overlay": arm_overlay(directory, values), "azimuth": azimuth(directory)}
         directory = exo_folder(directory)
     model, mesh_dir = model_for_folder(directory, arm)
     render_pose(model, values, output, size=size, show_frames=frames, mesh_dir=mesh_dir,
-                overlay=overlay)  # fmt: skip
+                **view)  # fmt: skip
     click.echo(f"{model.robot_name} -> {output}")

@@ -2,7 +2,8 @@
 
 A folder written by ``meii-model couple`` is drawn as its exo build (``exo/``) with the arm's
 segments from ``coupling.json`` (shoulder, elbow, wrist, grip centres at the reference pose,
-in frame 0). The arm is drawn at the reference pose only, so the exo must be too.
+in frame 0), seen from the front and the arm's inner side. The arm is drawn at the reference
+pose only, so the exo must be too.
 """
 
 from __future__ import annotations
@@ -17,6 +18,20 @@ from meii_model.errors import InputError
 ARM_COLOUR = "#c0504d"
 ARM_WIDTH = 9.0
 HAND_WIDTH = 6.0
+#: The camera's heading for a coupled folder (deg): from the front and the arm's inner side,
+#: where the forearm runs across the picture instead of toward the camera; mirrored for the
+#: left arm, so that its picture is the right's mirror image.
+AZIMUTH = {"right": -45.0, "left": 45.0}
+
+
+def azimuth(directory: str | Path) -> float:
+    """The camera heading for the coupled folder's arm."""
+    try:
+        side = json.loads((Path(directory) / "coupling.json").read_text(encoding="utf-8"))[
+            "human"]["side"]  # fmt: skip
+        return AZIMUTH[side]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise InputError(f"{directory}/coupling.json: not a coupling report ({exc})") from None
 
 
 def exo_folder(directory: str | Path) -> Path:

@@ -46,3 +46,15 @@ def test_build_with_a_human_model_couples_it(tmp_path, simple_model):
     assert result.exit_code == 0, result.output
     report = json.loads((out / "coupling.json").read_text())
     assert report["human"]["side"] == "left" and report["human"]["bodies"]["hand"] == "hand_l"
+
+
+def test_the_left_coupled_picture_is_the_right_one_mirrored(tmp_path, coupled_embedded):
+    pictures = {}
+    for side in ("right", "left"):
+        path = tmp_path / f"{side}.png"
+        result = CliRunner().invoke(cli, ["render", str(coupled_embedded[side].out_dir),
+                                          "--size", "120x150", "-o", str(path)])  # fmt: skip
+        assert result.exit_code == 0, result.output
+        pictures[side] = np.asarray(Image.open(path).convert("L")).astype(int)
+    mirrored = pictures["right"][:, ::-1]
+    assert np.mean(np.abs(mirrored - pictures["left"]) > 40) < 0.01
