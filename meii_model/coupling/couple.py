@@ -197,7 +197,7 @@ def _check_reach(human: HumanArm, exo, values, frame0, fitted, source: str) -> N
         bound = f"; at the end of its range: {', '.join(fitted.at_bound)}" if fitted.at_bound \
             else ""  # fmt: skip
         raise InputError(
-            f"--human {source}: the exo cannot be set up for this arm: {what} stay {gap:.4f} m "
+            f"{source}: the exo cannot be set up for this arm: {what} stay {gap:.4f} m "
             f"apart (allowed {REACH_TOLERANCE} m; upper arm {human.upper_arm_length:.3f} m, "
             f"forearm {human.forearm_length:.3f} m){bound}"
         )
@@ -240,7 +240,9 @@ def couple(
         frame0 = human.shoulder.copy()
         exo = exo_axes(build_model(side, base))
         fitted = fit(exo, human, frame0)
-        _check_reach(human, exo, fitted.values, frame0, fitted, str(human_path or "embedded"))
+        label = f"--human {human_path}" if human_path is not None else (
+            f"the embedded arm ([body] height_m = {size.height!r})")  # fmt: skip
+        _check_reach(human, exo, fitted.values, frame0, fitted, label)
         settings = _settings(base, fitted.values)
         if counterweight:
             from dataclasses import replace

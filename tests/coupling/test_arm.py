@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from meii_model.coupling.arm import DE_LEVA_MALE, REFERENCE_HEIGHT, segments, write_arm
 from meii_model.coupling.human import read_human
@@ -53,3 +55,30 @@ def test_the_body_table_is_checked_and_accepted_by_build(tmp_path):
         bad.write_text(text)
         with pytest.raises(InputError, match=key.replace(".", r"\.")):
             load_subject(bad)
+
+
+@settings(max_examples=3, deadline=None)
+@given(st.floats(1.46, 1.95))
+def test_the_exo_fits_the_embedded_arm_of_any_stature_its_handle_reaches(height):
+    import tempfile
+    from pathlib import Path
+
+    from meii_model.coupling.couple import couple
+
+    with tempfile.TemporaryDirectory() as folder:
+        config = Path(folder) / "subject.toml"
+        config.write_text(f"[body]\nheight_m = {height!r}\nmass_kg = 70.0\n")
+        report = couple(None, "right", config=config, out=Path(folder) / "out").report
+    assert report["grip_offset_m"]["length"] < 1e-6
+    assert report["misalignment"]["pro_sup"]["distance_m"] < 1e-7
+
+
+def test_a_stature_beyond_the_handle_s_travel_is_refused(tmp_path):
+    from meii_model.coupling.couple import couple
+
+    config = tmp_path / "subject.toml"
+    config.write_text("[body]\nheight_m = 2.1\n")
+    with pytest.raises(InputError, match=r"embedded arm \(\[body\] height_m = 2.1\).*"
+                                         "handle_position"):
+        couple(None, "right", config=config, out=tmp_path / "out")
+    assert not (tmp_path / "out").exists()
