@@ -137,3 +137,11 @@ def test_the_full_body_model_with_muscles_couples_like_the_simple_one(tmp_path,
         model.initSystem()
         assert sink.getString() == ""
     assert model.getMuscles().getSize() > 300
+
+
+def test_the_reference_elbow_sets_the_exo_s_neutral_elbow(tmp_path):
+    report = couple(None, "right", out=tmp_path / "out", elbow_deg=60.0).report
+    assert report["fitted"]["values"]["elbow_flexion"] == pytest.approx(-30.0, abs=1e-5)
+    assert report["human"]["coordinates"]["elbow"]["reference_deg"] == pytest.approx(60.0)
+    assert report["mapping"]["elbow"]["human_at_full_extension_deg"] == pytest.approx(0.0,
+                                                                                   abs=1e-5)
