@@ -38,6 +38,10 @@ def _no_deviation(root):
             axis.find("coordinates").text = "tilt"
 
 
+def _dangling(root):
+    root.find(".//CustomJoint[@name='elbow_r']/socket_child_frame").text = "/bodyset/nothing"
+
+
 def _long_forearm(root):
     joint = root.find(".//CustomJoint[@name='radius_hand_r']")
     joint.find("frames/PhysicalOffsetFrame/translation").text = "0 -0.42 0"
@@ -47,6 +51,7 @@ CASES = {
     "no arm": (lambda p: _arm(p, _no_arm), "right", "no right arm"),
     "no deviation": (lambda p: _arm(p, _no_deviation), "right",
                      "lacks the coordinate 'wrist_dev_r'"),
+    "dangling joint": (lambda p: _arm(p, _dangling), "right", "OpenSim cannot"),
     "wrong side": (lambda p: _arm(p), "left", "no left arm (the model has a right arm)"),
     "unreachable": (lambda p: _arm(p, _long_forearm), "right", "cannot be set up for this arm"),
     "corrupt": (lambda p: _truncated(p), "right", "not an OpenSim model"),
