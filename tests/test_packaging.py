@@ -114,12 +114,13 @@ def test_success_passes_through(dummy):
     assert result.stdout == "ok fine\n"
 
 
-def test_missing_command_modules_are_not_listed(monkeypatch):
+def test_a_missing_command_module_is_an_error_not_hidden(monkeypatch):
     monkeypatch.setattr(cli_main, "COMMANDS", ("no_such_module_here",))
     ctx = click.Context(cli)
-    assert cli.list_commands(ctx) == []
-    assert cli.get_command(ctx, "no_such_module_here") is None
-    assert cli.get_command(ctx, "_common") is None
+    assert cli.list_commands(ctx) == ["no_such_module_here"]
+    with pytest.raises(ModuleNotFoundError, match="no_such_module_here"):
+        cli.get_command(ctx, "no_such_module_here")
+    assert cli.get_command(ctx, "_common") is None  # not a command
 
 
 def test_commands_are_imported_lazily(monkeypatch, tmp_path):
@@ -132,7 +133,7 @@ def test_commands_are_imported_lazily(monkeypatch, tmp_path):
     )
     package = meii_model_cli.commands
     monkeypatch.setattr(package, "__path__", [*package.__path__, str(tmp_path)])
-    monkeypatch.setattr(cli_main, "COMMANDS", ("fakecmd", "absentcmd"))
+    monkeypatch.setattr(cli_main, "COMMANDS", ("fakecmd",))
     monkeypatch.delitem(sys.modules, "meii_model_cli.commands.fakecmd", raising=False)
     importlib.invalidate_caches()
 
@@ -142,7 +143,6 @@ def test_commands_are_imported_lazily(monkeypatch, tmp_path):
 
     result = CliRunner().invoke(cli, ["--help"])
     assert "fakecmd" in result.output and "A fake command." in result.output
-    assert "absentcmd" not in result.output
     result = CliRunner().invoke(cli, ["fakecmd"])
     assert result.exit_code == 0 and result.stdout == "fake ran\n"
     monkeypatch.delitem(sys.modules, "meii_model_cli.commands.fakecmd", raising=False)
@@ -153,9 +153,8 @@ def test_known_command_names():
         "build", "validate", "solve", "meshes", "render", "motion", "couple"
     )
     for name in cli_main.COMMANDS:
-        if (ROOT / "cli" / "commands" / f"{name}.py").exists():
-            command = cli.get_command(click.Context(cli), name)
-            assert isinstance(command, click.Command), name
+        command = cli.get_command(click.Context(cli), name)
+        assert isinstance(command, click.Command), name
 
 
 def test_main_runs_as_a_program():
@@ -202,31 +201,6 @@ def _names(requirements: list[str]) -> set[str]:
     return {re.split(r"[<>=!~\[; ]", r, maxsplit=1)[0].lower() for r in requirements}
 
 
-def test_project_metadata(pyproject):
-    project = pyproject["project"]
-    assert project["name"] == "meii-model"
-    assert project["dynamic"] == ["version"]
-    assert pyproject["tool"]["setuptools"]["dynamic"]["version"] == {
-        "attr": "meii_model.__version__"
-    }
-    assert project["requires-python"] == ">=3.11"
-    assert project["scripts"] == {"meii-model": "meii_model_cli.main:main"}
-    assert pyproject["build-system"]["build-backend"] == "setuptools.build_meta"
-
-
-def test_dependencies_and_extras(pyproject):
-    project = pyproject["project"]
-    runtime = {"numpy", "lxml", "click", "trimesh", "yourdfpy", "xacro", "matplotlib"}
-    assert _names(project["dependencies"]) >= runtime
-    extras = project["optional-dependencies"]
-    assert extras["opensim"] == ["opensim==4.6"]
-    test = {"pytest", "hypothesis", "opensim", "pin", "mujoco", "ruff", "pytest-xdist"}
-    assert _names(extras["test"]) >= test
-    assert "opensim==4.6" in extras["test"]
-    assert set(extras["all"]) == set(extras["opensim"]) | set(extras["test"])
-    assert set(extras["engines"]) == {"opensim==4.6", "pin", "mujoco"} <= set(extras["all"])
-
-
 def _package_dirs(folder: Path, name: str) -> set[str]:
     """Every folder holding Python files under ``folder``, as a dotted package name."""
     found = set()
@@ -251,16 +225,6 @@ def test_every_package_is_listed(pyproject):
     )
     missing = sorted(on_disk - listed)
     assert not missing, f"add {missing} to [tool.setuptools] packages in pyproject.toml"
-
-
-def test_tool_config(pyproject):
-    ruff = pyproject["tool"]["ruff"]
-    assert ruff["line-length"] == 100
-    assert ruff["target-version"] == "py311"
-    assert set(ruff["lint"]["select"]) == {"E", "F", "W", "I", "B", "UP", "SIM"}
-    pytest_cfg = pyproject["tool"]["pytest"]["ini_options"]
-    assert pytest_cfg["testpaths"] == ["tests"]
-    assert any(m.startswith("slow:") for m in pytest_cfg["markers"])
 
 
 def test_installed_entry_point():

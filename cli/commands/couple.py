@@ -8,6 +8,8 @@ from pathlib import Path
 import click
 
 from meii_model.coupling.couple import couple, summary
+from meii_model.model import ARMS
+from meii_model_cli.commands._common import Choice
 
 
 @click.command(name="couple")
@@ -20,7 +22,7 @@ from meii_model.coupling.couple import couple, summary
     "any other with a --coupling file naming its coordinates). Default: the embedded arm, "
     "sized by the [body] table of --config (de Leva 1996).",
 )
-@click.option("--side", type=click.Choice(["right", "left"]), default="right", show_default=True,
+@click.option("--side", type=Choice(ARMS), default="right", show_default=True,
               help="Which arm wears the exo.")  # fmt: skip
 @click.option(
     "--config",

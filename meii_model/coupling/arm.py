@@ -25,7 +25,7 @@ import numpy as np
 from lxml import etree
 
 from meii_model.kinematics.serial import REVOLUTE, JointSpec
-from meii_model.model import MIRROR
+from meii_model.model import MIRROR, mirror_axis
 from meii_model.subject import BodySize
 from meii_model.writers._format import fmt, fmt_vec, xml_bytes
 from meii_model.writers.osim import DOCUMENT_VERSION, GRAVITY, spatial_transform
@@ -133,7 +133,7 @@ def _custom_joint(objects, name, parent, child, location, coords, side) -> None:
         _sub(element, "clamped", "true")
         _sub(element, "locked", "false")
         axis = np.array(AXES[coord])
-        axis = axis if side == "right" else -MIRROR @ axis  # a rotation axis: a pseudovector
+        axis = axis if side == "right" else mirror_axis(REVOLUTE, axis)  # a pseudovector
         motions.append(JointSpec(f"{coord}_{side[0]}", parent, child, REVOLUTE, np.eye(4),
                                  axis, f"{coord}_{side[0]}"))  # fmt: skip
     frames = _sub(joint, "frames")

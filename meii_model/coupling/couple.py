@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from meii_model.build_folder import BuildFolder
 from meii_model.coupling.arm import write_arm
 from meii_model.coupling.assemble import GEOMETRY, coupled_element, cuff_placements
 from meii_model.coupling.compat import Pair, analyse
@@ -34,7 +35,6 @@ from meii_model.subject import (
     SCHEMA,
     BodySize,
     SubjectSettings,
-    load_subject,
     load_subject_file,
 )
 from meii_model.writers._format import xml_bytes
@@ -252,11 +252,12 @@ def couple(
         subject_file = work / SUBJECT_NAME
         subject_file.write_text(_subject_toml(settings, size, str(human_path or "the embedded "
                                                                    "arm")), encoding="utf-8")
-        settings = load_subject(subject_file)  # what build --config reads is what we couple
-        model = build_model(side, settings)
+        build(side, subject_path=subject_file, out=work / EXO_FOLDER)
+        # The exo coupled is the one its own build folder holds: build --config subject.toml.
+        model = BuildFolder.open(work / EXO_FOLDER).model
+        settings = model.subject
         exo = exo_axes(model)
         values = {name: getattr(settings, name) for name in UNKNOWNS}
-        build(side, subject_path=subject_file, out=work / EXO_FOLDER)
         poses = exo.poses({})
         cuffs = cuff_placements(human, poses, frame0, options.cuffs)
         coupled = coupled_element(human, model, frame0, cuffs)

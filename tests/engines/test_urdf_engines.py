@@ -18,14 +18,14 @@ from lxml import etree
 from meii_model.engines import mujoco_engine, pinocchio_engine, xacro_engine, yourdfpy_engine
 from meii_model.errors import InputError
 from meii_model.kinematics.serial import COORDINATE_NAMES, frame_poses
-from meii_model.model import ARMS, build_model
+from meii_model.model import ARMS, MIRROR_TRANSFORM, build_model
 from meii_model.params import DEFAULT, MASS_PROPERTIES, TABLE2
 from meii_model.writers import WriteOptions, urdf
 from meii_model.writers import xacro as xacro_writer
 from tests.conftest import configurations
 
 MODELS = {arm: build_model(arm) for arm in ARMS}
-M4 = np.diag([1.0, 1.0, -1.0, 1.0])
+M4 = MIRROR_TRANSFORM  # the left arm's mirror M = I - 2 n n^T, homogeneous
 LOADERS = {
     "yourdfpy": yourdfpy_engine.load,
     "pinocchio": pinocchio_engine.load,
@@ -160,16 +160,16 @@ def test_a_moved_slider_is_caught(tmp_path, urdf_paths, name):
 
 @pytest.mark.filterwarnings("ignore:.*Scene.dump.*:DeprecationWarning")  # yourdfpy's, not ours
 @pytest.mark.parametrize("mesh_uri", ["relative", "package"])
-def test_engines_load_the_meshes_when_they_exist(tmp_path, mesh_uri):
+def test_engines_load_the_meshes_when_asked(tmp_path, mesh_uri):
     model = MODELS["right"]
     options = WriteOptions(mesh_uri=mesh_uri)
     path = urdf.write(model, tmp_path, options)[0]
     count = write_box_meshes(model, tmp_path / options.mesh_dir)
     q = model.default_q[None, :]
 
-    robot = yourdfpy_engine.load(path)
+    robot = yourdfpy_engine.load(path, meshes=True)
     assert len(robot.urdf.scene.geometry) + len(robot.urdf.collision_scene.geometry) == count
-    mujoco = mujoco_engine.load(path)
+    mujoco = mujoco_engine.load(path, meshes=True)
     assert mujoco.model.nmesh == count // 2  # MuJoCo's URDF import keeps collision geometry
     for engine in (robot, mujoco):
         assert max(frame_errors(engine, q, "right").values()) < TOLERANCE, engine.name
