@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 from click.testing import CliRunner
 from PIL import Image
 
@@ -48,6 +49,7 @@ def test_build_with_a_human_model_couples_it(tmp_path, simple_model):
     assert report["human"]["side"] == "left" and report["human"]["bodies"]["hand"] == "hand_l"
 
 
+@pytest.mark.slow
 def test_the_left_coupled_picture_is_the_right_one_mirrored(tmp_path, coupled_embedded):
     pictures = {}
     for side in ("right", "left"):

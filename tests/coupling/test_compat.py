@@ -8,6 +8,10 @@ import pytest
 from meii_model.coupling.compat import analyse, human_follows
 from meii_model.coupling.options import ROLES
 
+#: OpenSim simulations and equilibrium sweeps: make test runs them, make test-fast does not.
+pytestmark = pytest.mark.slow
+
+
 
 @pytest.fixture(scope="module")
 def analyses(coupled_embedded, coupled_pose2sim):

@@ -122,6 +122,7 @@ def test_a_shifted_arm_moves_the_exo_by_the_shift_and_stays_aligned(tmp_path, co
             base["fitted"]["values"][name], abs=1e-7)
 
 
+@pytest.mark.slow
 def test_the_full_body_model_with_muscles_couples_like_the_simple_one(tmp_path,
                                                                      coupled_pose2sim):
     from meii_model.engines.opensim_engine import captured_log, opensim_module

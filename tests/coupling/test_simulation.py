@@ -14,6 +14,10 @@ from meii_model.coupling.couple import COUPLED_NAME
 from meii_model.engines.opensim_engine import opensim_module
 from meii_model.model import build_model
 
+#: OpenSim simulations and equilibrium sweeps: make test runs them, make test-fast does not.
+pytestmark = pytest.mark.slow
+
+
 DURATION = 0.2
 STEPS = 40
 LOOP_TOLERANCE = 1e-6
