@@ -12,7 +12,6 @@ from meii_model.coupling.options import ROLES
 pytestmark = pytest.mark.slow
 
 
-
 @pytest.fixture(scope="module")
 def analyses(coupled_embedded, coupled_pose2sim):
     return {"embedded": analyse(coupled_embedded["right"].pair, count=3),
