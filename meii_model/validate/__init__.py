@@ -7,7 +7,8 @@ sources (reference kinematics, URDF in yourdfpy / Pinocchio / MuJoCo, expanded x
 .osim in OpenSim); the loop closures; OpenSim's assembler with the rails locked; mass
 properties against the paper and their physical validity; the mass matrix and gravity
 force of every engine (and the model); coordinate names, limits,
-defaults and roles; and, for a left build, the mirror relation to the right arm.
+defaults and roles; the friction OpenSim applies against the model's (Table 2); and, for a
+left build, the mirror relation to the right arm.
 
 Every tolerance and its reason: :mod:`.tolerances` and docs/validation.md.
 """
@@ -28,6 +29,7 @@ from meii_model.validate.checks import (
     closures,
     coordinates,
     dynamics,
+    friction,
     hashes,
     inertia,
     load,
@@ -47,7 +49,7 @@ DEFAULT_SAMPLES = 200
 CHECKS = {
     "load": load.run, "poses": poses.run, "closures": closures.run, "assembly": assembly.run,
     "inertia": inertia.run, "dynamics": dynamics.run, "coordinates": coordinates.run,
-    "mirror": mirror.run,
+    "friction": friction.run, "mirror": mirror.run,
 }  # fmt: skip
 
 
