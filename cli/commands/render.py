@@ -66,12 +66,18 @@ def command(directory, arm, pose, size_text, frames, output):
 
     values = parse_key_floats(pose, "--pose", POSE_KEYS)
     size = parse_size(size_text)
-    folder = Path(directory)
-    inputs = [folder / "manifest.json", *sorted((folder / "meshes").glob("*.stl"))]
     if str(output) != "-":
         output_file(output, "-o", suffix=".png")
+    view = {}
+    if (Path(directory) / "coupling.json").is_file():  # meii-model couple's folder
+        from meii_model.coupling.picture import arm_overlay, azimuth, exo_folder
+
+        view = {"overlay": arm_overlay(directory, values), "azimuth": azimuth(directory)}
+        directory = exo_folder(directory)
+    folder = Path(directory)
+    inputs = [folder / "manifest.json", *sorted((folder / "meshes").glob("*.stl"))]
     check_output(output, "-o", inputs=inputs)
     model, mesh_dir = model_for_folder(directory, arm)
     render_pose(model, values, output, size=size, show_frames=frames, mesh_dir=mesh_dir,
-                inputs=tuple(inputs))  # fmt: skip
+                inputs=tuple(inputs), **view)  # fmt: skip
     click.echo(f"{model.robot_name} -> {output}", err=str(output) == "-")
