@@ -138,64 +138,106 @@ OUTPUT_HEADER = (*RPS_COLUMNS, *SERIAL_COLUMNS, "iterations", "residual", "statu
 _STATUS_TEXT = np.array([STATUS_NAMES[s] for s in sorted(Status)], dtype=object)
 
 
-_STATUS_BYTES = np.array([STATUS_NAMES[s].encode("ascii") for s in sorted(Status)],
-                         dtype=object)  # fmt: skip
 
 
-def _text(table: PoseTable, sol: RPSSolution) -> bytes:
+#: Rows written by one :func:`_text` call: its text (about 7 MB) and its index arrays stay
+#: small beside the block read (memory), and closer to the CPU's caches.
+TEXT_ROWS = 16_384
+
+
+def _texts(table: PoseTable, sol: RPSSolution):
+    """The output text of a block, in parts of :data:`TEXT_ROWS` rows."""
+    for start in range(0, len(sol), TEXT_ROWS):
+        part = slice(start, start + TEXT_ROWS)
+        yield _text(PoseTable(table.given, table.values[part],
+                              None if table.time is None else table.time[part]),
+                    RPSSolution(sol.q[part], sol.iterations[part], sol.residual[part],
+                                sol.status[part]))  # fmt: skip
+
+
+def _text(table: PoseTable, sol: RPSSolution) -> bytes | bytearray:
     """The output rows of one block, every float the shortest digits that read back as the
-    same double: by orjson (Ryu, in Rust: about 20 times faster than ``repr``) in one call
-    for the block, or by ``%r`` where a value is infinite (orjson writes null) or near the
-    markers, or orjson is missing."""
+    same double (what ``%r`` writes): by orjson (Ryu, in Rust: about 20 times faster than
+    ``repr``) in one call for the whole block, flattened, so that the text is the values
+    joined by commas only. Every field is then found by its comma, and the fields that are
+    not shortest-digit floats are overwritten in place, the unused bytes NUL and deleted in
+    one ``translate``: the iterations and the status (written by orjson as a placeholder
+    number as long as the longest status name), and the values orjson does not write as
+    ``%r`` does (NaN, infinities, 1e-10 <= |x| < 1e-4; rare in poses), given the
+    placeholder too and replaced by their ``%r``.
+    :func:`_text_repr` gives the same bytes, by ``%r``, row by row."""
     try:
         import orjson
     except ImportError:  # pragma: no cover - a declared dependency
         return _text_repr(table, sol)
     n, first = len(sol), 0 if table.time is None else 1
     floats = first + sol.q.shape[1] + len(SERIAL_COLUMNS)
-    out = np.empty((n, floats + 3))  # ..., iterations, residual, status
+    width = floats + 3  # ..., iterations, residual, status
+    iterations = sol.iterations.astype(np.intp)
+    if n == 0 or iterations.min() < 0 or iterations.max() >= _MAX_ITERATIONS:
+        return _text_repr(table, sol)
+    out = np.empty((n, width))
     if first:
         out[:, 0] = table.time
     out[:, first : first + sol.q.shape[1]] = sol.q
     out[:, first + sol.q.shape[1] : floats] = serial_from_rps(sol.q)
+    out[:, floats] = _PLACEHOLDER
     out[:, floats + 1] = sol.residual
-    biggest = max(np.fmax.reduce(np.abs(out[:, :floats]), axis=None, initial=0.0),
-                  np.fmax.reduce(np.abs(sol.residual), initial=0.0))  # NaN ignored
-    iterations = sol.iterations.astype(np.intp)
-    values = np.unique(iterations)
-    if not biggest < 1e300 or values.min() < 0 or values.max() >= _MARKERS:
-        return _text_repr(table, sol)  # an infinity, or a value near the markers
-    # The integer iterations and the status text go in as marker numbers (7.NNNe+300,
-    # never a pose value), replaced by their text after.
-    out[:, floats] = _MARKER_VALUES[iterations]
-    out[:, floats + 2] = _MARKER_VALUES[_STATUS_MARK + sol.status.astype(np.intp)]
-    text = orjson.dumps(out, option=orjson.OPT_SERIALIZE_NUMPY)[2:-2]
-    if b"null" in text:
-        text = text.replace(b"null", b"nan")  # NaN, the values of a pose not solved
-    marks = _marker_text()
-    for value in values.tolist():
-        text = text.replace(b"," + marks[value] + b",", b",%d," % value)
-    for code in np.unique(sol.status).tolist():
-        name, mark = _STATUS_BYTES[code], b"," + marks[_STATUS_MARK + code]
-        text = text.replace(mark + b"],[", b"," + name + b"\n")
-        if text.endswith(mark):
-            text = text[: -len(mark)] + b"," + name
-    return text + b"\n"
+    out[:, floats + 2] = _PLACEHOLDER
+    flat = out.ravel()
+    with np.errstate(invalid="ignore"):
+        magnitude = np.abs(flat)
+        low, high = _ORJSON_DIFFERS
+        odd = np.flatnonzero(~(magnitude < np.inf) | ((magnitude >= low) & (magnitude < high)))
+    odd_values = flat[odd].tolist()
+    flat[odd] = _PLACEHOLDER
+    buffer = bytearray(orjson.dumps(flat, option=orjson.OPT_SERIALIZE_NUMPY))
+    text = np.frombuffer(buffer, np.uint8)
+    commas = np.flatnonzero(text == _COMMA)
+    if commas.size != n * width - 1:  # pragma: no cover - no number has a comma
+        return _text_repr(table, sol)
+    starts = np.empty(n * width, np.intp)  # where every field begins
+    starts[0] = 1  # after "["
+    starts[1:] = commas + 1
+    text[0] = 0
+    text[commas[width - 1 :: width]] = _NEWLINE  # the last field of a row ends the line
+    text[-1] = _NEWLINE  # the closing "]"
+    span = np.arange(_PLACEHOLDER_LENGTH)
+    rows = np.arange(n) * width
+    text[starts[rows + floats][:, None] + span] = _iteration_text()[iterations]
+    status = sol.status.astype(np.intp)
+    text[starts[rows + width - 1][:, None] + span] = _STATUS_FIELDS[status]
+    if odd.size:  # NaN, infinities, and the magnitudes orjson writes otherwise than %r
+        text[starts[odd][:, None] + span] = _fields(b"%r" % value for value in odd_values)
+    return buffer.translate(None, b"\0")
 
 
-#: Marker numbers of :func:`_text`: 7.000e+300 .. 7.999e+300 (iterations below 500, then
-#: the statuses); no pose, rail or time of this tool's files is near them.
-_MARKERS = 500
-_STATUS_MARK = _MARKERS
-_MARKER_VALUES = np.array([float(f"7.{k:03d}e300") for k in range(_MARKERS + 100)])
+_COMMA, _NEWLINE = ord(","), ord("\n")
+#: The number written in the iterations and status columns before their text replaces it:
+#: orjson's shortest digits of it are as long as the longest status name or longer.
+_PLACEHOLDER = -1.2345678901234567e-300
+_PLACEHOLDER_LENGTH = len(repr(_PLACEHOLDER))
+#: Iteration counts written by :func:`_text`; a larger count goes through :func:`_text_repr`.
+_MAX_ITERATIONS = 1000
+
+
+def _fields(texts) -> np.ndarray:
+    """Byte strings as rows of a (k, _PLACEHOLDER_LENGTH) uint8 table, NUL-padded."""
+    return np.frombuffer(b"".join(t.ljust(_PLACEHOLDER_LENGTH, b"\0") for t in texts),
+                         np.uint8).reshape(-1, _PLACEHOLDER_LENGTH)  # fmt: skip
+
+
+assert max(len(name) for name in STATUS_NAMES.values()) <= _PLACEHOLDER_LENGTH
+_STATUS_FIELDS = _fields(STATUS_NAMES[s].encode("ascii") for s in sorted(Status))
+#: |x| where orjson's digits are not ``%r``'s: 0.00005 (``%r``: 5e-05), 5e-6 (5e-06); the
+#: values there, NaN and the infinities (orjson: null) go in as the placeholder, and their
+#: ``%r`` text (never longer) replaces it.
+_ORJSON_DIFFERS = (1e-10, 1e-4)
 
 
 @functools.cache
-def _marker_text() -> list[bytes]:
-    """The markers as orjson writes them (7e+300, 7.001e+300, ...)."""
-    import orjson
-
-    return orjson.dumps(_MARKER_VALUES, option=orjson.OPT_SERIALIZE_NUMPY)[1:-1].split(b",")
+def _iteration_text() -> np.ndarray:
+    return _fields(b"%d" % k for k in range(_MAX_ITERATIONS))
 
 
 def _text_repr(table: PoseTable, sol: RPSSolution) -> bytes:
@@ -253,7 +295,7 @@ def solve_file(src: Path, dst: Path) -> SolveSummary:
             counts["rows"] += len(sol)
             counts["not_ok"] += int(np.count_nonzero(~ok))
             counts["worst"] = max(counts["worst"], float(sol.residual[ok].max(initial=0.0)))
-            yield _text(table, sol)
+            yield from _texts(table, sol)
         if counts["rows"] == 0:
             raise InputError(f"{where}: no data rows after the header (line {header.line})")
 

@@ -67,3 +67,46 @@ def test_too_short_a_recording_for_speeds_is_one_line(tmp_path):
     info = model_info(build_model("right"))
     with pytest.raises(InputError, match="--states .*at least 3"):
         convert(short, info, tmp_path / "s.mot", states_path=tmp_path / "s.sto")
+    assert not (tmp_path / "s.mot").exists()  # refused before the .mot was written
+
+
+@pytest.mark.parametrize("rows", [1, 12, 40])
+def test_speeds_streamed_in_blocks_are_those_of_the_whole_motion(tmp_path, rows):
+    import numpy as np
+
+    from meii_model.motion import read_recording, solve_motion
+    from meii_model.motion.solve import GIVEN
+    from meii_model.motion.states import motion_speeds, speed_blocks
+
+    info = model_info(build_model("right"))
+    motion = solve_motion(read_recording(TRIAL), info)
+    table = np.column_stack([motion.recording.time, motion.q])
+    given = GIVEN[motion.recording.source]
+    whole = motion_speeds(table[:, 0], table[:, 1:], given, info)
+    parts = list(speed_blocks(lambda a, b: table[a:b], len(table), given, info, rows=rows))
+    assert len(parts) > 1
+    streamed = np.concatenate(parts)
+    assert np.array_equal(streamed[:, :19], table)
+    assert np.array_equal(streamed[:, 19:37], whole)
+
+
+def test_the_streamed_states_file_is_the_one_written_in_memory(tmp_path):
+    import numpy as np
+
+    from meii_model.motion import read_recording, solve_motion
+    from meii_model.motion.solve import GIVEN
+    from meii_model.motion.states import motion_speeds, write_states
+
+    info = model_info(build_model("right"))
+    motion = solve_motion(read_recording(TRIAL), info)
+    time, q = motion.recording.time, motion.q
+    whole = motion_speeds(time, q, GIVEN[motion.recording.source], info)
+    write_states(tmp_path / "memory.sto", time, q, whole, info)
+    convert(TRIAL, info, tmp_path / "s.mot", states_path=tmp_path / "s.sto")
+
+    def body(path):
+        text = path.read_text()
+        return text[text.index("endheader"):]
+
+    assert np.all(motion.ok)
+    assert body(tmp_path / "s.sto") == body(tmp_path / "memory.sto")

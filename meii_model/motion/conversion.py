@@ -12,6 +12,7 @@ import numpy as np
 from meii_model import __version__, csv_input
 from meii_model.errors import InputError
 from meii_model.files import temp_prefix
+from meii_model.motion.derivatives import MIN_SAMPLES
 from meii_model.motion.model_info import ModelInfo, load_model_info
 from meii_model.motion.mot_format import Progress, write_mot_blocks
 from meii_model.motion.recording import read_recording_blocks
@@ -169,6 +170,9 @@ def convert(
                     progress("solving", tally.rows, max(total or 0, tally.rows))
         if tally.frames == 0:
             raise InputError(f"{csv_path}: every row is bad; first: {tally.first_bad[0]}")
+        if states_path is not None and tally.frames < MIN_SAMPLES:  # before the .mot is written
+            raise InputError(f"{STATES_OPTION} {states_path}: {tally.frames} frames: at least "
+                             f"{MIN_SAMPLES} are needed to differentiate")  # fmt: skip
         metadata = {
             "model": info.robot_name or "unknown",
             "arm": info.arm or "unknown",
@@ -191,29 +195,44 @@ def convert(
         ranges = list(zip(tally.lowest.tolist(), tally.highest.tolist(), strict=True))
         path = write_mot_blocks(out_path, blocks, tally.frames, ranges, info.names, metadata,
                                 progress, OUTPUT_OPTION, inputs=inputs)  # fmt: skip
-        if states_path is not None:  # the speeds need every frame: read back into memory
-            table = np.fromfile(store_path, dtype=float).reshape(-1, width)
-            _write_states(table[:, 0], table[:, 1:], recording.source, info, params, metadata,
-                          model, path, Path(states_path))  # fmt: skip
+        if states_path is not None:  # streamed too: the speeds of a frame need its window
+            _write_states(store_path, tally.frames, width, recording.source, info, params,
+                          metadata, model, path, Path(states_path))  # fmt: skip
     finally:
         Path(store_path).unlink(missing_ok=True)
     return Conversion(path, tally.frames, tally.rows, tally.bad, tuple(tally.first_bad), info,
                       recording.source, recording.ignored)  # fmt: skip
 
 
-def _write_states(time, q, source, info, params, metadata, model, path, states_path) -> None:
-    """Values and speeds (an OpenSim states file), and an AnalyzeTool setup beside the .mot."""
+def _write_states(store_path, frames, width, source, info, params, metadata, model, path,
+                  states_path) -> None:  # fmt: skip
+    """Values and speeds (an OpenSim states file), and an AnalyzeTool setup beside the .mot,
+    from the frames in the temporary binary file, block by block."""
     from meii_model.motion.analysis_setup import write_analysis_files
     from meii_model.motion.solve import GIVEN
-    from meii_model.motion.states import motion_speeds, write_states
+    from meii_model.motion.states import speed_blocks, write_states_blocks
 
+    def frames_from(start: int, stop: int) -> np.ndarray:
+        with open(store_path, "rb") as fh:
+            fh.seek(start * width * 8)
+            return np.fromfile(fh, dtype=float, count=(stop - start) * width).reshape(-1, width)
+
+    def blocks():
+        yield from speed_blocks(frames_from, frames, GIVEN[source], info, params, ROWS_PER_WRITE)
+
+    lowest = highest = None
     try:
-        u = motion_speeds(time, q, GIVEN[source], info, params)
-    except ValueError as exc:  # e.g. fewer than 3 frames: no speed to differentiate
+        for table in blocks():  # a first pass for the ranges the writer's format needs
+            low, high = table.min(axis=0), table.max(axis=0)
+            lowest = low if lowest is None else np.minimum(lowest, low)
+            highest = high if highest is None else np.maximum(highest, high)
+    except ValueError as exc:  # e.g. time not increasing: no speed to differentiate
         raise InputError(f"{STATES_OPTION} {states_path}: {exc}") from None
-    write_states(states_path, time, q, u, info, metadata)
+    ranges = list(zip(lowest.tolist(), highest.tolist(), strict=True))
+    write_states_blocks(states_path, blocks, frames, ranges, info, metadata)
     if not isinstance(model, ModelInfo):
-        write_analysis_files(Path(model), path, states_path, time)
+        first, last = frames_from(0, 1)[0, 0], frames_from(frames - 1, frames)[0, 0]
+        write_analysis_files(Path(model), path, states_path, np.array([first, last]))
 
 
 #: Frames formatted and written at a time from the temporary binary file.

@@ -15,6 +15,8 @@ import numpy as np
 #: Samples per fit (odd): 11 samples at 100 Hz span 0.1 s.
 DEFAULT_WINDOW = 11
 DEGREE = 2
+#: Fewest samples a quadratic fit differentiates.
+MIN_SAMPLES = 3
 
 
 def differentiate(time, values, window: int = DEFAULT_WINDOW) -> tuple[np.ndarray, np.ndarray]:
@@ -29,8 +31,8 @@ def differentiate(time, values, window: int = DEFAULT_WINDOW) -> tuple[np.ndarra
         raise ValueError(f"window = {window}: an odd number of samples >= 3 is needed")
     if y2.shape[0] != n:
         raise ValueError(f"values have {y2.shape[0]} rows for {n} times")
-    if n < 3:
-        raise ValueError(f"{n} samples: at least 3 are needed to differentiate")
+    if n < MIN_SAMPLES:
+        raise ValueError(f"{n} samples: at least {MIN_SAMPLES} are needed to differentiate")
     if not np.all(np.diff(t) > 0):
         raise ValueError("time must be strictly increasing")
     w = min(window, n if n % 2 else n - 1)
@@ -51,4 +53,4 @@ def differentiate(time, values, window: int = DEFAULT_WINDOW) -> tuple[np.ndarra
     return velocity, acceleration
 
 
-__all__ = ["DEFAULT_WINDOW", "differentiate"]
+__all__ = ["DEFAULT_WINDOW", "MIN_SAMPLES", "differentiate"]

@@ -28,7 +28,7 @@ from meii_model.kinematics.serial_map import rps_from_serial
 from meii_model.kinematics.velocities import serial_velocity_map
 from meii_model.motion.derivatives import DEFAULT_WINDOW, differentiate
 from meii_model.motion.model_info import ModelInfo
-from meii_model.motion.mot_format import write_mot
+from meii_model.motion.mot_format import write_mot, write_mot_blocks
 from meii_model.params import DEFAULT, Params
 
 #: q6 and q8 (0-based indices): differentiated directly.
@@ -59,6 +59,29 @@ def motion_speeds(
     return u
 
 
+def speed_blocks(frames, count: int, given: tuple[str, ...], info: ModelInfo,
+                 params: Params = DEFAULT, rows: int = 65_536, window: int = DEFAULT_WINDOW):
+    """(rows, 1 + 36 + auxiliary) tables of time, values and speeds of a motion too long to
+    hold, block by block: ``frames(start, stop)`` gives the (stop - start, 19) time and q of
+    those frames of ``count``. Each block is differentiated with the ``window // 2`` frames on
+    either side (a sample's fit uses only its window), so the speeds are those
+    :func:`motion_speeds` gives for the whole motion."""
+    half = window // 2
+    extra = len(auxiliary_states())
+    step = max(rows, window)
+    for start in range(0, count, step):
+        stop = min(count, start + step)
+        if count - stop < window:  # the last block takes the remainder: never a short one
+            stop = count
+        lo, hi = max(0, start - half), min(count, stop + half)
+        table = frames(lo, hi)
+        u = motion_speeds(table[:, 0], table[:, 1:], given, info, params, window)
+        part = slice(start - lo, stop - lo)
+        yield np.concatenate([table[part], u[part], np.zeros((stop - start, extra))], axis=1)
+        if stop == count:
+            return
+
+
 def state_labels(info: ModelInfo, joints: dict[str, str]) -> list[str]:
     """OpenSim state paths: every coordinate's value, then every speed (q1..q18 order)."""
     paths = [f"/jointset/{joints[name]}/{name}" for name in info.names]
@@ -85,6 +108,14 @@ def auxiliary_states() -> list[str]:
     return [f"/forceset/{WRIST_BUSHING}/dissipated_energy"]
 
 
+def write_states_blocks(path: str | Path, blocks, rows: int, ranges, info: ModelInfo,
+                        metadata: dict[str, str] | None = None, option: str = "--states") -> Path:
+    """:func:`write_states` of the tables :func:`speed_blocks` yields (``blocks()``), ``rows``
+    in all, whose columns span ``ranges``: the same bytes, in bounded memory."""
+    labels = state_labels(info, osim_joint_names()) + auxiliary_states()
+    return write_mot_blocks(path, blocks, rows, ranges, labels, metadata, None, option)
+
+
 def write_states(
     path: str | Path, time: np.ndarray, q: np.ndarray, u: np.ndarray, info: ModelInfo,
     metadata: dict[str, str] | None = None, option: str = "--states",
@@ -97,6 +128,6 @@ def write_states(
 
 
 __all__ = [
-    "auxiliary_states", "motion_speeds", "osim_joint_names", "serial_rates", "state_labels",
-    "write_states",
+    "auxiliary_states", "motion_speeds", "osim_joint_names", "serial_rates", "speed_blocks",
+    "state_labels", "write_states", "write_states_blocks",
 ]  # fmt: skip
