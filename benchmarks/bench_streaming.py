@@ -5,7 +5,9 @@ itself (a child process: its whole peak resident set, interpreter and libraries 
 Targets: 5,000,000 rows in at most 500 MB peak, at 200,000 rows/s or more. Baselines measured
 in the same run: the batch solve of the same poses in memory (no text at all) and a plain
 copy of the input file (``cp``: the disk's floor). The machine is named in the output; it is
-shared, so wall-clock figures are inflated by the others' load.
+shared, so wall-clock figures are inflated by the others' load: each command's rate per
+CPU-second (user + sys) is printed beside its wall rate (the target is judged on wall time,
+on a quiet machine).
 
 Run: ``python -m benchmarks streaming``.
 """
@@ -58,8 +60,9 @@ def _write_csv(path: Path, header: str, columns) -> None:
             fh.write(block)
 
 
-def _timed(args: list[str]) -> tuple[float, float]:
-    """(wall seconds, peak resident MB) of a command, by /usr/bin/time -v."""
+def _timed(args: list[str]) -> tuple[float, float, float]:
+    """(wall seconds, CPU seconds (user + sys), peak resident MB) of a command, by
+    /usr/bin/time -v."""
     done = subprocess.run([TIME, "-v", *args], capture_output=True, text=True, check=False)
     if done.returncode != 0:
         raise RuntimeError(f"{' '.join(args)} failed: {done.stderr[-2000:]}")
@@ -68,7 +71,16 @@ def _timed(args: list[str]) -> tuple[float, float]:
     seconds = 0.0
     for part in wall.split(":"):
         seconds = seconds * 60 + float(part)
-    return seconds, peak / 1024
+    cpu = sum(float(re.search(rf"{kind} time \(seconds\): ([\d.]+)", done.stderr)[1])
+              for kind in ("User", "System"))  # fmt: skip
+    return seconds, cpu, peak / 1024
+
+
+def _rates(label: str, wall: float, cpu: float, peak: float) -> float:
+    """Print a command's wall and CPU rates; the wall rate (what the target judges)."""
+    print(f"  {label:<36} {wall:7.2f} s ({ROWS / wall:12,.0f} rows/s wall), "
+          f"{cpu:7.2f} CPU s ({ROWS / cpu:12,.0f} rows per CPU-second), peak {peak:.0f} MB")
+    return ROWS / wall
 
 
 def _command() -> list[str]:
@@ -93,24 +105,23 @@ def run():
         columns = _poses(ROWS)
         poses = tmp / "poses.csv"
         _write_csv(poses, "time,alpha_rad,beta_rad,xc_m", columns)
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         shutil.copyfile(poses, tmp / "copy.csv")
-        copy = time.perf_counter() - start
+        copy, copy_cpu = time.perf_counter() - start, time.process_time() - cpu
         (tmp / "copy.csv").unlink()
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         solve_rps(np.stack(columns[1:], axis=1))
-        batch = time.perf_counter() - start
+        batch, batch_cpu = time.perf_counter() - start, time.process_time() - cpu
         del columns
         size = poses.stat().st_size / 2**20
         print(f"  baseline: copy of the {size:.0f} MB input   {copy:7.2f} s "
-              f"({ROWS / copy:12,.0f} rows/s)")
+              f"({ROWS / copy:12,.0f} rows/s wall), {copy_cpu:7.2f} CPU s")
         print(f"  baseline: batch solve in memory      {batch:7.2f} s "
-              f"({ROWS / batch:12,.0f} rows/s)")
-        wall, peak = _timed([*_command(), "solve", "--input", str(poses), "--output",
-                             str(tmp / "solved.csv")])  # fmt: skip
-        rate = ROWS / wall
-        print(f"  meii-model solve --input/--output    {wall:7.2f} s ({rate:12,.0f} rows/s), "
-              f"peak {peak:.0f} MB")
+              f"({ROWS / batch:12,.0f} rows/s wall), {batch_cpu:7.2f} CPU s "
+              f"({ROWS / max(batch_cpu, 1e-9):12,.0f} rows per CPU-second)")
+        wall, cpu, peak = _timed([*_command(), "solve", "--input", str(poses), "--output",
+                                  str(tmp / "solved.csv")])  # fmt: skip
+        rate = _rates("meii-model solve --input/--output", wall, cpu, peak)
         targets += [(f"solve: {ROWS:,} rows in <= {TARGET_MB:.0f} MB peak ({peak:.0f} MB)",
                      peak <= TARGET_MB),
                     (f"solve: >= {TARGET_RATE:,.0f} rows/s ({rate:,.0f} rows/s)",
@@ -125,11 +136,9 @@ def run():
                     0.085 + 0.008 * np.sin(2 * np.pi * 0.2 * t)])  # fmt: skip
         del t
         model = _model(tmp)
-        wall, peak = _timed([*_command(), "motion", str(recording), "--model", str(model),
-                             "-o", str(tmp / "rec.mot")])  # fmt: skip
-        rate = ROWS / wall
-        print(f"  meii-model motion                    {wall:7.2f} s ({rate:12,.0f} rows/s), "
-              f"peak {peak:.0f} MB")
+        wall, cpu, peak = _timed([*_command(), "motion", str(recording), "--model", str(model),
+                                  "-o", str(tmp / "rec.mot")])  # fmt: skip
+        rate = _rates("meii-model motion", wall, cpu, peak)
         targets += [(f"motion: {ROWS:,} rows in <= {TARGET_MB:.0f} MB peak ({peak:.0f} MB)",
                      peak <= TARGET_MB),
                     (f"motion: >= {TARGET_RATE:,.0f} rows/s ({rate:,.0f} rows/s)",

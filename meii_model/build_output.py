@@ -37,6 +37,7 @@ import shutil
 import stat
 import tempfile
 from collections.abc import Callable, Iterator
+from dataclasses import dataclass
 from pathlib import Path
 
 from meii_model.errors import InputError
@@ -52,6 +53,20 @@ OLD_TAG = ".meii-old-"
 SHOWN = 5
 #: A manifest larger than this is not one this tool wrote.
 MANIFEST_LIMIT = 16 << 20
+
+
+
+@dataclass(frozen=True)
+class OutputKind:
+    """What kind of output folder a command writes, for the checks of this module: its
+    ``noun`` in messages, the ``record`` file that says this tool wrote it, and ``listed``:
+    folder -> the relative paths that record lists (with itself), or None when the folder
+    holds no record this tool wrote. A build's record is its manifest (:data:`BUILD`)."""
+
+    noun: str
+    record: str
+    listed: Callable[[Path], set[str] | None]
+
 
 #: Called with the name of each step of a build's final stage (tests stop the process there).
 checkpoint_hook: Callable[[str], None] | None = None
@@ -93,6 +108,10 @@ def _listed_paths(folder: Path) -> set[str] | None:
     return listed
 
 
+#: A build folder: ``meii-model build``'s output, its manifest the record.
+BUILD = OutputKind("build", MANIFEST_NAME, _listed_paths)
+
+
 def _entries(folder: Path) -> Iterator[tuple[str, bool]]:
     """Every entry below ``folder`` as (relative posix path, is a plain folder); symbolic
     links are entries, never followed."""
@@ -109,11 +128,12 @@ def _entries(folder: Path) -> Iterator[tuple[str, bool]]:
             yield (base / name).as_posix(), False
 
 
-def unexpected_entries(folder: Path, extras: frozenset[str] = TOOL_EXTRAS) -> list[str] | None:
+def unexpected_entries(folder: Path, extras: frozenset[str] = TOOL_EXTRAS,
+                       kind: OutputKind = BUILD) -> list[str] | None:  # fmt: skip
     """What in ``folder`` this tool did not write: None when the folder is not a meii-model
-    build at all (no manifest of this tool, and not empty), else the sorted entries that its
-    manifest does not list (empty: the folder may be replaced)."""
-    listed = _listed_paths(folder)
+    build (``kind``) at all (no record of this tool, and not empty), else the sorted entries
+    that its record does not list (empty: the folder may be replaced)."""
+    listed = kind.listed(folder)
     if listed is None:
         return None if any(os.scandir(folder)) else []
     allowed = listed | extras
@@ -130,19 +150,20 @@ def unexpected_entries(folder: Path, extras: frozenset[str] = TOOL_EXTRAS) -> li
     return sorted(unexpected)
 
 
-def check_replaceable(target: Path, option: str = "--out") -> None:
-    """Refuse to replace ``target`` unless it is empty or a build holding only its files."""
-    unexpected = unexpected_entries(target)
+def check_replaceable(target: Path, option: str = "--out", kind: OutputKind = BUILD) -> None:
+    """Refuse to replace ``target`` unless it is empty or a ``kind`` output holding only its
+    files."""
+    unexpected = unexpected_entries(target, kind=kind)
     if unexpected is None:
         raise InputError(
-            f"{option} {target}: exists and is not a meii-model build (no {MANIFEST_NAME} "
+            f"{option} {target}: exists and is not a meii-model {kind.noun} (no {kind.record} "
             "written by this tool); not replacing it, even with --force"
         )
     if unexpected:
         shown = ", ".join(unexpected[:SHOWN])
         more = f" and {len(unexpected) - SHOWN} more" if len(unexpected) > SHOWN else ""
         raise InputError(
-            f"{option} {target}: holds files its {MANIFEST_NAME} does not list ({shown}{more}); "
+            f"{option} {target}: holds files its {kind.record} does not list ({shown}{more}); "
             "not replacing it, even with --force: move them out first"
         )
 
@@ -152,7 +173,7 @@ def check_replaceable(target: Path, option: str = "--out") -> None:
 
 
 @contextlib.contextmanager
-def build_lock(target: Path, option: str = "--out") -> Iterator[None]:
+def build_lock(target: Path, option: str = "--out", kind: OutputKind = BUILD) -> Iterator[None]:
     """Hold ``.<name>.meii-lock`` beside ``target`` for the whole build; refuse when another
     process holds it. The kernel releases it when the holder dies (kill -9 included)."""
     import fcntl
@@ -168,7 +189,7 @@ def build_lock(target: Path, option: str = "--out") -> Iterator[None]:
         except OSError:
             os.close(fd)
             raise InputError(
-                f"{option} {target}: another meii-model build into it is running (it holds "
+                f"{option} {target}: another meii-model {kind.noun} into it is running (it holds "
                 f"{path.name}); try again when it has finished"
             ) from None
         try:
@@ -197,7 +218,7 @@ def _pid_of(name: str, tag: str) -> int | None:
     return int(digits) if digits.isdigit() else None
 
 
-def recover(target: Path) -> list[str]:
+def recover(target: Path, kind: OutputKind = BUILD) -> list[str]:
     """Repair what a killed build into ``target`` left (call it under :func:`build_lock`);
     return what was done, one phrase each."""
     done: list[str] = []
@@ -217,7 +238,7 @@ def recover(target: Path) -> list[str]:
             if not os.path.lexists(target):
                 if _rename_noreplace(backup, target):
                     done.append(f"restored the previous build from {backup.name}")
-            elif unexpected_entries(backup) == []:
+            elif unexpected_entries(backup, kind=kind) == []:
                 shutil.rmtree(backup, ignore_errors=True)
                 done.append(f"removed the backup {backup.name}")
         elif entry.name.startswith(f".{name}{TEMP_TAG}"):
@@ -225,7 +246,7 @@ def recover(target: Path) -> list[str]:
             work = Path(entry.path)
             if pid is None or pid_alive(pid):
                 continue
-            if (work / WORK_MARKER).is_file() or unexpected_entries(work) == []:
+            if (work / WORK_MARKER).is_file() or unexpected_entries(work, kind=kind) == []:
                 shutil.rmtree(work, ignore_errors=True)
                 done.append(f"removed the unfinished build {work.name}")
     return done
@@ -305,7 +326,8 @@ def _fsync_tree(folder: Path) -> None:
                     os.close(fd)
 
 
-def move_into_place(work: Path, target: Path, replace: bool, option: str = "--out") -> None:
+def move_into_place(work: Path, target: Path, replace: bool, option: str = "--out",
+                    kind: OutputKind = BUILD) -> None:  # fmt: skip
     """Replace ``target`` by ``work`` (call it under :func:`build_lock`): see the module
     docstring, steps 5 and 6. ``replace``: an existing target may be replaced."""
     _fsync_tree(work)
@@ -315,16 +337,16 @@ def move_into_place(work: Path, target: Path, replace: bool, option: str = "--ou
     if os.path.lexists(target):
         if not replace:
             raise InputError(f"{option} {target}: appeared while building; not replacing it "
-                             "(pass --force to replace a previous build)")  # fmt: skip
+                             f"(pass --force to replace a previous {kind.noun})")  # fmt: skip
         if os.path.islink(target) or not os.path.isdir(target):
             raise InputError(f"{option} {target}: is no longer a folder; not replacing it")
-        check_replaceable(target, option)
+        check_replaceable(target, option, kind)
         backup = target.parent / f".{target.name}{OLD_TAG}{os.getpid()}"
         if not _rename_noreplace(target, backup):
             raise InputError(f"{option} {target}: the backup name {backup.name} is taken")
         checkpoint("old-moved-aside")
         try:
-            check_replaceable(backup, option)  # a file added in the last instant stays
+            check_replaceable(backup, option, kind)  # a file added in the last instant stays
             if not _rename_noreplace(work, target):
                 raise InputError(f"{option} {target}: appeared while building; not "
                                  "replacing it")  # fmt: skip
@@ -341,6 +363,6 @@ def move_into_place(work: Path, target: Path, replace: bool, option: str = "--ou
 
 
 __all__ = [
-    "WORK_MARKER", "build_lock", "check_replaceable", "checkpoint", "move_into_place",
-    "new_work_folder", "recover", "unexpected_entries",
+    "BUILD", "WORK_MARKER", "OutputKind", "build_lock", "check_replaceable", "checkpoint",
+    "move_into_place", "new_work_folder", "recover", "unexpected_entries",
 ]  # fmt: skip

@@ -34,6 +34,7 @@ from meii_model.kinematics.rps import (
 )
 from meii_model.kinematics.serial import COORDINATES
 from meii_model.kinematics.serial_map import serial_from_rps
+from meii_model.pipeline import ahead
 
 #: Accepted input layouts: column names -> the given variables (Eq. 4) in that order.
 LAYOUTS: dict[tuple[str, str, str], tuple[str, str, str]] = {
@@ -299,5 +300,5 @@ def solve_file(src: Path, dst: Path) -> SolveSummary:
         if counts["rows"] == 0:
             raise InputError(f"{where}: no data rows after the header (line {header.line})")
 
-    atomic_write(dst, chunks(), OUTPUT_OPTION, inputs=[src])
+    atomic_write(dst, ahead(chunks()), OUTPUT_OPTION, inputs=[src])
     return SolveSummary(counts["rows"], counts["not_ok"], counts["worst"])

@@ -1,7 +1,10 @@
 """``meii-model couple``: fit the exo to a person's arm and write the coupled model.
 
-The output folder (atomic: written beside, renamed into place; replaced only with ``force``
-and only when it holds a previous coupling, i.e. its ``coupling.json``):
+The output folder is written as a build's is (:mod:`meii_model.build_output`: under a lock,
+in a marked work folder beside it, renamed into place without replacing what appeared there
+meanwhile, a killed run repaired by the next); it replaces an existing folder only with
+``force``, and only a previous coupling holding nothing but the files its ``coupling.json``
+lists (``files``):
 
 - ``exo_human.osim``: the coupled model (:mod:`.assemble`);
 - ``subject.toml``: the fitted settings, a file ``meii-model build --config`` accepts;
@@ -15,12 +18,13 @@ import json
 import math
 import os
 import shutil
-import tempfile
+import stat
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from meii_model import build_output
 from meii_model.build_folder import BuildFolder
 from meii_model.coupling.arm import write_arm
 from meii_model.coupling.assemble import GEOMETRY, coupled_element, cuff_placements
@@ -59,16 +63,64 @@ class CoupleResult:
     pair: object  # meii_model.coupling.compat.Pair: exo, arm and cuffs, for analyses
 
 
+#: The report's ``tool``: a folder whose report says so was written by this command.
+TOOL = "meii-model couple"
+#: A coupling's report is larger than this only when this tool did not write it.
+REPORT_LIMIT = 64 << 20
+
+
+def _listed_paths(folder: Path) -> set[str] | None:
+    """The relative paths a coupling's ``coupling.json`` lists (``files``, with itself and
+    what ``meii-model validate`` may add to its exo build), or None when the folder holds no
+    report this tool wrote."""
+    from meii_model.build_output import TOOL_EXTRAS
+
+    path = folder / REPORT_NAME
+    try:
+        info = os.lstat(path)
+        if not stat.S_ISREG(info.st_mode) or info.st_size > REPORT_LIMIT:
+            return None
+        data = json.loads(path.read_bytes().decode("utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError):
+        return None
+    if not isinstance(data, dict) or data.get("tool") != TOOL:
+        return None
+    files = data.get("files")
+    if not isinstance(files, list) or not all(isinstance(f, str) for f in files):
+        return None
+    return {*files, REPORT_NAME, *(f"{EXO_FOLDER}/{extra}" for extra in TOOL_EXTRAS)}
+
+
+def coupling_kind():
+    """The output kind of ``couple`` for :mod:`meii_model.build_output`."""
+    from meii_model.build_output import OutputKind
+
+    return OutputKind("coupling", REPORT_NAME, _listed_paths)
+
+
+def _written_files(work: Path) -> list[str]:
+    """Every file in the work folder (its marker aside), relative, sorted."""
+    from meii_model.build_output import WORK_MARKER
+
+    found = []
+    for root, _dirs, files in os.walk(work):
+        for name in files:
+            relative = (Path(root) / name).relative_to(work).as_posix()
+            if relative != WORK_MARKER:
+                found.append(relative)
+    return sorted(found)
+
+
 def _check_target(target: Path, force: bool) -> None:
+    from meii_model.build_output import check_replaceable
+
     if target.is_symlink() or (target.exists() and not target.is_dir()):
         raise InputError(f"--out {target}: exists and is not a folder; choose another path")
     if not target.exists():
         return
     if not force:
         raise InputError(f"--out {target}: already exists; pass --force to replace it")
-    if not (target / REPORT_NAME).is_file() and any(target.iterdir()):
-        raise InputError(f"--out {target}: exists and is not a meii-model coupling (no "
-                         f"{REPORT_NAME}); not replacing it, even with --force")  # fmt: skip
+    check_replaceable(target, "--out", coupling_kind())
 
 
 def _subject_toml(settings: SubjectSettings, size: BodySize, source: str) -> str:
@@ -211,76 +263,89 @@ def couple(
 ) -> CoupleResult:  # fmt: skip
     """Fit the exo for ``side`` to the human model at ``human_path`` (None: the embedded arm
     sized by the subject file's ``[body]``), and write the output folder (module text)."""
-    from meii_model.build import build
-
     if side not in ARMS:
         raise InputError(f"--side {side!r}: allowed values are {', '.join(ARMS)}")
     base, size = load_subject_file(config)
     options: CouplingOptions = load_options(coupling)
     target = Path(os.path.abspath(out if out is not None else Path("build") / f"couple_{side}"))
-    _check_target(target, force)
     for given, name in ((human_path, "--human"), (config, "--config"), (coupling, "--coupling")):
         if given is not None and Path(os.path.abspath(given)).is_relative_to(target):
             raise InputError(f"{name} {given}: inside the output folder {target}, which is "
                              "replaced; copy it elsewhere first")  # fmt: skip
+    _check_target(target, force)
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
-        work = Path(tempfile.mkdtemp(dir=target.parent, prefix=f".{target.name}.tmp-"))
     except OSError as exc:
         raise InputError(f"--out {target}: cannot write into {target.parent} "
                          f"({exc.strerror})") from None  # fmt: skip
-    try:
-        work.chmod(0o755)
-        if human_path is None:
-            source = work / "embedded_arm.osim"
-            write_arm(source, side, size)
-        else:
-            source = Path(human_path)
-        human = read_human(source, side, options, elbow_deg)
-        frame0 = human.shoulder.copy()
-        exo = exo_axes(build_model(side, base))
-        fitted = fit(exo, human, frame0)
-        label = f"--human {human_path}" if human_path is not None else (
-            f"the embedded arm ([body] height_m = {size.height!r})")  # fmt: skip
-        _check_reach(human, exo, fitted.values, frame0, fitted, label)
-        settings = _settings(base, fitted.values)
-        if counterweight:
-            from dataclasses import replace
-
-            settings = replace(settings, counterweight=_counterweight(
-                build_model(side, settings), human, frame0))  # fmt: skip
-        subject_file = work / SUBJECT_NAME
-        subject_file.write_text(_subject_toml(settings, size, str(human_path or "the embedded "
-                                                                   "arm")), encoding="utf-8")
-        build(side, subject_path=subject_file, out=work / EXO_FOLDER)
-        # The exo coupled is the one its own build folder holds: build --config subject.toml.
-        model = BuildFolder.open(work / EXO_FOLDER).model
-        settings = model.subject
-        exo = exo_axes(model)
-        values = {name: getattr(settings, name) for name in UNKNOWNS}
-        poses = exo.poses({})
-        cuffs = cuff_placements(human, poses, frame0, options.cuffs)
-        coupled = coupled_element(human, model, frame0, cuffs)
-        if coupled.copied_meshes:
-            (work / GEOMETRY).mkdir()
-            for src, name in coupled.copied_meshes:
-                shutil.copyfile(src, work / GEOMETRY / name)
-        (work / COUPLED_NAME).write_bytes(xml_bytes(coupled.root))
-        if human_path is None:
-            source.unlink()
-        data = report(human, model, exo, values, frame0, fitted, coupled, options)
-        data["load_check"] = check_loads(work / COUPLED_NAME)
-        pair = Pair(exo, human, frame0, cuffs,
-                    {role: m["sign"] for role, m in data["mapping"].items()})  # fmt: skip
-        if compatibility:
-            data["compatibility"] = analyse(pair)
-        (work / REPORT_NAME).write_text(json.dumps(data, indent=2, sort_keys=True) + "\n",
-                                        encoding="utf-8")  # fmt: skip
-        _move_into_place(work, target)
-    except BaseException:
-        shutil.rmtree(work, ignore_errors=True)
-        raise
+    kind = coupling_kind()
+    with build_output.build_lock(target, "--out", kind):
+        build_output.recover(target, kind)
+        _check_target(target, force)  # again, under the lock
+        work = build_output.new_work_folder(target)
+        try:
+            data, pair = _write(work, human_path, side, base, size, options, elbow_deg,
+                                counterweight, compatibility)  # fmt: skip
+            build_output.move_into_place(work, target, replace=force, kind=kind)
+        except BaseException:
+            shutil.rmtree(work, ignore_errors=True)
+            raise
     return CoupleResult(target, data, pair)
+
+
+def _write(work: Path, human_path, side, base, size, options, elbow_deg, counterweight,
+           compatibility):  # fmt: skip
+    """Fit, couple and write every file of the output into ``work``: (report, pair)."""
+    from meii_model.build import build
+
+    if human_path is None:
+        source = work / "embedded_arm.osim"
+        write_arm(source, side, size)
+    else:
+        source = Path(human_path)
+    human = read_human(source, side, options, elbow_deg)
+    frame0 = human.shoulder.copy()
+    exo = exo_axes(build_model(side, base))
+    fitted = fit(exo, human, frame0)
+    label = f"--human {human_path}" if human_path is not None else (
+        f"the embedded arm ([body] height_m = {size.height!r})")  # fmt: skip
+    _check_reach(human, exo, fitted.values, frame0, fitted, label)
+    settings = _settings(base, fitted.values)
+    if counterweight:
+        from dataclasses import replace
+
+        settings = replace(settings, counterweight=_counterweight(
+            build_model(side, settings), human, frame0))  # fmt: skip
+    subject_file = work / SUBJECT_NAME
+    subject_file.write_text(_subject_toml(settings, size, str(human_path or "the embedded "
+                                                               "arm")), encoding="utf-8")
+    build(side, subject_path=subject_file, out=work / EXO_FOLDER)
+    # The exo coupled is the one its own build folder holds: build --config subject.toml.
+    model = BuildFolder.open(work / EXO_FOLDER).model
+    settings = model.subject
+    exo = exo_axes(model)
+    values = {name: getattr(settings, name) for name in UNKNOWNS}
+    poses = exo.poses({})
+    cuffs = cuff_placements(human, poses, frame0, options.cuffs)
+    coupled = coupled_element(human, model, frame0, cuffs)
+    if coupled.copied_meshes:
+        (work / GEOMETRY).mkdir()
+        for src, name in coupled.copied_meshes:
+            shutil.copyfile(src, work / GEOMETRY / name)
+    (work / COUPLED_NAME).write_bytes(xml_bytes(coupled.root))
+    if human_path is None:
+        source.unlink()
+    data = report(human, model, exo, values, frame0, fitted, coupled, options)
+    data["load_check"] = check_loads(work / COUPLED_NAME)
+    pair = Pair(exo, human, frame0, cuffs,
+                {role: m["sign"] for role, m in data["mapping"].items()})  # fmt: skip
+    if compatibility:
+        data["compatibility"] = analyse(pair)
+    data["tool"] = TOOL
+    data["files"] = _written_files(work)  # what --force may replace, and nothing else
+    (work / REPORT_NAME).write_text(json.dumps(data, indent=2, sort_keys=True) + "\n",
+                                    encoding="utf-8")  # fmt: skip
+    return data, pair
 
 
 def _settings(base: SubjectSettings, values: dict[str, float]) -> SubjectSettings:
@@ -306,20 +371,6 @@ def check_loads(path: Path) -> dict:
     return {"warnings": 0, "constraint_error_m": float(np.max(np.abs(errors), initial=0.0)),
             "bodies": model.getBodySet().getSize(), "coordinates":
             model.getCoordinateSet().getSize()}  # fmt: skip
-
-
-def _move_into_place(work: Path, target: Path) -> None:
-    if not target.exists():
-        os.rename(work, target)
-        return
-    aside = Path(tempfile.mkdtemp(dir=target.parent, prefix=f".{target.name}.old-"))
-    os.replace(target, aside)
-    try:
-        os.rename(work, target)
-    except BaseException:
-        os.replace(aside, target)
-        raise
-    shutil.rmtree(aside, ignore_errors=True)
 
 
 def summary(result: CoupleResult) -> list[str]:

@@ -18,6 +18,7 @@ from meii_model.motion.mot_format import Progress, write_mot_blocks
 from meii_model.motion.recording import read_recording_blocks
 from meii_model.motion.solve import REPORT_ROWS, BadRow, Motion, Problem, solve_motion
 from meii_model.params import DEFAULT, Params
+from meii_model.pipeline import ahead
 
 #: The option that names the output in messages (``meii-model motion -o``).
 OUTPUT_OPTION = "-o"
@@ -163,8 +164,10 @@ def convert(
     recording = None
     try:
         with os.fdopen(fd, "wb") as store:
-            for recording in read_recording_blocks(csv_path, source, BLOCK_BYTES):
-                motion = solve_motion(recording, info, params)
+            solved = (solve_motion(block, info, params)  # the next block while this one is kept
+                      for block in read_recording_blocks(csv_path, source, BLOCK_BYTES))
+            for motion in ahead(solved):
+                recording = motion.recording
                 _add_block(motion, tally, store, skip_bad, csv_path)
                 if progress is not None:
                     progress("solving", tally.rows, max(total or 0, tally.rows))

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from meii_model.files import atomic_write
+from meii_model.pipeline import ahead
 
 Progress = Callable[[str, int, int], None]  # (stage, frames done, frames in all)
 
@@ -254,4 +255,4 @@ def write_mot_blocks(
             if progress is not None:
                 progress("writing", done, rows)
 
-    return atomic_write(path, chunks(), option, inputs=inputs)
+    return atomic_write(path, ahead(chunks()), option, inputs=inputs)  # formatted while written
