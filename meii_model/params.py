@@ -234,3 +234,27 @@ class Params:
 
 
 DEFAULT = Params()
+
+
+@dataclass(frozen=True)
+class Motor:
+    """One actuator's drive (hardware facts, "MAHI Exo-II control library parameters").
+
+    ``ratio``: motor rad per joint rad for a rotation (dimensionless), m of rail travel per
+    rad of motor for a rail; a joint force tau needs the motor torque ``tau * ratio``.
+    ``torque_constant``: N m/A. The current is ``tau * ratio / torque_constant``.
+    """
+
+    ratio: float
+    torque_constant: float
+
+
+INCH = 0.0254  # m
+#: Transmission ratios and torque constants of the five motors (hardware facts).
+MOTORS: dict[str, Motor] = {
+    "elbow_flexion": Motor(0.42 / 4.5, 0.127),
+    "forearm_pronation": Motor(0.0662864, 0.0603),
+    "rail1_translation": Motor(0.23 * INCH, 0.175),
+    "rail2_translation": Motor(0.23 * INCH, 0.175),
+    "rail3_translation": Motor(0.23 * INCH, 0.175),
+}

@@ -1,0 +1,95 @@
+"""Shared models, dynamics and written files for the dynamics tests (built once a session)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import assume
+from hypothesis import strategies as st
+
+from meii_model.dynamics import Dynamics
+from meii_model.kinematics.rps import Status
+from meii_model.model import build_model
+from meii_model.validate.sampling import wrist_ranges
+from tests.conftest import MIN_XC
+
+#: Rates and accelerations drawn for a state: rad/s (rad/s^2) for q6, q8, m/s for the rails.
+RATE_SCALE = np.array([1.0, 1.0, 0.05, 0.05, 0.05])
+
+
+@pytest.fixture(scope="session")
+def models():
+    return {arm: build_model(arm) for arm in ("right", "left")}
+
+
+@pytest.fixture(scope="session")
+def dynamics(models):
+    """arm -> Dynamics with the model's friction (Table 2)."""
+    return {arm: Dynamics(model) for arm, model in models.items()}
+
+
+@pytest.fixture(scope="session")
+def frictionless(models):
+    """arm -> Dynamics with friction off."""
+    return {arm: Dynamics(model, friction=False) for arm, model in models.items()}
+
+
+def anatomical_ranges(model) -> dict[str, tuple[float, float]]:
+    """elbow, forearm (the model's ranges), alpha, beta, xc (the tests' wrist ranges)."""
+    wrist = wrist_ranges(model, min_xc=MIN_XC)
+    elbow, forearm = model.coordinate("elbow_flexion"), model.coordinate("forearm_pronation")
+    return {"elbow": (elbow.lower, elbow.upper), "forearm": (forearm.lower, forearm.upper),
+            **wrist}  # fmt: skip
+
+
+def sample_states(dyn: Dynamics, count: int, seed: int):
+    """(u, du, ddu), each (count, 5), actuated set: seeded poses across the range of motion
+    (every wrist solution OK), with rates and accelerations of RATE_SCALE's size."""
+    rng = np.random.default_rng(seed)
+    ranges = anatomical_ranges(dyn.model)
+    kept = []
+    while sum(len(k) for k in kept) < count:
+        poses = np.column_stack([rng.uniform(lo, hi, 4 * count) for lo, hi in ranges.values()])
+        state = dyn.state(poses, "anatomical")
+        kept.append(state.u[state.status == Status.OK])
+    u = np.concatenate(kept)[:count]
+    du = rng.normal(size=(count, 5)) * RATE_SCALE
+    ddu = rng.normal(size=(count, 5)) * RATE_SCALE
+    return u, du, ddu
+
+
+@st.composite
+def poses(draw, model=None):
+    """Hypothesis strategy: u (5,) actuated, a pose whose wrist solves OK."""
+    model = model or build_model("right")
+    ranges = anatomical_ranges(model)
+    values = [draw(st.floats(lo, hi, allow_nan=False)) for lo, hi in ranges.values()]
+    dyn = _default_dynamics()
+    state = dyn.state(values, "anatomical")
+    assume(state.status[0] == Status.OK)
+    return state.u[0]
+
+
+def rates(scale=1.0):
+    """Hypothesis strategy: u_dot (5,) of RATE_SCALE's size."""
+    return st.lists(st.floats(-1.0, 1.0, allow_nan=False), min_size=5, max_size=5).map(
+        lambda v: np.array(v) * RATE_SCALE * scale)
+
+
+_DYNAMICS = {}
+
+
+def _default_dynamics() -> Dynamics:
+    if "right" not in _DYNAMICS:
+        _DYNAMICS["right"] = Dynamics(build_model("right"))
+    return _DYNAMICS["right"]
+
+
+def relative(a, b) -> float:
+    """max|a - b| / max|b|."""
+    return float(np.max(np.abs(np.asarray(a) - np.asarray(b))) / np.max(np.abs(b)))
+
+
+DEG = math.pi / 180.0

@@ -1,0 +1,197 @@
+"""The closed-chain dynamics against two independent engines reading the written files.
+
+- OpenSim (Simbody's constrained dynamics) on the .osim: the state set from our RPS
+  solution (positions and speeds consistent with the loops), our inverse-dynamics forces
+  applied through the file's CoordinateActuators, accelerations realized. The file's own
+  forces act too: its viscous elbow and forearm damping, which our dynamics then carries
+  as well (a friction set of those two rows with no static term).
+- Pinocchio on the URDF: passive joints locked (``buildReducedModel``), the closure frame
+  pairs as ``RigidConstraintModel``s (3D), constrained forward dynamics.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from meii_model.dynamics import ACTUATED_COORDINATES, Dynamics
+from meii_model.kinematics.serial import COORDINATE_INDEX, COORDINATE_NAMES
+from meii_model.model import PASSIVE, FrictionSpec
+from meii_model.writers import osim as osim_writer
+from meii_model.writers import urdf as urdf_writer
+from tests.dynamics.conftest import relative, sample_states
+
+STATES = 50
+ARMS = ("right", "left")
+
+
+def file_damping(model) -> tuple[FrictionSpec, ...]:
+    """The .osim's ExpressionBasedCoordinateForces: viscous damping of the coordinates that
+    carry one, no static term (which the file does not write)."""
+    return tuple(FrictionSpec(c.name, c.name, c.damping, 0.0)
+                 for c in model.coordinates if c.damping > 0)  # fmt: skip
+
+
+# --------------------------------------------------------------------------------------
+# OpenSim
+
+
+class OpenSimChain:
+    """An .osim loaded with its locks, CoordinateActuators overridden by given forces."""
+
+    def __init__(self, path) -> None:
+        from meii_model.engines.opensim_engine import opensim_module
+
+        osim = opensim_module()
+        self.model = osim.Model(str(path))
+        self.state = self.model.initSystem()
+        coords = self.model.getCoordinateSet()
+        self.coordinates = [coords.get(name) for name in COORDINATE_NAMES]
+        self.actuators = {}
+        forces = self.model.getForceSet()
+        for i in range(forces.getSize()):
+            force = forces.get(i)
+            if force.getConcreteClassName() == "CoordinateActuator":
+                actuator = osim.CoordinateActuator.safeDownCast(force)
+                self.actuators[actuator.get_coordinate()] = actuator
+        for actuator in self.actuators.values():
+            actuator.overrideActuation(self.state, True)
+
+    def accelerations(self, q, qdot, tau) -> np.ndarray:
+        """udot (18,) of every coordinate for q, qdot (18,) and actuator forces tau (5,)."""
+        for coordinate, value, speed in zip(self.coordinates, q, qdot, strict=True):
+            if not coordinate.getLocked(self.state):
+                coordinate.setValue(self.state, float(value), False)
+                coordinate.setSpeedValue(self.state, float(speed))
+        for name, force in zip(ACTUATED_COORDINATES, tau, strict=True):
+            self.actuators[name].setOverrideActuation(self.state, float(force))
+        self.model.realizeAcceleration(self.state)
+        return np.array([c.getAccelerationValue(self.state) for c in self.coordinates])
+
+
+@pytest.fixture(scope="module")
+def opensim_chains(models, tmp_path_factory):
+    out = {}
+    for arm, model in models.items():
+        (path,) = osim_writer.write(model, tmp_path_factory.mktemp(f"dyn_osim_{arm}"))
+        out[arm] = OpenSimChain(path)
+    return out
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_the_osim_has_an_actuator_on_every_actuated_coordinate_and_locks_the_passive(
+        opensim_chains, models, arm):  # fmt: skip
+    chain = opensim_chains[arm]
+    assert sorted(chain.actuators) == sorted(ACTUATED_COORDINATES)
+    for spec, coordinate in zip(models[arm].coordinates, chain.coordinates, strict=True):
+        assert coordinate.getLocked(chain.state) == (spec.role == PASSIVE)
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_opensim_realizes_the_accelerations_of_our_inverse_dynamics(opensim_chains, models,
+                                                                    arm):  # fmt: skip
+    model = models[arm]
+    dyn = Dynamics(model, friction=file_damping(model))
+    u, du, ddu = sample_states(dyn, STATES, seed=1)
+    state = dyn.state(u)
+    tau = dyn.inverse(u, du, ddu)
+    qdot = np.einsum("nij,nj->ni", dyn.velocity_map_at(state), du)
+    chain = opensim_chains[arm]
+    index = [COORDINATE_INDEX[name] for name in ACTUATED_COORDINATES]
+    worst = 0.0
+    for k in range(STATES):
+        udot = chain.accelerations(state.q[k], qdot[k], tau[k])
+        assert np.max(np.abs(chain.state.getQErr().to_numpy())) < 1e-12  # the loops are closed
+        worst = max(worst, relative(udot[index], ddu[k]))
+    assert worst < 1e-6
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_opensim_forward_dynamics_equals_ours(opensim_chains, models, arm):
+    """Forces drawn within the actuators' limits; OpenSim's accelerations of all 18
+    coordinates equal ours, the dependent ones through T u_ddot + T_dot u_dot."""
+    model = models[arm]
+    dyn = Dynamics(model, friction=file_damping(model))
+    u, du, _ = sample_states(dyn, STATES, seed=2)
+    rng = np.random.default_rng(3)
+    effort = np.array([model.coordinate(name).effort for name in ACTUATED_COORDINATES])
+    tau = rng.uniform(-1, 1, (STATES, 5)) * effort
+    ddu = dyn.forward(u, du, tau)
+    state = dyn.state(u)
+    velocity_map = dyn.velocity_map_at(state)
+    qdot = np.einsum("nij,nj->ni", velocity_map, du)
+    # q_ddot = T u_ddot + T_dot u_dot; T_dot u_dot from the same map at u_ddot = 0.
+    qddot_bias = dyn.accelerations_at(state, du, np.zeros_like(du))
+    qddot = np.einsum("nij,nj->ni", velocity_map, ddu) + qddot_bias
+    chain = opensim_chains[arm]
+    moving = [c.q - 1 for c in model.coordinates if c.role != PASSIVE]
+    worst = 0.0
+    for k in range(STATES):
+        udot = chain.accelerations(state.q[k], qdot[k], tau[k])
+        worst = max(worst, relative(udot[moving], qddot[k, moving]))
+    assert worst < 1e-6
+
+
+# --------------------------------------------------------------------------------------
+# Pinocchio
+
+
+@pytest.fixture(scope="module")
+def pinocchio_chains(models, tmp_path_factory):
+    import pinocchio as pin
+
+    out = {}
+    for arm, model in models.items():
+        (path,) = urdf_writer.write(model, tmp_path_factory.mktemp(f"dyn_urdf_{arm}"))
+        full = pin.buildModelFromUrdf(str(path))
+        q_ref = np.zeros(full.nq)
+        for spec in model.coordinates:
+            q_ref[full.joints[full.getJointId(spec.name)].idx_q] = spec.default
+        locked = [full.getJointId(c.name) for c in model.coordinates if c.role == PASSIVE]
+        reduced = pin.buildReducedModel(full, locked, q_ref)
+        reduced.gravity.linear = np.asarray(osim_writer.GRAVITY)
+        constraints = pin.StdVec_RigidConstraintModel()
+        for closure in model.closures:
+            one, two = (reduced.frames[reduced.getFrameId(name)]
+                        for name in (closure.frame_1, closure.frame_2))  # fmt: skip
+            constraints.append(pin.RigidConstraintModel(
+                pin.ContactType.CONTACT_3D, reduced, one.parentJoint, one.placement,
+                two.parentJoint, two.placement, pin.ReferenceFrame.LOCAL))  # fmt: skip
+        datas = pin.StdVec_RigidConstraintData()
+        for constraint in constraints:
+            datas.append(constraint.createData())
+        data = reduced.createData()
+        pin.initConstraintDynamics(reduced, data, constraints, datas)
+        out[arm] = (reduced, data, constraints, datas)
+    return out
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_pinocchio_constrained_forward_dynamics_equals_ours(pinocchio_chains, frictionless,
+                                                            arm):  # fmt: skip
+    import pinocchio as pin
+
+    reduced, data, constraints, datas = pinocchio_chains[arm]
+    dyn: Dynamics = frictionless[arm]
+    u, du, _ = sample_states(dyn, STATES, seed=4)
+    rng = np.random.default_rng(5)
+    tau = rng.uniform(-1, 1, (STATES, 5)) * np.array([5.0, 5.0, 20.0, 20.0, 20.0])
+    ddu = dyn.forward(u, du, tau)
+    state = dyn.state(u)
+    qdot = np.einsum("nij,nj->ni", dyn.velocity_map_at(state), du)
+    names = [reduced.names[j] for j in range(1, reduced.njoints)]
+    assert len(names) == 11  # q6, q8 and the wrist's nine: the passive joints are locked
+    joints = {name: reduced.joints[reduced.getJointId(name)] for name in names}
+    settings = pin.ProximalSettings(1e-14, 0.0, 50)
+    worst = 0.0
+    for k in range(STATES):
+        q, v, force = np.zeros(reduced.nq), np.zeros(reduced.nv), np.zeros(reduced.nv)
+        for name, joint in joints.items():
+            q[joint.idx_q] = state.q[k, COORDINATE_INDEX[name]]
+            v[joint.idx_v] = qdot[k, COORDINATE_INDEX[name]]
+        for name, value in zip(ACTUATED_COORDINATES, tau[k], strict=True):
+            force[joints[name].idx_v] = value
+        acc = pin.constraintDynamics(reduced, data, q, v, force, constraints, datas, settings)
+        got = np.array([acc[joints[name].idx_v] for name in ACTUATED_COORDINATES])
+        worst = max(worst, relative(got, ddu[k]))
+    assert worst < 1e-8
