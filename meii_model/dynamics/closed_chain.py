@@ -541,6 +541,27 @@ class ClosedChainDynamics:
                 out[:, index] += biases[index]
         return out
 
+    def wrist_map_at(self, state: ChainState) -> np.ndarray:
+        """K (N, 3, 3) = d(alpha, beta, xc)/d(l1, l2, l3): the anatomical rows of rho*."""
+        n = state.q.shape[0]
+        rates = wrist_rates(state.qp, state.q[:, WRIST_SLICE], np.zeros((n, 3)), self.params)
+        return rates.anatomical_map.transpose(2, 0, 1).copy()
+
+    def anatomical_rates_at(self, state: ChainState, du, ddu=None):
+        """The anatomical set's rates (N, 5) and, given ``ddu``, accelerations (N, 5) of a
+        motion given in the actuated set: x_w_dot = K l_dot, x_w_ddot = K l_ddot + K_dot l_dot."""
+        n = state.q.shape[0]
+        du = np.broadcast_to(_as_rows(du, "du"), (n, 5))
+        rates = wrist_rates(state.qp, state.q[:, WRIST_SLICE], du[:, 2:5], self.params)
+        k = rates.anatomical_map.transpose(2, 0, 1)
+        dx = np.column_stack([du[:, :2], np.einsum("nij,nj->ni", k, du[:, 2:5])])
+        if ddu is None:
+            return dx
+        ddu = np.broadcast_to(_as_rows(ddu, "ddu"), (n, 5))
+        ddx = np.column_stack([ddu[:, :2], np.einsum("nij,nj->ni", k, ddu[:, 2:5])
+                               + rates.anatomical_bias.T])  # fmt: skip
+        return dx, ddx
+
     def static_link(self, name: str):
         """(moving ancestor, fixed 4x4 transform from it) of a link that moves rigidly with
         another (or itself, identity)."""

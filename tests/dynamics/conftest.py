@@ -15,6 +15,10 @@ from meii_model.model import build_model
 from meii_model.validate.sampling import wrist_ranges
 from tests.conftest import MIN_XC
 
+#: The tests keep clear of the wrist's forward singularity, where the rails stop
+#: determining the ring and rho* grows without bound: poses whose slider rates exceed this
+#: per unit rail rate (rad/m) are left out (about a tenth of the range sampled).
+MAX_SLIDER_RATE = 100.0
 #: Rates and accelerations drawn for a state: rad/s (rad/s^2) for q6, q8, m/s for the rails.
 RATE_SCALE = np.array([1.0, 1.0, 0.05, 0.05, 0.05])
 
@@ -53,11 +57,19 @@ def sample_states(dyn: Dynamics, count: int, seed: int):
     while sum(len(k) for k in kept) < count:
         poses = np.column_stack([rng.uniform(lo, hi, 4 * count) for lo, hi in ranges.values()])
         state = dyn.state(poses, "anatomical")
-        kept.append(state.u[state.status == Status.OK])
+        kept.append(state.u[well_conditioned(dyn, state)])
     u = np.concatenate(kept)[:count]
     du = rng.normal(size=(count, 5)) * RATE_SCALE
     ddu = rng.normal(size=(count, 5)) * RATE_SCALE
     return u, du, ddu
+
+
+def well_conditioned(dyn: Dynamics, state) -> np.ndarray:
+    """Rows solved OK and clear of the forward singularity (MAX_SLIDER_RATE)."""
+    ok = state.status == Status.OK
+    with np.errstate(invalid="ignore"):
+        rates = np.abs(dyn.velocity_map_at(state)[:, 8:11, 2:5]).max(axis=(1, 2))
+    return ok & (rates <= MAX_SLIDER_RATE)
 
 
 @st.composite
@@ -68,7 +80,7 @@ def poses(draw, model=None):
     values = [draw(st.floats(lo, hi, allow_nan=False)) for lo, hi in ranges.values()]
     dyn = _default_dynamics()
     state = dyn.state(values, "anatomical")
-    assume(state.status[0] == Status.OK)
+    assume(bool(well_conditioned(dyn, state)[0]))
     return state.u[0]
 
 
@@ -87,9 +99,10 @@ def _default_dynamics() -> Dynamics:
     return _DYNAMICS["right"]
 
 
-def relative(a, b) -> float:
-    """max|a - b| / max|b|."""
-    return float(np.max(np.abs(np.asarray(a) - np.asarray(b))) / np.max(np.abs(b)))
+def relative(a, b, floor: float = 1e-300) -> float:
+    """max|a - b| / max(max|b|, floor)."""
+    scale = max(float(np.max(np.abs(b))), floor)
+    return float(np.max(np.abs(np.asarray(a) - np.asarray(b)))) / scale
 
 
 DEG = math.pi / 180.0
