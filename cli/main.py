@@ -22,7 +22,7 @@ from meii_model import __version__
 from meii_model.errors import MeiiError
 
 PROG = "meii-model"
-COMMANDS = ("build", "validate", "solve", "meshes", "render", "motion")
+COMMANDS = ("build", "validate", "solve", "meshes", "render", "motion", "dynamics")
 _PACKAGE = "meii_model_cli.commands"
 
 

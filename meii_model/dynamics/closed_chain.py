@@ -389,7 +389,7 @@ class ClosedChainDynamics:
     # ----------------------------------------------------------------------------------
     # The public methods: either coordinate set.
 
-    def _resolve(self, values, du=None, ddu=None, coordinates: str = "actuated"):
+    def actuated_motion(self, values, du=None, ddu=None, coordinates: str = "actuated"):
         """(state, du, ddu, J, du_bias) in the actuated set for inputs in ``coordinates``:
         J (N, 5, 5) = d(u)/d(coordinates), du_bias = J_dot x_dot (None for actuated)."""
         state = self.state(values, coordinates)
@@ -419,7 +419,7 @@ class ClosedChainDynamics:
     def terms(self, u, du=None, coordinates: str = "actuated") -> Terms:
         """:class:`Terms` (M, C u_dot, G, Q_friction) at N states, in ``coordinates``
         ("actuated": u = (q6, q8, l1, l2, l3), "anatomical": (q6, q8, alpha, beta, xc))."""
-        state, du_u, _, jac, du_bias = self._resolve(u, du, None, coordinates)
+        state, du_u, _, jac, du_bias = self.actuated_motion(u, du, None, coordinates)
         t = self.terms_at(state, du_u)
         if jac is None:
             return t
@@ -454,13 +454,13 @@ class ClosedChainDynamics:
     def inverse(self, u, du, ddu, coordinates: str = "actuated") -> np.ndarray:
         """The actuator forces (N, 5) that give accelerations ``ddu`` at (u, du):
         tau = M ddu + C du + G - Q_friction (N m for q6, q8; N for the rails)."""
-        state, du_u, ddu_u, jac, _ = self._resolve(u, du, ddu, coordinates)
+        state, du_u, ddu_u, jac, _ = self.actuated_motion(u, du, ddu, coordinates)
         tau = self.inverse_at(state, du_u, ddu_u)
         return tau if jac is None else np.einsum("nji,nj->ni", jac, tau)
 
     def forward(self, u, du, tau, coordinates: str = "actuated") -> np.ndarray:
         """The accelerations (N, 5) that the actuator forces ``tau`` give at (u, du)."""
-        state, du_u, _, jac, du_bias = self._resolve(u, du, None, coordinates)
+        state, du_u, _, jac, du_bias = self.actuated_motion(u, du, None, coordinates)
         n = state.q.shape[0]
         tau = np.broadcast_to(_as_rows(tau, "tau"), (n, 5))
         if jac is None:

@@ -81,4 +81,30 @@ def differentiate(time, values, window: float = DEFAULT_WINDOW, order: int = DEF
     return velocity, acceleration
 
 
-__all__ = ["DEFAULT_ORDER", "DEFAULT_WINDOW", "differentiate", "window_samples"]
+
+
+
+def differentiate_rows(time, values, window: float = DEFAULT_WINDOW, order: int = DEFAULT_ORDER):
+    """:func:`differentiate` for the rows kept of a uniformly sampled recording (rows left
+    out leave gaps in ``time``): the kept samples must lie on one uniform grid; the missing
+    grid points are bridged by linear interpolation for the fit only, and the derivatives
+    are returned at the kept rows."""
+    time = np.asarray(time, dtype=float)
+    values = np.asarray(values, dtype=float)
+    if time.size < 2:
+        raise InputError(f"time: {time.size} samples; at least 2 are needed to differentiate")
+    steps = np.diff(time)
+    dt = float(np.min(steps)) if steps.size else 0.0
+    if not dt > 0:
+        raise InputError("time: must be finite and increasing")
+    ticks = np.rint((time - time[0]) / dt)
+    on_grid = np.max(np.abs(time - time[0] - ticks * dt)) <= UNIFORM_TOLERANCE * dt
+    if not on_grid or ticks[-1] + 1 == time.size:  # no gaps (or not uniform: it says so)
+        return differentiate(time, values, window, order)
+    grid = time[0] + dt * np.arange(int(ticks[-1]) + 1)
+    filled = np.column_stack([np.interp(grid, time, v) for v in np.atleast_2d(values.T)])
+    velocity, acceleration = differentiate(grid, filled.reshape((grid.size,) + values.shape[1:]),
+                                           window, order)  # fmt: skip
+    index = ticks.astype(int)
+    return velocity[index], acceleration[index]
+__all__ = ["DEFAULT_ORDER", "DEFAULT_WINDOW", "differentiate", "differentiate_rows", "window_samples"]
