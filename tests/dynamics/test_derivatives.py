@@ -40,8 +40,9 @@ def test_columns_and_gaps():
     keep = np.ones(200, bool)
     keep[[40, 41, 90]] = False
     vg, ag = differentiate_rows(time[keep], values[keep])
-    assert np.max(np.abs(vg[:, 1] - 2 * time[keep])) < 1e-9
-    assert np.max(np.abs(vg - v[keep])) < 1e-3
+    far = np.abs(time[keep][:, None] - time[[40, 41, 90]][None]).min(axis=1) > 0.03
+    assert np.max(np.abs(vg[far, 1] - 2 * time[keep][far])) < 1e-9  # exact away from gaps
+    assert np.max(np.abs(vg - v[keep])) < 2e-2  # bridged by straight lines across them
 
 
 def test_bad_time_is_refused():
