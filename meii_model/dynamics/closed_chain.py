@@ -52,7 +52,7 @@ UNITS = {"elbow_flexion": "rad", "forearm_pronation": "rad", "rail1_translation"
          "rail2_translation": "m", "rail3_translation": "m", "alpha": "rad", "beta": "rad",
          "xc": "m"}  # fmt: skip
 #: Poses per pass: arrays this small stay in the CPU's caches.
-CHUNK = 4096
+CHUNK = 8192
 #: Batches at least this large are spread over threads (numpy releases the GIL).
 PARALLEL_MIN = 16_384
 WRIST_SLICE = slice(8, 17)  # q9-q17

@@ -36,8 +36,15 @@ SLIDER_OFFSET = np.pi / 2  # q9 = theta1 - pi/2 (errata 10)
 
 def cross(a, b):
     """a x b for arrays whose first axis holds the three components (broadcasting)."""
-    return np.stack([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                     a[0] * b[1] - a[1] * b[0]])  # fmt: skip
+    out = np.empty(np.broadcast_shapes(np.shape(a), np.shape(b)))
+    a0, a1, a2, b0, b1, b2 = a[0], a[1], a[2], b[0], b[1], b[2]
+    np.multiply(a1, b2, out=out[0])
+    out[0] -= a2 * b1
+    np.multiply(a2, b0, out=out[1])
+    out[1] -= a0 * b2
+    np.multiply(a0, b1, out=out[2])
+    out[2] -= a1 * b0
+    return out
 
 
 def dot(a, b):

@@ -24,6 +24,15 @@ RATE_SCALE = np.array([1.0, 1.0, 0.05, 0.05, 0.05])
 
 
 @pytest.fixture(scope="session")
+def build_dir(tmp_path_factory):
+    """A right-arm build folder with its .osim and manifest (meshes left out)."""
+    from meii_model.build import build
+
+    return build("right", out=tmp_path_factory.mktemp("dyn_build") / "right",
+                 formats="osim").out_dir  # fmt: skip
+
+
+@pytest.fixture(scope="session")
 def models():
     return {arm: build_model(arm) for arm in ("right", "left")}
 

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
-
 import numpy as np
 import pytest
 from click.testing import CliRunner
@@ -20,14 +18,6 @@ TRIAL = REPO / "examples" / "trial_encoders.csv"
 
 def run(*args):
     return CliRunner().invoke(cli, [str(a) for a in args])
-
-
-@pytest.fixture(scope="module")
-def build_dir(tmp_path_factory) -> Path:
-    from meii_model.build import build
-
-    return build("right", out=tmp_path_factory.mktemp("dyn_build") / "right",
-                 formats="osim").out_dir  # fmt: skip
 
 
 def _read_sto(path):
