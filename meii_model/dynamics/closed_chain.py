@@ -367,11 +367,7 @@ class ClosedChainDynamics:
         return Terms(mass, bias, grav, fric)
 
     # ----------------------------------------------------------------------------------
-    # Public API in the actuated set (the anatomical one: meii_model.dynamics.api).
-
-    def terms(self, u, du) -> Terms:
-        """M, C u_dot, G and Q_friction at N states (u, u_dot), actuated coordinates."""
-        return self.terms_at(self.state(u), du)
+    # At given positions (a ChainState), actuated set.
 
     def inverse_at(self, state: ChainState, du, ddu) -> np.ndarray:
         """tau = M u_ddot + C u_dot + G - Q_friction (N, 5) at positions ``state``."""

@@ -160,7 +160,8 @@ def wrist_rates(qp: np.ndarray, q9_17: np.ndarray, rail_rate: np.ndarray,
     theta_map = -np.einsum("ikn,kjn->ijn", inv, big_l)
     theta_dot = np.einsum("ijn,jn->in", theta_map, ldot)
     # Bearing velocity maps VB_i (3 xyz, 3 rails) and velocities.
-    vb = d_theta[:, :, None, :] * theta_map[None] + d_len[:, :, None, :] * np.eye(3)[None, :, :, None]
+    eye = np.eye(3)[None, :, :, None]
+    vb = d_theta[:, :, None, :] * theta_map[None] + d_len[:, :, None, :] * eye
     bdot = d_theta * theta_dot + d_len * ldot  # (3 xyz, 3 i, N)
     # Velocity products of B_i (zero theta and l accelerations).
     acc_local_x = -length * st * theta_dot**2 + 2.0 * ct * theta_dot * ldot

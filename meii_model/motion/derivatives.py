@@ -107,4 +107,5 @@ def differentiate_rows(time, values, window: float = DEFAULT_WINDOW, order: int 
                                            window, order)  # fmt: skip
     index = ticks.astype(int)
     return velocity[index], acceleration[index]
-__all__ = ["DEFAULT_ORDER", "DEFAULT_WINDOW", "differentiate", "differentiate_rows", "window_samples"]
+__all__ = ["DEFAULT_ORDER", "DEFAULT_WINDOW", "differentiate", "differentiate_rows",
+           "window_samples"]

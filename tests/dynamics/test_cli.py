@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import json
+
 import numpy as np
-import pytest
 from click.testing import CliRunner
 
 from meii_model.dynamics import ACTUATED_COORDINATES, Dynamics
@@ -70,7 +70,7 @@ def test_anatomical_recording_gives_the_same_forces_as_its_encoders(build_dir, m
     _, _, from_encoders = _read_sto(encoders.with_suffix(".sto"))
     inner = slice(50, -50)  # away from the ends, where the fits are one-sided
     scale = np.max(np.abs(from_encoders))
-    assert np.max(np.abs(from_anatomical[inner] - from_encoders[inner])) < 1e-5 * scale, (2e-6 * scale)
+    assert np.max(np.abs(from_anatomical[inner] - from_encoders[inner])) < 1e-5 * scale
 
 
 def test_pose_prints_mass_matrix_gravity_and_inertias(build_dir, models):
