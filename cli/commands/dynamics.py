@@ -39,12 +39,12 @@ def command(input_csv, model_dir, output, source, skip_bad, window, no_friction,
     InverseDynamicsTool's), or the dynamics at one pose (--pose).
 
     INPUT.csv is what meii-model motion reads. Velocities and accelerations come from a
-    Savitzky-Golay differentiator (cubic, --window seconds); the forces are
+    Savitzky-Golay differentiator (local quadratic, --window seconds); the forces are
     M u'' + C u' + G - friction for u = elbow, forearm, rails l1-l3, with the wrist's loops
     closed (unlike InverseDynamicsTool, which ignores the PointConstraints).
     """
     from meii_model.dynamics import recording as rec
-    from meii_model.motion.derivatives import DEFAULT_WINDOW
+    from meii_model.motion.derivatives import DEFAULT_WINDOW_SECONDS
 
     if pose is not None:
         if input_csv is not None:
@@ -61,7 +61,8 @@ def command(input_csv, model_dir, output, source, skip_bad, window, no_friction,
         raise InputError("--json goes with --pose")
     output = output or input_csv.with_suffix(".sto")
     result = rec.recording_forces(input_csv, model_dir, output, source=source,
-                                  skip_bad=skip_bad, window=window or DEFAULT_WINDOW,
+                                  skip_bad=skip_bad,
+                                  window=DEFAULT_WINDOW_SECONDS if window is None else window,
                                   friction=not no_friction)  # fmt: skip
     motion = result.motion
     if motion.recording.ignored:

@@ -3,8 +3,8 @@
 The recording is read and solved exactly as ``meii-model motion`` does
 (:func:`~meii_model.motion.read_recording`, :func:`~meii_model.motion.solve_motion`: the
 same columns, units, bad-row reasons, row and line numbers). Its five columns are
-differentiated in time by Savitzky-Golay (:mod:`meii_model.motion.derivatives`, window in
-seconds); encoder recordings give u, u_dot, u_ddot directly, anatomical ones go through the
+differentiated in time by the project's Savitzky-Golay differentiator
+(:mod:`meii_model.motion.derivatives`, its window given here in seconds); encoder recordings give u, u_dot, u_ddot directly, anatomical ones go through the
 wrist's velocity map and its derivative. The actuator forces
 ``tau = M u_ddot + C u_dot + G - Q_friction`` are written as an OpenSim Storage file laid
 out like InverseDynamicsTool's: ``time`` then ``<coordinate>_moment`` (N m) or
@@ -30,7 +30,7 @@ from meii_model.dynamics.closed_chain import (
 from meii_model.errors import InputError
 from meii_model.kinematics.serial import COORDINATE_INDEX
 from meii_model.kinematics.serial_map import rps_from_serial
-from meii_model.motion.derivatives import DEFAULT_WINDOW, differentiate_rows
+from meii_model.motion.derivatives import DEFAULT_WINDOW_SECONDS, differentiate, window_samples
 from meii_model.motion.model_info import model_info
 from meii_model.motion.mot_format import write_mot
 from meii_model.motion.recording import ANATOMICAL, read_recording
@@ -46,11 +46,11 @@ def force_column(name: str) -> str:
 
 
 def model_for_build(directory) -> object:
-    """The RobotModel a build folder was written from (its manifest's arm and subject)."""
-    from meii_model.writers.manifest import model_from_manifest, read_manifest
+    """The RobotModel a build folder was written from (:class:`BuildFolder`'s model)."""
+    from meii_model.build_folder import BuildFolder
 
     try:
-        return model_from_manifest(read_manifest(directory))
+        return BuildFolder.open(directory).model
     except InputError as exc:
         raise InputError(f"--model {exc}") from None
 
@@ -71,7 +71,7 @@ class RecordingForces:
 
 def recording_forces(
     csv_path, model_dir, out_path, source: str | None = None, skip_bad: bool = False,
-    window: float = DEFAULT_WINDOW, friction: bool = True,
+    window: float = DEFAULT_WINDOW_SECONDS, friction: bool = True,
 ) -> RecordingForces:  # fmt: skip
     """Inverse dynamics of a recording CSV for the model of a build folder, written to
     ``out_path`` (.sto). A bad row raises InputError naming its row, line and reason,
@@ -92,8 +92,9 @@ def recording_forces(
         raise InputError(f"{csv_path}: every row is bad; first: {motion.bad_rows(1)[0]}")
     time, values, q = recording.time[ok], recording.values[ok], motion.q[ok]
     try:
-        rate, accel = differentiate_rows(time, values, window)
-    except InputError as exc:
+        samples = window_samples(time, window)
+        rate, accel = differentiate(time, values, samples)
+    except (InputError, ValueError) as exc:
         raise InputError(f"{csv_path}: {exc}") from None
     dyn = ClosedChainDynamics(model, friction=friction)
     qp = rps_from_serial(q[:, 8:17], model.params)
@@ -105,7 +106,8 @@ def recording_forces(
     metadata = {
         "model": model.robot_name, "arm": model.arm, "source": recording.source,
         "input": Path(csv_path).name, "skipped_rows": str(bad),
-        "differentiator": f"Savitzky-Golay, cubic, window {window:g} s",
+        "differentiator": f"local quadratic least squares (Savitzky-Golay), window {window:g} s"
+                          f" ({samples} samples)",
         "friction": "Table 2" if friction else "off",
         "units": "SI: time in s, moments in N m, forces in N",
         "generator": f"meii-model {__version__} dynamics",

@@ -1,111 +1,79 @@
-"""Velocities and accelerations of a recording: a Savitzky-Golay differentiator.
+"""Speeds and accelerations of recorded signals: a Savitzky-Golay differentiator.
 
-:func:`differentiate` fits, at every sample, a polynomial of degree ``order`` (default 3)
-by least squares to the samples within ``window`` seconds centred on it (default
-:data:`DEFAULT_WINDOW`, 0.05 s), and returns the fit's first and second derivatives
-(``scipy.signal.savgol_filter`` with ``deriv=1`` and ``2``; near the ends the polynomial
-fitted to the first or last window, ``mode="interp"``). A polynomial of degree ``order`` or
-less is differentiated exactly; noise is smoothed over the window.
+:func:`differentiate` fits a quadratic by least squares to every window of ``window``
+consecutive samples (centred where it can be, shifted at both ends so that every fit uses
+``window`` real samples) and returns the fit's first and second derivatives at the sample.
+Times need not be equally spaced (each window is fitted in its own times), so this is the
+Savitzky-Golay filter of degree 2 generalised to any sampling. A quadratic is reproduced
+exactly (velocity and acceleration), a linear signal's acceleration is 0.
 
-The samples must be uniformly spaced in time (a recording at a fixed rate); the window in
-samples is ``window / dt`` rounded to the nearest odd number, at least ``order + 2``. The
-choice and its reasons: docs/dynamics.md.
+:func:`window_samples` turns a window given in seconds (``meii-model dynamics --window``)
+into that odd number of samples, by the recording's median sampling step.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from meii_model.errors import InputError
-
-#: Window of the fit (s): 0.05 s is 50 samples at the robot's 1 kHz, short against the
-#: closed-loop bandwidths of Table 3 (2.8-13.3 Hz, periods of 75 ms or more).
-DEFAULT_WINDOW = 0.05
-DEFAULT_ORDER = 3
-#: Largest spread of the sampling steps accepted as uniform, relative to the mean step.
-UNIFORM_TOLERANCE = 1e-3
+#: Samples per fit (odd): 11 samples at 100 Hz span 0.1 s.
+DEFAULT_WINDOW = 11
+DEGREE = 2
 
 
-def window_samples(time, window: float = DEFAULT_WINDOW, order: int = DEFAULT_ORDER) -> int:
-    """The window in samples: ``window / dt`` to the nearest odd number, at least order + 2
-    (odd), for uniformly spaced ``time`` (s). InputError when that does not fit the data."""
-    time = np.asarray(time, dtype=float)
-    if time.ndim != 1 or time.size < 2:
-        raise InputError(f"time: {time.size} samples; at least 2 are needed to differentiate")
-    if not (np.isfinite(window) and window > 0):
-        raise InputError(f"window = {window!r} s: must be a positive number of seconds")
-    steps = np.diff(time)
-    dt = float(np.mean(steps))
-    if not np.all(np.isfinite(steps)) or not dt > 0:
-        raise InputError("time: must be finite and increasing")
-    spread = float(np.max(np.abs(steps - dt)))
-    if spread > UNIFORM_TOLERANCE * dt:
-        k = int(np.argmax(np.abs(steps - dt)))
-        raise InputError(
-            f"time: samples are not uniformly spaced (step {steps[k]:.9g} s after "
-            f"t = {time[k]:.9g} s; mean step {dt:.9g} s); the differentiator needs a "
-            "fixed sampling rate"
-        )
-    samples = int(round(window / dt))
-    samples += 1 - samples % 2  # odd
-    minimum = order + 2 if order % 2 else order + 3
-    samples = max(samples, minimum)
-    if samples > time.size:
-        raise InputError(
-            f"window = {window:g} s is {samples} samples at dt = {dt:.6g} s, more than the "
-            f"{time.size} samples of the recording"
-        )
-    return samples
-
-
-def differentiate(time, values, window: float = DEFAULT_WINDOW, order: int = DEFAULT_ORDER):
-    """(velocity, acceleration) of ``values`` (N,) or (N, k) sampled at ``time`` (N,) s.
-
-    Savitzky-Golay: a least-squares polynomial of degree ``order`` over ``window`` seconds
-    around each sample, differentiated once and twice. Same shape as ``values``, in its
-    units per s and per s^2.
-    """
-    from scipy.signal import savgol_filter
-
-    time = np.asarray(time, dtype=float)
-    values = np.asarray(values, dtype=float)
-    if values.shape[0] != time.shape[0]:
-        raise InputError(f"values: {values.shape[0]} rows for {time.shape[0]} times")
-    if order < 2:
-        raise InputError(f"order = {order}: at least 2 is needed for an acceleration")
-    samples = window_samples(time, window, order)
-    dt = float((time[-1] - time[0]) / (time.size - 1))
-    velocity = savgol_filter(values, samples, order, deriv=1, delta=dt, axis=0, mode="interp")
-    acceleration = savgol_filter(values, samples, order, deriv=2, delta=dt, axis=0,
-                                 mode="interp")  # fmt: skip
+def differentiate(time, values, window: int = DEFAULT_WINDOW) -> tuple[np.ndarray, np.ndarray]:
+    """(velocity, acceleration) of ``values`` (N,) or (N, k) sampled at increasing ``time``
+    (N,) s, by local quadratic least squares over ``window`` samples (odd, >= 3)."""
+    t = np.asarray(time, dtype=float)
+    y = np.asarray(values, dtype=float)
+    flat = y.ndim == 1
+    y2 = y[:, None] if flat else y
+    n = t.shape[0]
+    if window < 3 or window % 2 == 0:
+        raise ValueError(f"window = {window}: an odd number of samples >= 3 is needed")
+    if y2.shape[0] != n:
+        raise ValueError(f"values have {y2.shape[0]} rows for {n} times")
+    if n < 3:
+        raise ValueError(f"{n} samples: at least 3 are needed to differentiate")
+    if not np.all(np.diff(t) > 0):
+        raise ValueError("time must be strictly increasing")
+    w = min(window, n if n % 2 else n - 1)
+    half = w // 2
+    start = np.clip(np.arange(n) - half, 0, n - w)
+    index = start[:, None] + np.arange(w)  # (N, w)
+    dt = t[index] - t[:, None]  # times relative to the sample: derivatives at dt = 0
+    scale = np.max(np.abs(dt), axis=1, keepdims=True)
+    x = dt / scale
+    vander = np.stack([np.ones_like(x), x, x * x], axis=-1)  # (N, w, 3)
+    normal = np.einsum("nwi,nwj->nij", vander, vander)
+    rhs = np.einsum("nwi,nwk->nik", vander, y2[index])  # (N, 3, k)
+    coef = np.linalg.solve(normal, rhs)
+    velocity = coef[:, 1, :] / scale
+    acceleration = 2.0 * coef[:, 2, :] / scale**2
+    if flat:
+        return velocity[:, 0], acceleration[:, 0]
     return velocity, acceleration
 
 
+#: A window in seconds (``meii-model dynamics --window``): 0.05 s is 50 samples at the
+#: robot's 1 kHz and short against the closed-loop bandwidths of Table 3 (2.8-13.3 Hz).
+DEFAULT_WINDOW_SECONDS = 0.05
 
 
+def window_samples(time, seconds: float = DEFAULT_WINDOW_SECONDS) -> int:
+    """The odd number of samples (at least 3) spanning ``seconds`` at the median step of
+    ``time`` (s): ``seconds / dt`` rounded to the nearest integer, made odd by one more."""
+    from meii_model.errors import InputError
 
-def differentiate_rows(time, values, window: float = DEFAULT_WINDOW, order: int = DEFAULT_ORDER):
-    """:func:`differentiate` for the rows kept of a uniformly sampled recording (rows left
-    out leave gaps in ``time``): the kept samples must lie on one uniform grid; the missing
-    grid points are bridged by linear interpolation for the fit only, and the derivatives
-    are returned at the kept rows."""
-    time = np.asarray(time, dtype=float)
-    values = np.asarray(values, dtype=float)
-    if time.size < 2:
-        raise InputError(f"time: {time.size} samples; at least 2 are needed to differentiate")
-    steps = np.diff(time)
-    dt = float(np.min(steps)) if steps.size else 0.0
-    if not dt > 0:
-        raise InputError("time: must be finite and increasing")
-    ticks = np.rint((time - time[0]) / dt)
-    on_grid = np.max(np.abs(time - time[0] - ticks * dt)) <= UNIFORM_TOLERANCE * dt
-    if not on_grid or ticks[-1] + 1 == time.size:  # no gaps (or not uniform: it says so)
-        return differentiate(time, values, window, order)
-    grid = time[0] + dt * np.arange(int(ticks[-1]) + 1)
-    filled = np.column_stack([np.interp(grid, time, v) for v in np.atleast_2d(values.T)])
-    velocity, acceleration = differentiate(grid, filled.reshape((grid.size,) + values.shape[1:]),
-                                           window, order)  # fmt: skip
-    index = ticks.astype(int)
-    return velocity[index], acceleration[index]
-__all__ = ["DEFAULT_ORDER", "DEFAULT_WINDOW", "differentiate", "differentiate_rows",
-           "window_samples"]
+    t = np.asarray(time, dtype=float)
+    if not (np.isfinite(seconds) and seconds > 0):
+        raise InputError(f"--window {seconds!r}: must be a positive number of seconds")
+    steps = np.diff(t)
+    if t.size < 3 or not np.all(steps > 0):
+        raise InputError(f"time: {t.size} samples, strictly increasing and at least 3, are "
+                         "needed to differentiate")  # fmt: skip
+    samples = int(round(seconds / float(np.median(steps))))
+    samples += 1 - samples % 2
+    return max(samples, 3)
+
+
+__all__ = ["DEFAULT_WINDOW", "DEFAULT_WINDOW_SECONDS", "differentiate", "window_samples"]

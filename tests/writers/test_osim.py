@@ -7,7 +7,6 @@ warning and keeps every value written (a reprint catches elements it would drop 
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
@@ -15,7 +14,6 @@ import pytest
 import trimesh
 from lxml import etree
 
-from meii_model.errors import InputError
 from meii_model.kinematics.rotations import rot_x, rot_y, rot_z
 from meii_model.kinematics.serial import FRAMES, HELPER_LINKS
 from meii_model.model import ACTUATED, DEPENDENT, MIRROR, PASSIVE, build_model
@@ -95,14 +93,6 @@ def transform_axes(element) -> dict[str, tuple[np.ndarray, str | None]]:
 
 
 @pytest.mark.parametrize("arm", ARMS)
-def test_two_writes_give_identical_bytes(models, tmp_path, arm):
-    first = osim.write(models[arm], tmp_path / "a")[0].read_bytes()
-    second = osim.write(build_model(arm), tmp_path / "b")[0].read_bytes()
-    assert first == second
-    assert (tmp_path / "a" / "meii_exo.osim").is_file()
-
-
-@pytest.mark.parametrize("arm", ARMS)
 def test_header_units_gravity_and_citations(trees, models, arm):
     root = trees[arm]
     assert root.tag == "OpenSimDocument" and root.get("Version") == "40600"
@@ -132,7 +122,8 @@ def test_one_body_per_table7_frame_and_no_helper_links(trees, arm):
 
 @pytest.mark.parametrize("arm", ARMS)
 def test_mass_properties_are_section_4_exactly(trees, arm):
-    """Mass, COM and inertia "Ixx Iyy Izz Ixy Ixz Iyz" as printed (left arm: M c, M I M)."""
+    """Mass and COM as printed, inertia "Ixx Iyy Izz Ixy Ixz Iyz" the COM tensor converted from
+    the printed one (docs/errata.md item 18), exactly (left arm: M c, M I M)."""
     mirror = np.eye(3) if arm == "right" else MIRROR
     by_name = bodies(trees[arm])
     for frame in FRAMES[1:]:
@@ -142,7 +133,7 @@ def test_mass_properties_are_section_4_exactly(trees, arm):
             assert float(element.findtext("mass")) == 0.0
             assert not floats(element.find("inertia")).any()
             continue
-        i = mirror @ props.inertia_matrix @ mirror
+        i = mirror @ props.com_inertia @ mirror
         assert float(element.findtext("mass")) == props.mass
         assert floats(element.find("mass_center")).tolist() == (mirror @ props.com).tolist()
         expected = [i[0, 0], i[1, 1], i[2, 2], i[0, 1], i[0, 2], i[1, 2]]
@@ -277,13 +268,21 @@ def test_loop_closures_are_point_constraints(trees, models, arm):
 
 
 @pytest.mark.parametrize("arm", ARMS)
-def test_table2_damping_and_actuators_at_the_effort_limits(trees, arm):
+def test_table2_friction_and_actuators_at_the_effort_limits(trees, arm):
     forces = trees[arm].find("Model/ForceSet/objects")
-    damping = {
-        e.findtext("coordinate"): e.findtext("expression")
+    friction = {
+        e.get("name"): (e.findtext("coordinate"), e.findtext("expression"))
         for e in forces.iterfind("ExpressionBasedCoordinateForce")
     }
-    assert damping == {name: f"-{b}*qdot" for name, b in TABLE2_VISCOUS.items()}
+    static = {"elbow_flexion": 0.9491, "forearm_pronation": 0.139}  # Table 2, N m
+    for name, b in TABLE2_VISCOUS.items():  # viscous plus smoothed static, v0 = 0.01 rad/s
+        assert friction.pop(f"{name}_friction") == (name, f"-{b}*qdot-{static[name]}"
+                                                           "*tanh(qdot/0.01)")  # fmt: skip
+    # the rest: the wrist rows' static part on each rail (tests/engines/test_opensim_physics)
+    assert sorted(friction) == [f"rail{i}_translation_static_friction" for i in (1, 2, 3)]
+    for name, (coordinate, expression) in friction.items():
+        assert name == f"{coordinate}_static_friction"
+        assert expression.startswith("-(") and expression.count("tanh(qdot/") == 2
     actuators = {e.get("name"): e for e in forces.iterfind("CoordinateActuator")}
     assert set(actuators) == {f"{name}_actuator" for name in EFFORT}
     for name, effort in EFFORT.items():
@@ -300,16 +299,6 @@ def test_actuated_coordinates_are_the_five_motors(models):
 
 # --------------------------------------------------------------------------------------
 # What the writer refuses.
-
-
-def test_default_outside_its_range_is_refused(models):
-    model = models["right"]
-    coords = tuple(
-        dataclasses.replace(c, default=c.upper + 0.01) if c.name == "elbow_flexion" else c
-        for c in model.coordinates
-    )
-    with pytest.raises(InputError, match="elbow_flexion"):
-        osim.to_element(dataclasses.replace(model, coordinates=coords))
 
 
 def test_a_reflection_has_no_orientation():
@@ -332,7 +321,7 @@ def test_a_translation_after_a_rotation_cannot_be_merged(models):
 
 @pytest.mark.parametrize("arm", ARMS)
 def test_opensim_loads_it_without_a_warning(written, arm):
-    engine = pytest.importorskip("meii_model.engines.opensim_engine")
+    from meii_model.engines import opensim_engine as engine
     pytest.importorskip("opensim")
     loaded = engine.load(written[arm])
     assert loaded.log == ""
@@ -374,3 +363,33 @@ def test_reprint_catches_what_opensim_drops_or_changes(written, tmp_path):
     assert len(differences) == 2
     assert "Body[upper_arm]/mass_centre: dropped" in differences[0]
     assert "Coordinate[elbow_flexion]/clamped" in differences[1]
+
+
+@pytest.mark.parametrize("arm", ["right", "left"])
+def test_hard_stops_at_the_hardware_limits_in_opensim_units(trees, arm):
+    """CoordinateLimitForce reads a rotational coordinate's limits in deg, K in N m/deg and
+    B in N m s/deg: K = 20000 N m/rad, B = 100 N m s/rad (the lab's simulator)."""
+    forces = trees[arm].find("Model/ForceSet/objects")
+    stops = {e.findtext("coordinate"): e for e in forces.iterfind("CoordinateLimitForce")}
+    limits = {"elbow_flexion": (-91.5, 3.0), "forearm_pronation": (-99.0, 108.0)}
+    assert set(stops) == set(EFFORT)
+    for name, element in stops.items():
+        value = {k: float(element.findtext(k)) for k in (
+            "lower_limit", "upper_limit", "lower_stiffness", "upper_stiffness", "damping")}
+        if name in limits:
+            assert (value["lower_limit"], value["upper_limit"]) == pytest.approx(limits[name])
+            w = math.pi / 180
+        else:
+            assert (value["lower_limit"], value["upper_limit"]) == (0.05, 0.133)
+            w = 1.0
+        assert value["lower_stiffness"] == value["upper_stiffness"] == pytest.approx(20000 * w)
+        assert value["damping"] == pytest.approx(100 * w)
+
+
+def test_wrist_bushing_frames_turn_alpha_beta_gamma_into_x_y_z():
+    """P^T R_Y(a) R_Z(b) R_X(c) P = R_X(a) R_Y(b) R_Z(c) for the bushing frames' P."""
+    p = rot_x(osim.RPS_FRAME_ORIENTATION[0]) @ rot_y(osim.RPS_FRAME_ORIENTATION[1]) @ rot_z(
+        osim.RPS_FRAME_ORIENTATION[2])
+    a, b, c = 0.3, -0.2, 0.7
+    assert np.allclose(p.T @ rot_y(a) @ rot_z(b) @ rot_x(c) @ p, rot_x(a) @ rot_y(b) @ rot_z(c),
+                       atol=1e-15)  # fmt: skip

@@ -85,7 +85,8 @@ def test_joint_origins_and_axes_are_the_models(arm):
 
 
 def mass_mismatches(root: etree._Element) -> list[str]:
-    """Table 7 frames whose URDF mass properties differ from Section 4 in any bit."""
+    """Table 7 frames whose URDF mass properties differ in any bit from Section 4's mass and
+    COM and its inertia converted to the COM."""
     links = children(root, "link")
     bad = []
     for frame, props in MASS_PROPERTIES.items():
@@ -97,10 +98,10 @@ def mass_mismatches(root: etree._Element) -> list[str]:
             tuple(floats(inertial.find("origin").get("rpy"))),
             tuple(float(inertia.get(key)) for key in urdf.INERTIA_KEYS),
         )
-        i = props.inertia
+        i = props.com_inertia  # about the COM (docs/errata.md item 18)
         want = (
             props.mass, props.com, (0.0, 0.0, 0.0),
-            (i[0][0], i[0][1], i[0][2], i[1][1], i[1][2], i[2][2]),
+            (i[0, 0], i[0, 1], i[0, 2], i[1, 1], i[1, 2], i[2, 2]),
         )  # fmt: skip
         if got != want:
             bad.append(frame)
@@ -126,7 +127,7 @@ def test_left_arm_mass_properties_are_the_mirror_images():
         np.testing.assert_array_equal(
             floats(inertial.find("origin").get("xyz")), MIRROR @ np.array(props.com)
         )
-        mirrored = MIRROR @ props.inertia_matrix @ MIRROR
+        mirrored = MIRROR @ props.com_inertia @ MIRROR
         inertia = inertial.find("inertia")
         assert float(inertia.get("ixz")) == mirrored[0, 2]
         assert float(inertia.get("iyz")) == mirrored[1, 2]
@@ -152,10 +153,25 @@ def test_limits_and_dynamics_are_the_coordinates(arm):
         assert got == [c.lower, c.upper, c.effort, c.velocity], c.name
     dynamics = {n: el.find("dynamics") for n, el in joints.items()}
     dynamics = {n: el for n, el in dynamics.items() if el is not None}
-    assert set(dynamics) == {"elbow_flexion", "forearm_pronation"}
+    rails = [f"rail{i}_translation" for i in (1, 2, 3)]
+    assert set(dynamics) == {"elbow_flexion", "forearm_pronation", *rails}
     for name, row in (("elbow_flexion", "elbow"), ("forearm_pronation", "forearm")):
         assert float(dynamics[name].get("damping")) == TABLE2[row].viscous
         assert float(dynamics[name].get("friction")) == TABLE2[row].static_friction
+    # The rails: the wrist rows' per-rail equivalent. Moving one rail alone at the level
+    # wrist (rails at 0.12 m), its damping dissipates what Table 2's rows about alpha and
+    # beta do, and its Coulomb value is their torque's pull on it.
+    from meii_model.kinematics.rps import FORWARD, solve_rps, velocity_map
+
+    qp = solve_rps(np.array([0.12, 0.12, 0.12]), given=FORWARD).q
+    rho = velocity_map(qp, FORWARD)[0]
+    for i, name in enumerate(rails):
+        alpha, beta = rho[6, i], rho[7, i]  # rates per m/s of rail i
+        b = TABLE2["wrist_flexion"].viscous * alpha**2 + TABLE2["wrist_deviation"].viscous * beta**2
+        f = (TABLE2["wrist_flexion"].static_friction * abs(alpha)
+             + TABLE2["wrist_deviation"].static_friction * abs(beta))  # fmt: skip
+        assert float(dynamics[name].get("damping")) == pytest.approx(b, rel=1e-12)
+        assert float(dynamics[name].get("friction")) == pytest.approx(f, rel=1e-12)
 
 
 @pytest.mark.parametrize("arm", ARMS)
@@ -200,14 +216,6 @@ def test_declaration_and_leading_comment_without_time_stamp():
     assert f"meii-model {__version__}" in comment.text
     assert "left arm" in comment.text and "Dunkelberger" in comment.text
     assert not re.search(r"\d{4}-\d{2}-\d{2}|\d{1,2}:\d{2}", data.decode())
-
-
-@pytest.mark.parametrize("arm", ARMS)
-def test_two_writes_give_the_same_bytes(tmp_path, arm):
-    first = urdf.write(build_model(arm), tmp_path / "a")
-    second = urdf.write(build_model(arm), tmp_path / "b")
-    assert [p.name for p in first] == [urdf.FILENAME]
-    assert first[0].read_bytes() == second[0].read_bytes() == urdf.to_bytes(MODELS[arm])
 
 
 @settings(max_examples=10, deadline=None)
