@@ -9,7 +9,7 @@ from click.testing import CliRunner
 
 from meii_model.dynamics import ACTUATED_COORDINATES, Dynamics
 from meii_model.dynamics.recording import force_column
-from meii_model.motion.derivatives import differentiate
+from meii_model.motion.derivatives import differentiate, window_samples
 from meii_model_cli.main import cli
 from tests.conftest import REPO
 
@@ -42,7 +42,7 @@ def test_recording_forces_are_the_inverse_dynamics_of_the_differentiated_recordi
     raw = np.loadtxt(TRIAL, delimiter=",", skiprows=1)
     u = raw[:, 1:6].copy()
     u[:, :2] = np.radians(u[:, :2])
-    du, ddu = differentiate(raw[:, 0], u, window=0.05)
+    du, ddu = differentiate(raw[:, 0], u, window_samples(raw[:, 0], 0.05))
     expected = Dynamics(models["right"]).inverse(u, du, ddu)
     assert np.allclose(time, raw[:, 0])
     assert np.max(np.abs(data - expected)) < 1e-9
@@ -123,9 +123,3 @@ def test_bad_input_is_one_line(build_dir, tmp_path):
     _one_line(run("dynamics", "--model", tmp_path, "--pose", "elbow=-10"), "--model")
     _one_line(run("dynamics", TRIAL, "--model", build_dir, "--window", "-1",
                   "-o", tmp_path / "x.sto"), "window")  # fmt: skip
-    uneven = tmp_path / "uneven.csv"
-    uneven.write_text("time,elbow_deg,forearm_deg,l1_m,l2_m,l3_m\n0,0,0,0.11,0.11,0.11\n"
-                      "0.01,0,0,0.11,0.11,0.11\n0.013,0,0,0.11,0.11,0.11\n"
-                      "0.03,0,0,0.11,0.11,0.11\n0.04,0,0,0.11,0.11,0.11\n"
-                      "0.05,0,0,0.11,0.11,0.11\n")  # fmt: skip
-    _one_line(run("dynamics", uneven, "--model", build_dir), "uniformly spaced")

@@ -36,7 +36,7 @@ def test_inverse_dynamics_tool_ignores_the_loops(build_dir, tmp_path):
     motion, ours = tmp_path / "trial.mot", tmp_path / "ours.sto"
     runner = CliRunner()
     for args in (["motion", TRIAL, "--model", build_dir, "-o", motion],
-                 ["dynamics", TRIAL, "--model", build_dir, "-o", ours, "--no-friction"]):
+                 ["dynamics", TRIAL, "--model", build_dir, "-o", ours]):
         result = runner.invoke(cli, [str(a) for a in args])
         assert result.exit_code == 0, result.output
     rows = inverse_dynamics_tool_rows(build_dir, motion, ours)

@@ -2,14 +2,19 @@
 
 - OpenSim (Simbody's constrained dynamics) on the .osim: the state set from our RPS
   solution (positions and speeds consistent with the loops), our inverse-dynamics forces
-  applied through the file's CoordinateActuators, accelerations realized. The file's own
-  forces act too: its viscous elbow and forearm damping, which our dynamics then carries
-  as well (a friction set of those two rows with no static term).
+  applied through the file's CoordinateActuators, accelerations realized. The file's
+  friction acts too: Table 2's elbow and forearm rows (viscous + tanh static) and the wrist
+  rows' viscous part about alpha and beta (a BushingForce), which our dynamics carries the
+  same way (the wrist rows reaching the rails through the velocity map). The file's
+  per-rail equivalents of the wrist's static friction and its hard stops are switched off
+  in OpenSim, and the wrist's static rows in ours: those two are not the same law.
 - Pinocchio on the URDF: passive joints locked (``buildReducedModel``), the closure frame
   pairs as ``RigidConstraintModel``s (3D), constrained forward dynamics.
 """
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -25,11 +30,18 @@ STATES = 50
 ARMS = ("right", "left")
 
 
-def file_damping(model) -> tuple[FrictionSpec, ...]:
-    """The .osim's ExpressionBasedCoordinateForces: viscous damping of the coordinates that
-    carry one, no static term (which the file does not write)."""
-    return tuple(FrictionSpec(c.name, c.name, c.damping, 0.0)
-                 for c in model.coordinates if c.damping > 0)  # fmt: skip
+def file_friction(model) -> tuple[FrictionSpec, ...]:
+    """The friction the .osim applies with its rail statics off: Table 2's rows, the wrist
+    rows without their static term."""
+    return tuple(replace(spec, static=0.0) if spec.variable in ("alpha", "beta") else spec
+                 for spec in model.friction)  # fmt: skip
+
+
+def switched_off(force) -> bool:
+    """The .osim forces that are not the model's friction law: hard stops (outside the
+    range only, but smooth near it) and the rails' static equivalents of the wrist rows."""
+    return (force.getConcreteClassName() == "CoordinateLimitForce"
+            or force.getName().endswith("_static_friction"))  # fmt: skip
 
 
 # --------------------------------------------------------------------------------------
@@ -44,6 +56,12 @@ class OpenSimChain:
 
         osim = opensim_module()
         self.model = osim.Model(str(path))
+        forces = self.model.getForceSet()
+        self.off = []
+        for i in range(forces.getSize()):
+            if switched_off(forces.get(i)):
+                forces.get(i).set_appliesForce(False)
+                self.off.append(forces.get(i).getName())
         self.state = self.model.initSystem()
         coords = self.model.getCoordinateSet()
         self.coordinates = [coords.get(name) for name in COORDINATE_NAMES]
@@ -83,6 +101,7 @@ def test_the_osim_has_an_actuator_on_every_actuated_coordinate_and_locks_the_pas
         opensim_chains, models, arm):  # fmt: skip
     chain = opensim_chains[arm]
     assert sorted(chain.actuators) == sorted(ACTUATED_COORDINATES)
+    assert len(chain.off) >= 3  # the stops and the rails' static equivalents were found
     for spec, coordinate in zip(models[arm].coordinates, chain.coordinates, strict=True):
         assert coordinate.getLocked(chain.state) == (spec.role == PASSIVE)
 
@@ -91,7 +110,7 @@ def test_the_osim_has_an_actuator_on_every_actuated_coordinate_and_locks_the_pas
 def test_opensim_realizes_the_accelerations_of_our_inverse_dynamics(opensim_chains, models,
                                                                     arm):  # fmt: skip
     model = models[arm]
-    dyn = Dynamics(model, friction=file_damping(model))
+    dyn = Dynamics(model, friction=file_friction(model))
     u, du, ddu = sample_states(dyn, STATES, seed=1)
     state = dyn.state(u)
     tau = dyn.inverse(u, du, ddu)
@@ -111,7 +130,7 @@ def test_opensim_forward_dynamics_equals_ours(opensim_chains, models, arm):
     """Forces drawn within the actuators' limits; OpenSim's accelerations of all 18
     coordinates equal ours, the dependent ones through T u_ddot + T_dot u_dot."""
     model = models[arm]
-    dyn = Dynamics(model, friction=file_damping(model))
+    dyn = Dynamics(model, friction=file_friction(model))
     u, du, _ = sample_states(dyn, STATES, seed=2)
     rng = np.random.default_rng(3)
     effort = np.array([model.coordinate(name).effort for name in ACTUATED_COORDINATES])
