@@ -4,8 +4,9 @@ The recording is read and solved exactly as ``meii-model motion`` does
 (:func:`~meii_model.motion.read_recording`, :func:`~meii_model.motion.solve_motion`: the
 same columns, units, bad-row reasons, row and line numbers). Its five columns are
 differentiated in time by the project's Savitzky-Golay differentiator
-(:mod:`meii_model.motion.derivatives`, its window given here in seconds); encoder recordings give u, u_dot, u_ddot directly, anatomical ones go through the
-wrist's velocity map and its derivative. The actuator forces
+(:mod:`meii_model.motion.derivatives`, its window given here in seconds); encoder
+recordings give u, u_dot, u_ddot directly, anatomical ones go through the wrist's velocity
+map and its derivative. The actuator forces
 ``tau = M u_ddot + C u_dot + G - Q_friction`` are written as an OpenSim Storage file laid
 out like InverseDynamicsTool's: ``time`` then ``<coordinate>_moment`` (N m) or
 ``<coordinate>_force`` (N), here for the five actuated coordinates, the loops closed.

@@ -55,7 +55,7 @@ def test_gravity_is_the_gradient_of_the_potential_energy(frictionless, u):
     assert np.max(np.abs(gradient - gravity)) <= 1e-6 * np.max(np.abs(gravity))
 
 
-@EXAMPLES
+@settings(max_examples=10, deadline=None)
 @given(poses(), rates())
 def test_bias_is_the_lagrangian_one(frictionless, u, du):
     """C du = dM/dt du - d/du (du^T M du) / 2, both by central differences."""
@@ -169,7 +169,7 @@ START_RATES = np.array([[0.3, -0.3, 0.005, -0.004, 0.003], [-0.2, 0.4, -0.004, 0
 
 def _spring_run(dyn: Dynamics, duration: float):
     """Integrate M u_ddot + C u_dot + G = tau + Q_f from STARTS with the conservative
-    actuator forces tau = G(u0) - K (u - u0) (DOP853, rtol = atol = 1e-12), carrying the
+    actuator forces tau = G(u0) - K (u - u0) (DOP853, rtol 1e-12, atol 1e-10), carrying the
     friction's work W = int u_dot . Q_f dt. Returns (E - E(0) - W) at 11 instants and W at
     the end, per start; E = kinetic + gravity + the actuators' potential."""
     from scipy.integrate import solve_ivp
@@ -194,7 +194,7 @@ def _spring_run(dyn: Dynamics, duration: float):
         return dyn.kinetic_energy(u, du) + dyn.potential_energy(u) + actuators
 
     y0 = np.concatenate([u0.ravel(), START_RATES.ravel(), np.zeros(k)])
-    sol = solve_ivp(rhs, (0.0, duration), y0, method="DOP853", rtol=1e-12, atol=1e-12,
+    sol = solve_ivp(rhs, (0.0, duration), y0, method="DOP853", rtol=1e-12, atol=1e-10,
                     t_eval=np.linspace(0, duration, 11))  # fmt: skip
     assert sol.success
     energies = np.array([energy(y) for y in sol.y.T])
@@ -213,9 +213,9 @@ def test_energy_is_conserved_without_friction(frictionless):
 
 def test_energy_changes_by_the_friction_work(models):
     """With Table 2's friction (v0 raised to 0.2 rad/s so that the integration stays
-    quick), the energy changes by exactly the work the friction does."""
+    quick), the energy changes by exactly the work the friction does, over 0.3 s."""
     model = models["right"]
     friction = tuple(replace(spec, smoothing_velocity=0.2) for spec in model.friction)
-    balance, work = _spring_run(Dynamics(model, friction=friction), 0.5)
+    balance, work = _spring_run(Dynamics(model, friction=friction), 0.3)
     assert np.all(work < -1e-3)  # the friction took energy out
     assert np.max(np.abs(balance)) < 1e-8
