@@ -61,11 +61,11 @@ def opensim_baseline(model, dyn: Dynamics, u, du, ddu):
     import time
     from pathlib import Path
 
-    from meii_model.engines.opensim_engine import opensim_module
+    from meii_model.engines.opensim_engine import captured_log, opensim_module
     from meii_model.writers import osim as osim_writer
 
     osim = opensim_module()
-    with tempfile.TemporaryDirectory() as tmp:
+    with tempfile.TemporaryDirectory() as tmp, captured_log():  # no mesh files: quiet
         (path,) = osim_writer.write(model, Path(tmp))
         omodel = osim.Model(str(path))
         state = omodel.initSystem()
