@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -204,6 +205,7 @@ def _spring_run(dyn: Dynamics, duration: float):
     return energies - energies[0] - work, work[-1]
 
 
+@pytest.mark.slow
 def test_energy_is_conserved_without_friction(frictionless):
     """Drift below 1e-8 J over 1 s."""
     balance, work = _spring_run(frictionless["right"], 1.0)
@@ -211,6 +213,7 @@ def test_energy_is_conserved_without_friction(frictionless):
     assert np.max(np.abs(balance)) < 1e-8
 
 
+@pytest.mark.slow
 def test_energy_changes_by_the_friction_work(models):
     """With Table 2's friction (v0 raised to 0.2 rad/s so that the integration stays
     quick), the energy changes by exactly the work the friction does, over 0.3 s."""
