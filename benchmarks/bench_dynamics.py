@@ -113,6 +113,17 @@ def opensim_baseline(model, dyn: Dynamics, u, du, ddu):
     return seconds, mass, tau
 
 
+def _cpu_name() -> str:
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as info:
+            for line in info:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
 def run() -> list[tuple[str, bool]]:
     model = build_model("right")
     dyn = Dynamics(model)
@@ -132,7 +143,7 @@ def run() -> list[tuple[str, bool]]:
     rate = N_FRAMES / seconds
     base_rate = N_BASELINE / base_seconds
     speedup = rate / base_rate
-    cpu = platform.processor() or platform.machine()
+    cpu = _cpu_name()
     print(f"machine: {platform.system()} {cpu}, {os.cpu_count()} cores (shared: figures "
           "inflated by other load, the baseline measured in the same run)")
     print(f"trajectory: {N_FRAMES:,} frames; best of 3")
