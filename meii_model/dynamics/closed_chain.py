@@ -211,7 +211,10 @@ class ClosedChainDynamics:
     # States.
 
     def state(self, values, coordinates: str = "actuated") -> ChainState:
-        """The positions of N states given in the ``coordinates`` set (N, 5)."""
+        """The positions of N states given in the ``coordinates`` set (N, 5). A row whose
+        wrist cannot be solved (NaN, out of reach, no working-mode assembly) has NaN
+        coordinates, so every term computed from it is NaN; ``status`` says why, and
+        :meth:`check_state` raises for the first such row."""
         values = _as_rows(values, "u")
         if coordinates not in COORDINATE_SETS:
             raise InputError(f"coordinates={coordinates!r}: allowed values are "
@@ -226,7 +229,7 @@ class ClosedChainDynamics:
         q[:, ELBOW], q[:, FOREARM] = values[:, 0], values[:, 1]
         with np.errstate(invalid="ignore"):
             q[:, WRIST_SLICE] = serial_from_rps(qp, self.params)
-        u = np.column_stack([values[:, 0], values[:, 1], qp[:, 3:6]])
+        u = values.copy() if given == FORWARD else np.column_stack([values[:, :2], qp[:, 3:6]])
         return ChainState(u, q, qp, sol.status)
 
     def check_state(self, state: ChainState, allow=(Status.OK, Status.RAIL_OUT_OF_TRAVEL)):

@@ -110,3 +110,25 @@ def test_motor_currents_use_the_hardware_facts(hardware_text):
         key = "rail" if name.startswith("rail") else name
         assert MOTORS[name].torque_constant == kt[key]
         assert currents[k, k] == pytest.approx(ratio[key] / kt[key], rel=1e-12)
+
+
+def test_unsolvable_rows_give_nan_and_say_why(frictionless):
+    """A batch keeps going past a row that cannot be solved: that row is NaN, the others
+    are computed, and check_state names the row and the reason."""
+    import warnings
+
+    from meii_model.errors import InputError
+
+    dyn: Dynamics = frictionless["right"]
+    u = np.array([[0.0, 0.0, 0.12, 0.12, 0.12], [0.0, 0.0, np.nan, 0.12, 0.12],
+                  [-0.5, 0.2, 0.11, 0.115, 0.12]])  # fmt: skip
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        terms = dyn.terms(u, np.zeros((3, 5)))
+    finite = np.isfinite(terms.mass).all(axis=(1, 2))
+    assert finite.tolist() == [True, False, True]
+    assert relative(terms.mass[[0, 2]], dyn.mass_matrix(u[[0, 2]])) == 0.0
+    with pytest.raises(InputError, match=r"row 2: .*NaN"):
+        dyn.check_state(dyn.state(u))
+    with pytest.raises(InputError, match=r"shape \(3, 4\)"):
+        dyn.mass_matrix(np.zeros((3, 4)))
