@@ -66,6 +66,9 @@ def _collect(build_dirs: list[Path]) -> tuple[list[str], dict[str, bytes]]:
         count = 0
         for path in sorted(build_dir.rglob("*")):
             rel = f"{arm}/{path.relative_to(build_dir).as_posix()}"
+            if path.is_symlink():  # packing it would read (and publish) a file elsewhere
+                raise InputError(f"build dir '{build_dir}': '{path}' is a symbolic link; "
+                                 "a release holds the build's own files only")  # fmt: skip
             if path.is_dir():
                 dirs.append(rel)
             elif path.is_file():
@@ -116,6 +119,11 @@ def _gzip(data: bytes) -> bytes:
     return out.getvalue()
 
 
+def _inputs(build_dirs) -> list[Path]:
+    """The packed files: the archive must not be written over one of them."""
+    return [p for d in build_dirs for p in Path(d).rglob("*") if p.is_file()]
+
+
 def make_artifacts(build_dirs: list[Path], out_dir: Path, version: str) -> Path:
     """Write the release tarball and ``SHA256SUMS`` into ``out_dir``; return the tarball."""
     if not _VERSION_RE.match(version or ""):
@@ -132,9 +140,10 @@ def make_artifacts(build_dirs: list[Path], out_dir: Path, version: str) -> Path:
         raise InputError(f"out dir '{out_dir}': exists and is not a folder")
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / f"{top}.tar.gz"
-    atomic_write(path, tarball, "--out")
+    inputs = _inputs(build_dirs)
+    atomic_write(path, tarball, "--out", inputs=inputs)
     sums = f"{hashlib.sha256(tarball).hexdigest()}  {path.name}\n"
-    atomic_write(out_dir / SUMS, sums.encode(), "--out")
+    atomic_write(out_dir / SUMS, sums.encode(), "--out", inputs=inputs)
     return path
 
 

@@ -9,6 +9,7 @@ import click
 from meii_model.build import build
 from meii_model.errors import InputError
 from meii_model.model import ARMS
+from meii_model.validate.sampling import MAX_SAMPLES
 from meii_model.writers import ALL_FORMATS, MESH_URIS, WriteOptions, parse_formats
 from meii_model_cli.commands._common import Choice
 
@@ -106,7 +107,7 @@ class FormatList(click.ParamType):
 )
 @click.option(
     "--samples",
-    type=click.IntRange(min=1),
+    type=click.IntRange(min=1, max=MAX_SAMPLES),
     default=200,
     show_default=True,
     metavar="N",
