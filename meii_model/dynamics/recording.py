@@ -77,7 +77,7 @@ def recording_forces(
     """Inverse dynamics of a recording CSV for the model of a build folder, written to
     ``out_path`` (.sto). A bad row raises InputError naming its row, line and reason,
     unless ``skip_bad`` (then it is left out)."""
-    csv_input.check_output(out_path, OUTPUT_OPTION)
+    csv_input.check_output(out_path, OUTPUT_OPTION, inputs=(csv_path,))
     model = model_for_build(model_dir)
     info = model_info(model)
     recording = read_recording(csv_path, source)
@@ -114,7 +114,8 @@ def recording_forces(
         "generator": f"meii-model {__version__} dynamics",
     }  # fmt: skip
     names = [force_column(name) for name in ACTUATED_COORDINATES]
-    path = write_mot(out_path, time, tau, names, metadata, None, OUTPUT_OPTION)
+    path = write_mot(out_path, time, tau, names, metadata, None, OUTPUT_OPTION,
+                     inputs=(csv_path,))
     return RecordingForces(path, motion, frames, window)
 
 

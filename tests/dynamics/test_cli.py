@@ -123,3 +123,7 @@ def test_bad_input_is_one_line(build_dir, tmp_path):
     _one_line(run("dynamics", "--model", tmp_path, "--pose", "elbow=-10"), "--model")
     _one_line(run("dynamics", TRIAL, "--model", build_dir, "--window", "-1",
                   "-o", tmp_path / "x.sto"), "window")  # fmt: skip
+    copy = tmp_path / "trial.csv"
+    copy.write_bytes(TRIAL.read_bytes())
+    _one_line(run("dynamics", copy, "--model", build_dir, "-o", copy), "-o")
+    assert copy.read_bytes() == TRIAL.read_bytes()  # the input is never replaced
