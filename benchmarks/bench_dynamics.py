@@ -135,8 +135,9 @@ def run() -> list[tuple[str, bool]]:
     seconds_kin, _ = best_of(lambda: dyn.state(u))
     seconds_terms, _ = best_of(lambda: dyn.terms_at(state, du))
     sl = slice(0, N_FRAMES, N_FRAMES // N_BASELINE)
-    base_seconds, base_mass, base_tau = opensim_baseline(model, frictionless, u[sl], du[sl],
-                                                            ddu[sl])  # fmt: skip
+    runs = [opensim_baseline(model, frictionless, u[sl], du[sl], ddu[sl]) for _ in range(3)]
+    base_seconds = min(r[0] for r in runs)  # best of 3, as ours
+    _, base_mass, base_tau = runs[-1]
     _, tau_free = ours(frictionless, u[sl], du[sl], ddu[sl])
     mass_error = np.max(np.abs(base_mass - terms.mass[sl])) / np.max(np.abs(terms.mass[sl]))
     tau_error = np.max(np.abs(base_tau - tau_free)) / np.max(np.abs(tau_free))
@@ -151,7 +152,7 @@ def run() -> list[tuple[str, bool]]:
           f"{rate:>12,.0f} frames/s ({seconds:.3f} s)")
     print(f"    of which the RPS solve and serial map   {seconds_kin:.3f} s; the terms "
           f"{seconds_terms:.3f} s")
-    print(f"  OpenSim, one state at a time ({N_BASELINE} states)           "
+    print(f"  OpenSim, one state at a time ({N_BASELINE} states, best of 3)"
           f"{base_rate:>12,.0f} frames/s")
     print(f"  speed-up {speedup:.1f}x; agreement with OpenSim: M {mass_error:.1e}, "
           f"tau {tau_error:.1e} (relative)")
