@@ -19,14 +19,14 @@ import re
 import shutil
 import tempfile
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from meii_model.errors import InputError, MeiiError
 from meii_model.model import ARMS, RobotModel, build_model
 from meii_model.subject import load_subject
 from meii_model.writers import manifest as manifest_writer
-from meii_model.writers._format import WriteOptions
+from meii_model.writers._format import UP_AXES, WriteOptions
 
 #: Format name -> writer module, each exposing ``write(model, out_dir, options) -> list[Path]``.
 FORMATS: dict[str, str] = {
@@ -34,10 +34,11 @@ FORMATS: dict[str, str] = {
     "xacro": "meii_model.writers.xacro",
     "srdf": "meii_model.writers.srdf",
     "osim": "meii_model.writers.osim",
+    "mjcf": "meii_model.writers.mjcf",
 }
 ALL_FORMATS: tuple[str, ...] = tuple(FORMATS)
 #: Formats whose files refer to meshes: the build writes ``meshes/`` when one is requested.
-MESH_FORMATS = frozenset({"urdf", "xacro", "osim"})
+MESH_FORMATS = frozenset({"urdf", "xacro", "osim", "mjcf"})
 MESH_URIS = ("relative", "package")
 MESHES_MODULE = "meii_model.meshes"
 DEFAULT_OPTIONS = WriteOptions()
@@ -88,6 +89,16 @@ def check_options(options: WriteOptions) -> None:
         )
     if not _FOLDER_NAME.match(options.mesh_dir) or options.mesh_dir in (".", ".."):
         raise InputError(f"mesh folder {options.mesh_dir!r}: must be a single folder name")
+    if options.up not in UP_AXES:
+        raise InputError(f"--up {options.up!r}: allowed values are {', '.join(UP_AXES)}")
+
+
+def arm_options(options: WriteOptions, arm: str) -> WriteOptions:
+    """``--mesh-uri package``: each arm's meshes in ``meshes/<arm>``, so that the two arms'
+    files can live in one ROS package (their meshes are mirror images under the same names)."""
+    if options.mesh_uri == "package":
+        return replace(options, mesh_dir=f"{options.mesh_dir}/{arm}")
+    return options
 
 
 def check_arm(arm: str) -> None:
@@ -165,7 +176,7 @@ def _write_formats(
     if MESH_FORMATS.intersection(formats):
         meshes = _import(MESHES_MODULE, "meshes")
         mesh_out = work / options.mesh_dir
-        mesh_out.mkdir()
+        mesh_out.mkdir(parents=True)
         written += meshes.write_meshes(model, mesh_out, mesh_dir)
     return written
 
@@ -214,6 +225,7 @@ def build(
     check_arm(arm)
     chosen = parse_formats(formats)
     check_options(options)
+    options = arm_options(options, arm)
     mesh_dir = None if mesh_dir is None else Path(mesh_dir)
     if mesh_dir is not None and not mesh_dir.is_dir():
         raise InputError(f"--mesh-dir {mesh_dir}: not found or not a folder")

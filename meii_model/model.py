@@ -89,6 +89,21 @@ class Inertial:
     def from_params(cls, props: MassProperties) -> Inertial:
         return cls(props.mass, np.array(props.com, float), props.inertia_matrix)
 
+    @classmethod
+    def stand_in(cls) -> Inertial:
+        """:data:`STAND_IN_MASS` at the body's origin, :data:`STAND_IN_INERTIA` on each axis."""
+        return cls(STAND_IN_MASS, np.zeros(3), STAND_IN_INERTIA * np.eye(3))
+
+
+#: The stand-in inertial of a massless link in the files whose simulators need one (URDF,
+#: MJCF), this project's choice: sdformat (Gazebo) drops a link without mass on a movable
+#: joint, with everything below it; pybullet gives it 1 kg; MuJoCo refuses a moving body
+#: without mass. A point-like 1e-9 kg with 1e-12 kg m^2 about each axis (a sphere of radius
+#: 5 cm) is positive definite, meets the triangle inequality, and adds at most 11e-9 kg to
+#: the robot's 13 kg (docs/urdf.md). The model itself stays massless there (errata 16).
+STAND_IN_MASS = 1e-9
+STAND_IN_INERTIA = 1e-12
+
 
 @dataclass(frozen=True, eq=False)
 class Body:
@@ -212,6 +227,21 @@ class RobotModel:
     def frame_bodies(self) -> dict[str, str]:
         """Table 7 frame label -> body name (helper links excluded)."""
         return {b.frame: b.name for b in self.bodies if b.frame is not None}
+
+    @property
+    def total_mass(self) -> float:
+        """The robot's mass (kg): the sum of Section 4's masses (stand-ins excluded)."""
+        return float(sum(b.inertial.mass for b in self.bodies if b.inertial is not None))
+
+    @property
+    def root(self) -> str:
+        """The root body (frame 0, ``world``)."""
+        return self.joints[0].parent
+
+    def massless_links(self) -> tuple[str, ...]:
+        """The bodies without mass below the root: those that get :meth:`Inertial.stand_in`
+        where a simulator needs every moving link to have mass."""
+        return tuple(b.name for b in self.bodies if b.inertial is None and b.name != self.root)
 
     def body(self, name: str) -> Body:
         return next(b for b in self.bodies if b.name == name)
@@ -380,6 +410,7 @@ def mirror_model(model: RobotModel) -> RobotModel:
 
 __all__ = [
     "ACTUATED", "ARMS", "DEPENDENT", "FIXED", "MIRROR", "MIRROR_PLANE_NORMAL", "PASSIVE",
+    "STAND_IN_INERTIA", "STAND_IN_MASS",
     "Body", "CoordinateSpec", "FrictionSpec", "Inertial", "LoopClosure", "RobotModel",
     "build_model", "friction_specs", "mirror_model", "neutral_coordinates",
 ]  # fmt: skip

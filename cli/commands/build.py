@@ -8,7 +8,7 @@ import click
 
 from meii_model.build import ALL_FORMATS, MESH_URIS, build
 from meii_model.errors import InputError
-from meii_model.writers._format import WriteOptions
+from meii_model.writers._format import UP_AXES, WriteOptions
 
 _DEFAULTS = WriteOptions()
 
@@ -43,7 +43,7 @@ _DEFAULTS = WriteOptions()
     default=",".join(ALL_FORMATS),
     show_default=True,
     metavar="LIST",
-    help="Comma-separated formats to write, from urdf, xacro, srdf, osim. meshes/ and "
+    help="Comma-separated formats to write, from urdf, xacro, srdf, osim, mjcf. meshes/ and "
     "manifest.json are always written (meshes only when a format uses them).",
 )
 @click.option(
@@ -68,6 +68,14 @@ _DEFAULTS = WriteOptions()
     help="Use your own meshes from DIR (<link>.stl and <link>_collision.stl, in metres, in "
     "each body's frame) instead of the ones generated from the paper's dimensions.",
 )
+@click.option(
+    "--up",
+    type=click.Choice(UP_AXES),
+    default=_DEFAULTS.up,
+    show_default=True,
+    help="Up axis of the URDF and the MJCF: 'y' (frame 0 as the paper and OpenSim have it) or "
+    "'z' (rooted in a frame turned so that +z is up, REP-103). The .osim stays y-up.",
+)
 @click.option("--force", is_flag=True, help="Replace an existing output folder (a previous build).")
 @click.option(
     "--validate",
@@ -85,9 +93,11 @@ _DEFAULTS = WriteOptions()
 )
 def command(
     arm: str, config: Path | None, out: Path | None, formats: str, mesh_uri: str,
-    package_name: str, mesh_dir: Path | None, force: bool, do_validate: bool, samples: int,
+    package_name: str, mesh_dir: Path | None, up: str, force: bool, do_validate: bool,
+    samples: int,
 ) -> None:  # fmt: skip
-    """Write the model of one arm: URDF, xacro, SRDF, OpenSim .osim, meshes and a manifest.
+    """Write the model of one arm: URDF, xacro, SRDF, OpenSim .osim, MuJoCo MJCF, meshes and a
+    manifest.
 
     Lengths are in metres and angles in radians inside the files; the subject file gives
     angles in degrees where a key ends in _deg. The build is atomic (a failed build leaves
@@ -97,12 +107,14 @@ def command(
     """
     if package_name is not None and mesh_uri != "package":
         raise InputError(f"--package-name {package_name}: goes with --mesh-uri package")
-    options = WriteOptions(mesh_uri=mesh_uri, package_name=package_name or _DEFAULTS.package_name)
+    options = WriteOptions(mesh_uri=mesh_uri, package_name=package_name or _DEFAULTS.package_name,
+                           up=up)  # fmt: skip
     result = build(
         arm, subject_path=config, out=out,
         formats=formats, options=options, mesh_dir=mesh_dir, force=force,
     )  # fmt: skip
-    meshes = [f for f in result.files if f.parent.name == options.mesh_dir]
+    mesh_folder = result.out_dir / options.mesh_dir
+    meshes = [f for f in result.files if mesh_folder in f.parents]
     click.echo(f"built the {arm} arm into {result.out_dir}:")
     for path in result.files:
         if path not in meshes:

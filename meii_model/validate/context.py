@@ -136,7 +136,14 @@ class Context:
         if source.key.startswith("osim/"):
             body = entry["osim_body"]
             return ENGINE_GROUND if body == OSIM_GROUND else body
+        if source.key.startswith("mjcf/"):
+            return entry.get("mjcf_body", entry["urdf_link"])
         return entry["urdf_link"]
+
+    @property
+    def up(self) -> str:
+        """The build's up axis of the URDF and the MJCF ("y" unless built with ``--up z``)."""
+        return str(self.manifest.get("up", "y"))
 
     def frame_poses(self, key: str) -> tuple[dict[str, np.ndarray], list[str]]:
         """frame label -> (N, 4, 4) of one source, and the labels its file lacks."""

@@ -6,7 +6,12 @@ Pose sources, each one engine reading one file:
 - ``urdf/yourdfpy``, ``urdf/pinocchio``, ``urdf/mujoco``: the URDF;
 - ``xacro/yourdfpy``: the build's xacro copy expanded with the manifest's ``xacro_args``
   (the template parsed once, :attr:`Context.xacro_template`; yourdfpy reads the expansion);
-- ``osim/opensim``: the ``.osim`` in OpenSim 4.6.
+- ``osim/opensim``: the ``.osim`` in OpenSim 4.6;
+- ``mjcf/mujoco``: the MJCF in MuJoCo (its bodies and its closure sites).
+
+A build made with ``--up z`` roots the URDF, the xacro and the MJCF in a +z-up frame: their
+poses are taken relative to the link that carries frame 0 (the manifest's), so that every
+source is compared in frame 0.
 
 Meshes are not loaded (kinematics does not need them; their hashes are checked).
 """
@@ -15,6 +20,8 @@ from __future__ import annotations
 
 import importlib
 from dataclasses import dataclass
+
+import numpy as np
 
 from meii_model.validate.context import (
     REFERENCE,
@@ -41,8 +48,9 @@ ENGINES: tuple[EngineSpec, ...] = (
     EngineSpec("urdf/mujoco", "urdf", "mujoco"),
     EngineSpec("xacro/yourdfpy", "xacro", "yourdfpy"),
     EngineSpec("osim/opensim", "osim", "opensim"),
+    EngineSpec("mjcf/mujoco", "mjcf", "mjcf"),
 )
-XML_ROLES = ("urdf", "srdf", "osim")
+XML_ROLES = ("urdf", "srdf", "osim", "mjcf")
 
 
 def _engine_module(name: str):
@@ -101,6 +109,15 @@ def load_engine(ctx: Context, spec: EngineSpec) -> None:
         ctx.sources[spec.key] = PoseSource(spec.key, ctx.files[spec.role], spec.engine)
 
 
+def in_frame0(ctx: Context, source: PoseSource, poses: dict) -> dict:
+    """Poses relative to the link that carries frame 0: the root, unless ``--up z``."""
+    frame0 = ctx.frame_link(source, "0")
+    if ctx.up != "z" or source.key.startswith("osim/") or frame0 not in poses:
+        return poses
+    inverse = np.linalg.inv(poses[frame0])
+    return {link: inverse @ pose for link, pose in poses.items()}
+
+
 def compute_poses(ctx: Context, key: str) -> None:
     """Every link's pose at every configuration, once per source."""
     if key == REFERENCE:
@@ -112,7 +129,7 @@ def compute_poses(ctx: Context, key: str) -> None:
         return
     source = ctx.sources[key]
     try:
-        ctx.link_poses[key] = engine.link_poses(ctx.q)
+        ctx.link_poses[key] = in_frame0(ctx, source, engine.link_poses(ctx.q))
     except Exception as exc:  # noqa: BLE001 - an engine that cannot pose the file fails it
         ctx.fail_load(source.file, f"{source.label}: cannot compute poses: {first_line(exc)}")
         del ctx.sources[key]

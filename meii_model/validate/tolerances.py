@@ -43,6 +43,10 @@ ASSEMBLY_MIN_XC = 0.02
 #: values with the shortest repr that reads back as the same double, so a parsed number that
 #: differs from the paper's in any digit is a wrong file, not round-off.
 MASS_RELATIVE = 0.0
+#: Total mass of a file vs the model's (kg): the stand-in inertials of the massless links
+#: (1e-9 kg each, at most 12 in a URDF) add 1.2e-8 kg; a real error (one body's mass lost or
+#: doubled) is at least the 0.06 kg of a slider.
+TOTAL_MASS = 1e-6
 #: Principal moments I_i + I_j >= I_k within this relative slack (of the trace): the
 #: triangle inequality holds with equality for a planar body; round-off of the eigenvalues
 #: is ~1e-16 relative.
@@ -83,5 +87,5 @@ __all__ = [
     "ASSEMBLY", "ASSEMBLY_MAX_CONDITION", "ASSEMBLY_MIN_XC", "ASSEMBLY_SAMPLES", "CLOSURE",
     "COORDINATE_VALUES", "DETERMINANT", "DYNAMICS", "DYNAMICS_DEFINITE", "DYNAMICS_MUJOCO",
     "DYNAMICS_SAMPLES", "DYNAMICS_SYMMETRY", "MASS_RELATIVE", "POSE_POSITION", "POSE_ROTATION",
-    "TRIANGLE_SLACK",
+    "TOTAL_MASS", "TRIANGLE_SLACK",
 ]  # fmt: skip

@@ -8,6 +8,17 @@ from pathlib import Path
 import numpy as np
 from lxml import etree
 
+#: ``--up``: "y" (frame 0 as the paper and OpenSim have it, y up) or "z" (REP-103: the URDF
+#: and the MJCF rooted in a frame turned so that +z is up; the .osim stays y-up).
+UP_AXES = ("y", "z")
+#: With ``--up z``: the root link / MuJoCo world, +z up, x forward (REP-103) ...
+Z_UP_ROOT = "world"
+#: ... and the link (MJCF body) that carries frame 0 below it, by a fixed joint that turns
+#: it by R_X(+90 deg): frame 0's y (up) becomes +z, its x stays x and its z becomes -y.
+Z_UP_FRAME0 = "world_y_up"
+Z_UP_JOINT = "world_y_up_joint"
+Z_UP_ROTATION = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+
 #: Magnitudes below this are written as 0 (round-off such as cos(pi/2) = 6e-17).
 ZERO_SNAP = 1e-15
 
@@ -28,15 +39,22 @@ def fmt_vec(values) -> str:
 
 @dataclass(frozen=True)
 class WriteOptions:
-    """How the files refer to meshes.
+    """How the files refer to meshes, and which way is up.
 
     ``mesh_uri`` "relative": ``meshes/<file>`` relative to the written file;
-    "package": ``package://<package_name>/meshes/<file>``.
+    "package": ``package://<package_name>/meshes/<file>`` (a build puts the meshes of each
+    arm in ``meshes/<arm>``, so that both arms can live in one package). ``up``: one of
+    :data:`UP_AXES`.
     """
 
     mesh_uri: str = "relative"
     package_name: str = "meii_exo_description"
     mesh_dir: str = "meshes"
+    up: str = "y"
+
+    def frame0_link(self, root: str = "world") -> str:
+        """The link (MJCF body) that carries frame 0: the root, or :data:`Z_UP_FRAME0`."""
+        return Z_UP_FRAME0 if self.up == "z" else root
 
     def mesh_path(self, filename: str) -> str:
         if self.mesh_uri == "package":

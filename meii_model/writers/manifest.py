@@ -8,9 +8,11 @@ records, in SI units:
   each with its source;
 - ``subject``: the subject's settings (the fields of ``SubjectSettings``, rad and m);
 - ``coordinates``: q1..q18 with their type, unit, range, default, role and dynamics, and the
-  names of the URDF joint and the OpenSim coordinate that carry them;
-- ``frames``: every Table 7 frame ("4p" for 4') -> its URDF link and OpenSim body;
+  names of the URDF joint and the OpenSim coordinate that carry them, and the MuJoCo joint
+  with its ``qpos`` and ``dof`` addresses in the MJCF (qpos follows the tree, not q1..q18);
+- ``frames``: every Table 7 frame ("4p" for 4') -> its URDF link, OpenSim body, MJCF body;
 - ``closures``: the loop closures of the wrist, their points and their names in each format;
+- ``up``: the up axis of the URDF and the MJCF ("y", or "z": rooted in a +z-up frame);
 - ``files``: role -> relative path and SHA-256;
 - ``xacro_args``: the xacro arguments that expand the build's xacro file into its URDF.
 
@@ -32,7 +34,7 @@ from meii_model.errors import InputError
 from meii_model.kinematics.serial import PRISMATIC
 from meii_model.model import ARMS, RobotModel, build_model
 from meii_model.subject import SubjectSettings, neutral_xc, settings_fields
-from meii_model.writers import osim, srdf, urdf, xacro
+from meii_model.writers import mjcf, osim, srdf, urdf, xacro
 from meii_model.writers._format import ZERO_SNAP, WriteOptions
 
 MANIFEST_NAME = "manifest.json"
@@ -40,7 +42,7 @@ DEFAULT_OPTIONS = WriteOptions()
 TOOL = "meii-model"
 
 #: Role in ``files`` -> the writer of that format file (each names its file ``FILENAME``).
-FORMAT_WRITERS = {"urdf": urdf, "xacro": xacro, "srdf": srdf, "osim": osim}
+FORMAT_WRITERS = {"urdf": urdf, "xacro": xacro, "srdf": srdf, "osim": osim, "mjcf": mjcf}
 #: File name -> role in ``files``, for the format files a build can hold: from the writers'
 #: own ``FILENAME``, so that a renamed file keeps its role (and its validation).
 FORMAT_FILES: dict[str, str] = {module.FILENAME: role for role, module in FORMAT_WRITERS.items()}
@@ -118,6 +120,7 @@ def _parameters(model: RobotModel) -> dict:
 
 
 def _coordinates(model: RobotModel) -> list[dict]:
+    address = {name: k for k, name in enumerate(mjcf.tree_order(model))}
     return [
         {
             "q": c.q, "name": c.name, "type": c.kind,
@@ -128,12 +131,14 @@ def _coordinates(model: RobotModel) -> list[dict]:
             "damping": number(c.damping), "friction": number(c.friction),
             "description": c.description,
             "urdf_joint": c.name, "osim_coordinate": c.name,
+            "mjcf_joint": c.name, "mjcf_qpos_address": address[c.name],
+            "mjcf_dof_address": address[c.name],
         }
         for c in model.coordinates
     ]  # fmt: skip
 
 
-def _frames(model: RobotModel) -> dict[str, dict]:
+def _frames(model: RobotModel, options: WriteOptions) -> dict[str, dict]:
     out = {}
     for body in model.bodies:
         if body.frame is None:
@@ -142,8 +147,9 @@ def _frames(model: RobotModel) -> dict[str, dict]:
         out[frame_key(body.frame)] = {
             "table7": body.frame,
             "description": body.description,
-            "urdf_link": "world" if ground else body.name,
+            "urdf_link": options.frame0_link() if ground else body.name,
             "osim_body": "ground" if ground else body.name,
+            "mjcf_body": options.frame0_link() if ground else body.name,
         }
     return out
 
@@ -156,6 +162,7 @@ def _closures(model: RobotModel) -> list[dict]:
             "bodies": [c.body_1, c.body_2],
             "points": [_vector(c.point_1), _vector(c.point_2)],
             "osim_constraint": c.name,
+            "mjcf_equality": c.name, "mjcf_sites": [c.frame_1, c.frame_2],
         }
         for c in model.closures
     ]
@@ -223,7 +230,8 @@ def manifest_dict(
         "subject": _subject(model),
         "mirror_plane_normal": _vector(model.mirror_plane_normal),
         "coordinates": _coordinates(model),
-        "frames": _frames(model),
+        "frames": _frames(model, options),
+        "up": options.up,
         "closures": _closures(model),
         "files": files_entry(out_dir, files, options),
         "xacro_args": xacro.xacro_args(model, options),

@@ -2,10 +2,14 @@
 
 Everything comes from :class:`meii_model.model.RobotModel`; this module only translates:
 
-- one ``<link>`` per body (Table 7 frames and the massless helper links). A massless body
-  (``inertial`` None: frames 0, 1, 2, 12 and the helpers, errata 16) has no ``<inertial>``;
-  the others carry the Section 4 values exactly as the model holds them (COM as the inertial
-  origin, rpy 0, inertia about the COM in the body frame).
+- one ``<link>`` per body (Table 7 frames and the massless helper links). The bodies with
+  mass carry the Section 4 values exactly as the model holds them (COM as the inertial
+  origin, rpy 0, inertia about the COM in the body frame); every other link but the root
+  (frames 1, 2, 12, the helpers and the closure frames, massless in the model, errata 16)
+  carries the stand-in inertial :meth:`meii_model.model.Inertial.stand_in`, so that Gazebo
+  and pybullet load the robot whole (docs/urdf.md).
+- with ``up = "z"`` (``--up z``) the root ``world`` is +z up (REP-103) and frame 0 is the
+  link ``world_y_up`` below it, turned by R_X(90 deg) (``writers._format.Z_UP_ROTATION``).
 - one movable joint per coordinate of Table 6, named as the coordinate, with ``<limit>`` from
   the coordinate and ``<dynamics>`` where Table 2 gives damping or friction; the fixed ring
   mount ``12_13T``.
@@ -29,7 +33,16 @@ from lxml import etree
 from meii_model.kinematics.rotations import rpy_from_matrix
 from meii_model.kinematics.serial import FIXED, PRISMATIC, REVOLUTE, JointSpec
 from meii_model.model import Body, CoordinateSpec, Inertial, LoopClosure, RobotModel
-from meii_model.writers._format import WriteOptions, fmt, fmt_vec, write_file, xml_bytes
+from meii_model.writers._format import (
+    Z_UP_FRAME0,
+    Z_UP_JOINT,
+    Z_UP_ROTATION,
+    WriteOptions,
+    fmt,
+    fmt_vec,
+    write_file,
+    xml_bytes,
+)
 
 FILENAME = "meii_exo.urdf"
 
@@ -76,6 +89,14 @@ class Style:
     def mesh(self, filename: str) -> str:
         return self.options.mesh_path(filename)
 
+    def parent(self, link: str, root: str) -> str:
+        """A joint's parent link: frame 0's link for the root (``--up``)."""
+        return self.options.frame0_link(root) if link == root else link
+
+    def up_elements(self, root: str) -> list[etree._Element]:
+        """What ``--up z`` puts between the root and frame 0 (nothing for y)."""
+        return z_up_elements(root, self) if self.options.up == "z" else []
+
 
 def header_text(model: RobotModel, what: str = "URDF", arm: str | None = None) -> str:
     """The leading comment: what the file is, for which arm, from what; no time stamp."""
@@ -111,11 +132,13 @@ def _geometry(tag: str, filename: str, style: Style) -> etree._Element:
     return el
 
 
-def link_element(body: Body, style: Style) -> etree._Element:
-    """``<link>`` of one body: inertial (when it has mass), visual and collision meshes."""
+def link_element(body: Body, style: Style, stand_in: bool = True) -> etree._Element:
+    """``<link>`` of one body: its inertial (the stand-in for a massless one, unless
+    ``stand_in`` is False: the root), visual and collision meshes."""
     el = etree.Element("link", name=body.name)
-    if body.inertial is not None:
-        el.append(inertial_element(body.inertial, style))
+    inertial = body.inertial or (Inertial.stand_in() if stand_in else None)
+    if inertial is not None:
+        el.append(inertial_element(inertial, style))
     if body.mesh is not None:
         el.append(_geometry("visual", body.mesh, style))
     if body.collision_mesh is not None:
@@ -124,11 +147,11 @@ def link_element(body: Body, style: Style) -> etree._Element:
 
 
 def joint_element(
-    joint: JointSpec, coordinate: CoordinateSpec | None, style: Style
+    joint: JointSpec, coordinate: CoordinateSpec | None, style: Style, parent: str | None = None
 ) -> etree._Element:
     """``<joint>``: origin (xyz, URDF rpy), axis, limit and dynamics of one joint."""
     el = etree.Element("joint", name=joint.name, type=joint.kind)
-    etree.SubElement(el, "parent", link=joint.parent)
+    etree.SubElement(el, "parent", link=parent or joint.parent)
     etree.SubElement(el, "child", link=joint.child)
     rpy = rpy_from_matrix(joint.origin[:3, :3])
     _origin(el, style.vector(joint.origin[:3, 3], POSITION), style.vector(rpy, RPY))
@@ -162,7 +185,9 @@ def closure_elements(closure: LoopClosure, style: Style) -> list[etree._Element]
         (closure.body_1, closure.point_1, closure.frame_1),
         (closure.body_2, closure.point_2, closure.frame_2),
     ):
-        out.append(etree.Element("link", name=frame))
+        link = etree.Element("link", name=frame)
+        link.append(inertial_element(Inertial.stand_in(), style))
+        out.append(link)
         joint = etree.Element("joint", name=closure_joint_name(frame), type=FIXED)
         etree.SubElement(joint, "parent", link=body)
         etree.SubElement(joint, "child", link=frame)
@@ -185,14 +210,27 @@ def mujoco_element(options: WriteOptions) -> etree._Element:
     return el
 
 
+def z_up_elements(root: str, style: Style) -> list[etree._Element]:
+    """``--up z``: the link of frame 0 and the fixed joint that turns it under the root."""
+    joint = etree.Element("joint", name=Z_UP_JOINT, type=FIXED)
+    etree.SubElement(joint, "parent", link=root)
+    etree.SubElement(joint, "child", link=Z_UP_FRAME0)
+    _origin(joint, fmt_vec(np.zeros(3)), fmt_vec(rpy_from_matrix(Z_UP_ROTATION)))
+    link = etree.Element("link", name=Z_UP_FRAME0)
+    link.append(inertial_element(Inertial.stand_in(), style))
+    return [link, joint]
+
+
 def robot_elements(model: RobotModel, style: Style) -> list[etree._Element]:
     """Links and joints in tree order (each link, then the joint that carries it)."""
     coordinates = {c.name: c for c in model.coordinates}
-    root = model.joints[0].parent
-    out = [link_element(model.body(root), style)]
+    root = model.root
+    out = [link_element(model.body(root), style, stand_in=False)]
+    out += style.up_elements(root)
     for joint in model.joints:  # parents first
         out.append(link_element(model.body(joint.child), style))
-        out.append(joint_element(joint, coordinates.get(joint.coordinate or ""), style))
+        out.append(joint_element(joint, coordinates.get(joint.coordinate or ""), style,
+                                 style.parent(joint.parent, root)))  # fmt: skip
     for closure in model.closures:
         out.extend(closure_elements(closure, style))
     return out

@@ -9,6 +9,9 @@
   (``rail<i>_tip`` on the rail, ``wrist_ring_b<i>`` on the ring) coincide.
 - OpenSim: ``State.getQErr()`` of the PointConstraints at each configuration, and of the
   default pose ``initSystem`` assembled (with the file's locks).
+- MJCF in MuJoCo: the closure sites coincide at every configuration; MuJoCo's own residual of
+  every ``connect`` (``efc_pos`` after ``mj_forward``) at every configuration, and of every
+  equality (closures and locks) at the ``neutral`` keyframe.
 """
 
 from __future__ import annotations
@@ -80,12 +83,13 @@ def reference_closures(ctx: Context) -> list[CheckResult]:
 
 
 def urdf_closures(ctx: Context, key: str) -> CheckResult:
-    """The closure frame links of one URDF source."""
+    """The closure frame links of one URDF source (the closure sites of the MJCF)."""
     source, poses = ctx.sources[key], ctx.link_poses[key]
     distances, missing = {}, []
     links = {}
+    field = "mjcf_sites" if key.startswith("mjcf/") else "urdf_links"
     for closure in ctx.manifest["closures"]:
-        tip, ring = closure["urdf_links"]
+        tip, ring = closure.get(field, closure["urdf_links"])
         links[closure["name"]] = (tip, ring)
         absent = [link for link in (tip, ring) if link not in poses]
         if absent:
@@ -153,13 +157,46 @@ def opensim_closures(ctx: Context) -> list[CheckResult]:
     return [moving, initial]
 
 
+MJCF = "mjcf/mujoco"
+
+
+def mjcf_residuals(ctx: Context) -> list[CheckResult]:
+    """MuJoCo's residual of the closures at every configuration (the locks are not
+    satisfied there: the samples vary the passive settings) and of every equality at the
+    ``neutral`` keyframe."""
+    engine, source = ctx.engines[MJCF], ctx.sources[MJCF]
+    names = {c.get("mjcf_equality", c["name"]) for c in ctx.manifest["closures"]}
+    residuals = engine.equality_residuals(ctx.q)
+    missing = [Failure(source.file, f"equality {name}", f"{source.file}: no equality "
+                       f"{name!r} (a loop closure)") for name in sorted(names - set(residuals))]
+    moving = _result(
+        ctx, f"closures: {MJCF} equality residuals", source.file,
+        {name: residuals[name] for name in sorted(names & set(residuals))},
+        lambda name: f"{source.file} [mujoco]: connect {name} (efc_pos)", missing,
+    )  # fmt: skip
+    neutral = engine.equality_residuals(None)
+    worst_name = max(neutral, key=lambda n: float(neutral[n][0]), default=None)
+    worst = float(neutral[worst_name][0]) if worst_name else 0.0
+    failures = ()
+    if not worst <= tolerances.CLOSURE:
+        failures = (Failure(source.file, f"equality {worst_name}",
+                            f"{source.file} [mujoco]: at the neutral keyframe, equality "
+                            f"{worst_name} is violated by {worst:.3e} > {tolerances.CLOSURE:g}"),)
+    keyframe = CheckResult(f"closures: {MJCF} neutral keyframe (closures and locks)", GROUP,
+                           worst, tolerances.CLOSURE, "m", failures,
+                           {n: float(v[0]) for n, v in neutral.items()})  # fmt: skip
+    return [moving, keyframe]
+
+
 def run(ctx: Context) -> list[CheckResult]:
     results = []
     if REFERENCE in ctx.link_poses:
         results.extend(reference_closures(ctx))
     for key in ctx.link_poses:
-        if key.startswith(("urdf/", "xacro/")) and key in ctx.sources:
+        if key.startswith(("urdf/", "xacro/", "mjcf/")) and key in ctx.sources:
             results.append(urdf_closures(ctx, key))
+    if MJCF in ctx.engines:
+        results.extend(mjcf_residuals(ctx))
     if OPENSIM in ctx.engines:
         results.extend(opensim_closures(ctx))
     return results

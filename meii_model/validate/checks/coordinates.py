@@ -32,7 +32,7 @@ from meii_model.params import DEFAULT, KinematicParams
 from meii_model.validate import tolerances
 from meii_model.validate.context import Context
 from meii_model.validate.report import CheckResult, Failure, count_check
-from meii_model.writers._format import fmt
+from meii_model.writers._format import WriteOptions, fmt
 from meii_model.writers.manifest import TABLE5, frame_key
 
 GROUP = "coordinates"
@@ -122,8 +122,9 @@ def check_manifest(ctx: Context, model: RobotModel) -> Findings:
     for label, body in model.frame_bodies.items():
         entry = manifest.get("frames", {}).get(frame_key(label), {})
         ground = label == "0"
-        found.expect(f"frame {label}", "urdf_link", entry.get("urdf_link"),
-                     "world" if ground else body)  # fmt: skip
+        frame0 = WriteOptions(up=str(manifest.get("up", "y"))).frame0_link()
+        for key in ("urdf_link", "mjcf_body"):
+            found.expect(f"frame {label}", key, entry.get(key), frame0 if ground else body)
         found.expect(f"frame {label}", "osim_body", entry.get("osim_body"),
                      "ground" if ground else body)  # fmt: skip
     closures = {c.get("name"): c for c in manifest.get("closures", [])}

@@ -11,6 +11,7 @@ for every source:
   Jacobian from the model's joints, M = sum m Jv^T Jv + Jw^T I Jw, g = -sum m Jv^T gravity);
 - ``urdf/pinocchio``: ``crba`` and ``computeGeneralizedGravity``;
 - ``urdf/mujoco``: ``mj_fullM`` and ``qfrc_bias`` after ``mj_forward`` at qvel = 0;
+- ``mjcf/mujoco``: the same from the MJCF, with the file's own gravity;
 - ``osim/opensim``: ``calcM`` and the residual of the gravity body forces, u order mapped
   to q1..q18 by probing unit speeds, with the file's own gravity;
 
@@ -36,6 +37,7 @@ from meii_model.model import RobotModel, mirror_model
 from meii_model.validate import tolerances
 from meii_model.validate.context import Context, PoseSource, first_line
 from meii_model.validate.report import CheckResult, Failure, count_check
+from meii_model.writers._format import Z_UP_ROTATION
 from meii_model.writers.osim import GRAVITY
 
 GROUP = "dynamics"
@@ -43,8 +45,12 @@ REFERENCE = "reference"
 REFERENCE_SOURCE = PoseSource(REFERENCE, "", "numpy")
 REFERENCE_LABEL = "reference dynamics (model rebuilt from manifest.json)"
 MIRROR_LABEL = "the right arm's reference dynamics"
-ENGINES = ("urdf/pinocchio", "urdf/mujoco", "osim/opensim")
+ENGINES = ("urdf/pinocchio", "urdf/mujoco", "osim/opensim", "mjcf/mujoco")
 MUJOCO = "urdf/mujoco"
+MJCF = "mjcf/mujoco"
+#: Which stand-in inertials a source's file carries (``model.Inertial.stand_in``): the URDF's
+#: on every massless link, the MJCF's on the moving ones; the model and the .osim none.
+STAND_IN_FAMILY = {"urdf/pinocchio": "urdf", "urdf/mujoco": "urdf", MJCF: "mjcf"}
 OPENSIM = "osim/opensim"
 NAMES = tuple(c.name for c in COORDINATES)
 
@@ -101,8 +107,10 @@ def chosen(q: np.ndarray) -> list[int]:
 
 
 def tolerance(*keys: str) -> float:
-    """MuJoCo's bounded helper masses perturb its M and g (docs/validation.md)."""
-    return tolerances.DYNAMICS_MUJOCO if MUJOCO in keys else tolerances.DYNAMICS
+    """Sources whose files carry different stand-in masses differ by them
+    (docs/validation.md); the others by round-off only."""
+    families = {STAND_IN_FAMILY.get(key) for key in keys}
+    return tolerances.DYNAMICS_MUJOCO if len(families) > 1 else tolerances.DYNAMICS
 
 
 # --------------------------------------------------------------------------------------
@@ -113,9 +121,12 @@ def _compute(ctx: Context, key: str, q: np.ndarray):
     if key == REFERENCE:
         return model_dynamics(ctx.expected, q)
     engine = ctx.engines[key]
-    if key == OPENSIM:
+    if key in (OPENSIM, MJCF):
         return engine.dynamics(q)  # the file's gravity: part of what is checked
-    return engine.dynamics(q, GRAVITY)
+    gravity = np.asarray(GRAVITY, dtype=float)
+    if ctx.up == "z":  # the URDF's world is +z up: frame 0's -y is its -z
+        gravity = Z_UP_ROTATION @ gravity
+    return engine.dynamics(q, gravity)
 
 
 def _sources(ctx: Context) -> list[PoseSource]:
@@ -262,7 +273,7 @@ def _mirror(ctx: Context, subset, q, computed: dict) -> list[CheckResult]:
     for key, (source, m, g) in computed.items():
         if key == REFERENCE:
             continue
-        tol = tolerance(key)
+        tol = tolerance(key, REFERENCE)
         for quantity, va, vb in (("M", m, mass), ("g", g, force)):
             results.append(_compare(
                 ctx, subset, source, REFERENCE_SOURCE, quantity, va, vb, tol,

@@ -5,7 +5,9 @@ and the XML), and the manifest; compared with ``meii_model.params.MASS_PROPERTIE
 (Section 4, errata 15/16), mirrored for the left arm (COM z, Ixz and Iyz negated: M I M with
 M = diag(1, 1, -1)). Exact (``MASS_RELATIVE`` = 0): the files hold the paper's numbers
 digit for digit. Bodies the paper gives no mass (frames 0, 1, 2, 12, helper and closure
-links) must be massless.
+links) must be massless, or, in the URDF, xacro and MJCF, carry exactly the stated stand-in
+inertial (``model.Inertial.stand_in``, docs/urdf.md). Every file's total mass must be the
+model's within ``tolerances.TOTAL_MASS`` (the stand-ins add at most 12e-9 kg).
 
 Then every inertia read must be physically valid, which OpenSim does not check: positive
 mass, positive definite, principal moments obeying the triangle inequality.
@@ -21,6 +23,7 @@ from lxml import etree
 
 from meii_model.kinematics.rotations import rot_x, rot_y, rot_z
 from meii_model.kinematics.serial import FRAMES
+from meii_model.model import STAND_IN_INERTIA, STAND_IN_MASS
 from meii_model.params import MASS_PROPERTIES
 from meii_model.validate import tolerances
 from meii_model.validate.context import Context, first_line
@@ -49,6 +52,18 @@ class MassData:
 
 
 MASSLESS = MassData(0.0, np.zeros(3), np.zeros((3, 3)))
+STAND_IN = MassData(STAND_IN_MASS, np.zeros(3), STAND_IN_INERTIA * np.eye(3))
+#: The files whose massless links carry the stand-in (the readers' labels start so).
+STAND_IN_FILES = ("meii_exo.urdf", "meii_exo.xml")
+
+
+def is_stand_in(data: MassData | None) -> bool:
+    return data is not None and compare_equal(data, STAND_IN)
+
+
+def compare_equal(a: MassData, b: MassData) -> bool:
+    return (a.mass == b.mass and np.array_equal(a.com, b.com)
+            and np.array_equal(a.inertia, b.inertia))  # fmt: skip
 
 
 def paper_mass(label: str, arm: str) -> MassData:
@@ -99,6 +114,30 @@ def read_urdf(root: etree._Element) -> dict[str, MassData | None]:
             local = rot @ local @ rot.T
             local = (local + local.T) / 2  # symmetric as written, not off by round-off
         out[name] = MassData(mass, xyz, local)
+    return out
+
+
+def read_mjcf(root: etree._Element) -> dict[str, MassData | None]:
+    """Every ``<body>``'s ``<inertial>`` (pos, mass, fullinertia "Ixx Iyy Izz Ixy Ixz Iyz";
+    a ``quat`` turns it into the body frame)."""
+    out: dict[str, MassData | None] = {}
+    for body in root.iter("body"):
+        inertial = body.find("inertial")
+        if inertial is None:
+            out[body.get("name")] = None
+            continue
+        com = _floats(inertial.get("pos", "0 0 0"), 3, "pos")
+        if inertial.get("fullinertia") is not None:
+            local = _symmetric(*_floats(inertial.get("fullinertia"), 6, "fullinertia"))
+        else:
+            local = np.diag(_floats(inertial.get("diaginertia"), 3, "diaginertia"))
+        if inertial.get("quat") is not None:
+            w, x, y, z = _floats(inertial.get("quat"), 4, "quat")
+            rot = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+            local = rot @ local @ rot.T
+        out[body.get("name")] = MassData(float(inertial.get("mass")), com, local)
     return out
 
 
@@ -164,8 +203,10 @@ def compare(found: MassData, expected: MassData):
 
 
 def _check_source(ctx: Context, file: str, bodies: dict, name_of: Callable[[str], str]):
-    """One row: every Table 7 frame's body in ``bodies`` vs the paper; the others massless."""
+    """One row: every Table 7 frame's body in ``bodies`` vs the paper; the others massless
+    (or the stand-in, in the files that carry it)."""
     failures, worst, details = [], 0.0, {}
+    stand_ins = file.startswith(STAND_IN_FILES)
     mirrored = " (mirrored for the left arm)" if ctx.arm == "left" else ""
     seen = set()
     for frame in FRAMES:
@@ -185,6 +226,8 @@ def _check_source(ctx: Context, file: str, bodies: dict, name_of: Callable[[str]
                 )
             continue
         found = bodies[body] or MASSLESS
+        if stand_ins and expected.massless and is_stand_in(found):
+            found = MASSLESS
         rows = compare(found, expected)
         details[frame_key(frame.id)] = {"body": body, "worst": max(r[3] for r in rows)}
         for quantity, value, want, rel in rows:
@@ -196,11 +239,12 @@ def _check_source(ctx: Context, file: str, bodies: dict, name_of: Callable[[str]
                     f"{want!r}{mirrored}",
                 ))  # fmt: skip
     for body, data in sorted(bodies.items()):
-        if body not in seen and data is not None and not data.massless:
+        stand_in = stand_ins and is_stand_in(data)
+        if body not in seen and data is not None and not data.massless and not stand_in:
             failures.append(Failure(
                 file, f"body {body}",
                 f"{file}: body {body} carries no Table 7 frame but has mass {data.mass!r} kg; "
-                "it must be massless",
+                "it must be massless" + (" or the stand-in" if stand_ins else ""),
             ))  # fmt: skip
             worst = np.inf
     return CheckResult(
@@ -233,6 +277,23 @@ def physical_problems(data: MassData) -> list[str]:
     return problems
 
 
+def _total_mass(ctx: Context, readings: dict[str, dict]) -> CheckResult:
+    """Every file's total mass against the model's (Section 4's masses summed)."""
+    expected = ctx.expected.total_mass if ctx.expected is not None else float(
+        sum(p.mass for p in MASS_PROPERTIES.values()))
+    failures, worst, details = [], 0.0, {}
+    for file, bodies in readings.items():
+        total = float(sum(d.mass for d in bodies.values() if d is not None))
+        error = abs(total - expected)
+        details[file] = {"total": total, "model": expected}
+        worst = max(worst, error)
+        if not error <= tolerances.TOTAL_MASS:
+            failures.append(Failure(file, "total mass", f"{file}: total mass {total!r} kg; the "
+                                    f"model's is {expected!r} kg ({error:.3e} kg apart)"))
+    return CheckResult("total mass vs the model (every file)", GROUP, worst,
+                       tolerances.TOTAL_MASS, "kg", tuple(failures), details)  # fmt: skip
+
+
 def _validity(readings: dict[str, dict]) -> CheckResult:
     failures, checked = [], 0
     for file, bodies in readings.items():
@@ -257,6 +318,10 @@ def run(ctx: Context) -> list[CheckResult]:
     def osim_name(label: str) -> str:
         return frames[frame_key(label)]["osim_body"]
 
+    def mjcf_name(label: str) -> str:
+        entry = frames[frame_key(label)]
+        return entry.get("mjcf_body", entry["urdf_link"])
+
     readers = []
     for role in ("urdf", "xacro"):
         if role in ctx.trees:
@@ -269,6 +334,8 @@ def run(ctx: Context) -> list[CheckResult]:
         engine = ctx.engines["osim/opensim"]
         readers.append((f"{ctx.files['osim']} (OpenSim API)", lambda: read_osim_api(engine),
                         osim_name))  # fmt: skip
+    if "mjcf" in ctx.trees:
+        readers.append((ctx.files["mjcf"], lambda: read_mjcf(ctx.trees["mjcf"]), mjcf_name))
     readers.append(("manifest.json", lambda: read_manifest(ctx.manifest), urdf_name))
     results, readings = [], {}
     for file, read, name_of in readers:
@@ -290,6 +357,7 @@ def run(ctx: Context) -> list[CheckResult]:
             continue
         readings[file] = bodies
         results.append(_check_source(ctx, file, bodies, name_of))
+    results.append(_total_mass(ctx, readings))
     results.append(_validity(readings))
     return results
 
