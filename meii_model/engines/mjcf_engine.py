@@ -125,9 +125,24 @@ class MjcfEngine:
         finally:
             model.opt.gravity[:] = saved
 
-    def drop(self, duration: float = 1.0, every: int = 1) -> Drop:
+    def drop(self, duration: float = 1.0, every: int = 1, friction: bool = True) -> Drop:
         """The passive drop: from the ``neutral`` keyframe, actuators off, ``duration`` s of
-        ``mj_step`` with the file's options; every ``every``-th step recorded."""
+        ``mj_step`` with the file's options; every ``every``-th step recorded. ``friction``
+        False: without the file's damping and frictionloss (joints and tendons)."""
+        model = self.model
+        if friction:
+            return self._drop(duration, every)
+        fields = ("dof_damping", "dof_frictionloss", "tendon_damping", "tendon_frictionloss")
+        saved = {name: getattr(model, name).copy() for name in fields}
+        try:
+            for name in fields:
+                getattr(model, name)[:] = 0.0
+            return self._drop(duration, every)
+        finally:
+            for name, values in saved.items():
+                getattr(model, name)[:] = values
+
+    def _drop(self, duration: float, every: int) -> Drop:
         mujoco = _mujoco()
         model, data = self.model, self.data
         mujoco.mj_resetDataKeyframe(model, data, 0)

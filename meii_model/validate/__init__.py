@@ -7,7 +7,8 @@ sources (reference kinematics, URDF in yourdfpy / Pinocchio / MuJoCo, expanded x
 .osim in OpenSim); the loop closures; OpenSim's assembler with the rails locked; mass
 properties against the paper and their physical validity; the mass matrix and gravity
 force of every engine (and the model); coordinate names, limits,
-defaults and roles; and, for a left build, the mirror relation to the right arm.
+defaults and roles; for a left build, the mirror relation to the right arm; and, with an
+MJCF, the 1 s passive drop in MuJoCo against OpenSim's.
 
 Every tolerance and its reason: :mod:`.tolerances` and docs/validation.md.
 """
@@ -26,6 +27,7 @@ from meii_model.validate.checks import (
     assembly,
     closures,
     coordinates,
+    drop,
     dynamics,
     hashes,
     inertia,
@@ -47,7 +49,7 @@ DEFAULT_SAMPLES = 200
 CHECKS = {
     "load": load.run, "poses": poses.run, "closures": closures.run, "assembly": assembly.run,
     "inertia": inertia.run, "dynamics": dynamics.run, "coordinates": coordinates.run,
-    "mirror": mirror.run,
+    "mirror": mirror.run, "drop": drop.run,
 }  # fmt: skip
 
 

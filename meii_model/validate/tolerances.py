@@ -6,6 +6,8 @@ bound on a *disagreement* between two descriptions of the same robot, never on a
 
 from __future__ import annotations
 
+import math
+
 #: Frame position (m). Every format carries the same chain written with exact round-trip
 #: numbers, so two formats differ only by floating-point round-off (measured below 1e-14 m
 #: with the cart 2 m away). 1e-9 m is the accuracy the paper's 9-digit a7/a8 support; a
@@ -78,6 +80,21 @@ DYNAMICS_SYMMETRY = 1e-12
 #: Positive definite beyond round-off: the smallest eigenvalue of M above this fraction of
 #: the largest (eigvalsh's round-off is ~1e-16 of it; measured ratio >= 3.6e-5).
 DYNAMICS_DEFINITE = 1e-12
+#: The passive drop (checks/drop.py): every loop gap of MuJoCo's 1 s drop from neutral (m).
+#: The MJCF's solver settings are chosen to meet it (writers/mjcf.py, measured 5.6e-6 m).
+DROP_GAP = 1e-5
+#: How far past its range an actuated coordinate may go in the drop: the stops hold it within
+#: 1 mm (rails) and 1 deg (elbow, forearm).
+STOP_LENGTH = 1e-3
+STOP_ANGLE = math.radians(1.0)
+#: MuJoCo's drop against OpenSim's, actuated coordinates (rad, m). The files carry the same
+#: masses, stops and friction, but not the same friction law: OpenSim's static friction is
+#: Table 2's smoothed s tanh(v / v0), which lets a loaded joint creep at v ~ v0, while
+#: MuJoCo's frictionloss holds it (docs/mujoco.md). Measured over 1 s: 0.44 deg (the elbow
+#: creeps in OpenSim) and 1.1 mm (rails 2 and 3); a lost stop or a wrong mass is 10 deg
+#: or 50 mm. The tolerances are about twice the measured.
+DROP_ANGLE = math.radians(1.0)
+DROP_LENGTH = 2e-3
 #: A rotation block's determinant must be +1 within this (a reflection gives -1): the test
 #: that the left arm's frames are right-handed.
 DETERMINANT = 1e-12
@@ -85,7 +102,8 @@ DETERMINANT = 1e-12
 
 __all__ = [
     "ASSEMBLY", "ASSEMBLY_MAX_CONDITION", "ASSEMBLY_MIN_XC", "ASSEMBLY_SAMPLES", "CLOSURE",
-    "COORDINATE_VALUES", "DETERMINANT", "DYNAMICS", "DYNAMICS_DEFINITE", "DYNAMICS_MUJOCO",
+    "COORDINATE_VALUES", "DETERMINANT", "DROP_ANGLE", "DROP_GAP", "DROP_LENGTH",
+    "STOP_ANGLE", "STOP_LENGTH", "DYNAMICS", "DYNAMICS_DEFINITE", "DYNAMICS_MUJOCO",
     "DYNAMICS_SAMPLES", "DYNAMICS_SYMMETRY", "MASS_RELATIVE", "POSE_POSITION", "POSE_ROTATION",
     "TOTAL_MASS", "TRIANGLE_SLACK",
 ]  # fmt: skip

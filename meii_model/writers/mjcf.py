@@ -16,10 +16,12 @@ Everything comes from :class:`meii_model.model.RobotModel`; this module only tra
   ``polycoef = (value, 0, 0, 0, 0)`` (docs/mujoco.md says why not fixed joints or ranges).
 - joint ranges on every joint, ``limited`` on the five actuated ones: they are the robot's
   stops (hardware facts); damping and frictionloss of the elbow and the forearm from Table 2
-  (``model.friction``); the wrist rows, defined about alpha and beta, as two fixed tendons
-  whose coefficients are the velocity map d(alpha, beta)/d(l1, l2, l3) at the subject's
-  neutral pose, carrying the row's damping and frictionloss (docs/mujoco.md: the
-  difference, measured).
+  (``model.friction``). The wrist rows are defined about alpha and beta, which are not
+  joints: their viscous part is carried by two fixed tendons whose coefficients are the
+  velocity map d(alpha, beta)/d(l1, l2, l3) at the subject's neutral pose (the tendon's rate
+  is alpha_dot there, so its damping is the row's about alpha); their static part as a
+  frictionloss on each rail, ``sum_rows s |d(row)/d(l_i)|``, the per-rail equivalent the
+  .osim and the URDF carry (docs/mujoco.md: the differences, measured).
 - a motor per actuated joint, ``ctrlrange`` and ``forcerange`` +-effort (hardware facts).
 - gravity along -y of frame 0; a ``neutral`` keyframe (the subject's settings and the neutral
   pose, loops closed); contact exclusions: the SRDF's disabled pairs between bodies.
@@ -68,19 +70,28 @@ class Simulation:
     docs/mujoco.md): the cheapest settings whose 1 s passive drop from neutral keeps every
     loop gap <= 1e-5 m on both arms.
 
-    ``timestep`` (s); ``integrator``; ``equality_solref`` (time constant, damping ratio) of
-    the closures and the locks: the constraint's stiffness, so its gap; ``solimp`` of the
-    same; ``iterations`` of the solver (Newton).
+    ``timestep`` (s) and ``integrator``; the closures and the locks are soft constraints
+    whose time constant MuJoCo bounds below by two timesteps (``refsafe``): they get that
+    bound, the stiffest the step allows, so the gap shrinks with the step; ``solimp`` of the
+    same (impedance 0.99 .. 0.9999 over 0.1 mm); ``iterations`` of the Newton solver.
     """
 
-    timestep: float = 0.001
-    integrator: str = "implicitfast"
-    equality_solref: tuple[float, float] = (0.002, 1.0)
+    timestep: float = 0.002
+    integrator: str = "Euler"
     solimp: tuple[float, float, float] = (0.99, 0.9999, 0.0001)
     iterations: int = 50
     #: Joint limits (the stops): MuJoCo's default time constant is 0.02 s; 0.005 s keeps a
     #: fall onto a stop within 1 mm / 1 deg of it.
     limit_solref: tuple[float, float] = (0.005, 1.0)
+    #: Dry friction (frictionloss) is a soft constraint too, which lets a loaded joint creep
+    #: (at MuJoCo's defaults the wrist creeps 10 mm/s under its own weight): two timesteps
+    #: and impedance 0.99 make it hold as Table 2's static friction does.
+    friction_solimp: tuple[float, float, float] = (0.99, 0.99, 0.001)
+
+    @property
+    def stiff_solref(self) -> tuple[float, float]:
+        """(2 timesteps, critical damping): the stiffest soft constraint the step allows."""
+        return (2 * self.timestep, 1.0)
 
 
 SIMULATION = Simulation()
@@ -103,13 +114,13 @@ def quaternion(rot: np.ndarray) -> np.ndarray:
              (m[1, 0] - m[0, 1]) / (4 * w)]  # fmt: skip
     else:
         i = k - 1
-        j, l = (i + 1) % 3, (i + 2) % 3
-        v = np.sqrt(1.0 + m[i, i] - m[j, j] - m[l, l]) / 2
+        j, k = (i + 1) % 3, (i + 2) % 3
+        v = np.sqrt(1.0 + m[i, i] - m[j, j] - m[k, k]) / 2
         q = [0.0, 0.0, 0.0, 0.0]
-        q[0] = (m[l, j] - m[j, l]) / (4 * v)
+        q[0] = (m[k, j] - m[j, k]) / (4 * v)
         q[1 + i] = v
         q[1 + j] = (m[j, i] + m[i, j]) / (4 * v)
-        q[1 + l] = (m[l, i] + m[i, l]) / (4 * v)
+        q[1 + k] = (m[k, i] + m[i, k]) / (4 * v)
     q = np.array(q)
     return -q if q[0] < 0 else q
 
@@ -163,8 +174,12 @@ def _option(options: WriteOptions, sim: Simulation) -> etree._Element:
 
 def _defaults(sim: Simulation) -> etree._Element:
     default = etree.Element("default")
-    etree.SubElement(default, "joint", solreflimit=fmt_vec(sim.limit_solref))
-    etree.SubElement(default, "equality", solref=fmt_vec(sim.equality_solref),
+    etree.SubElement(default, "joint", solreflimit=fmt_vec(sim.limit_solref),
+                     solreffriction=fmt_vec(sim.stiff_solref),
+                     solimpfriction=fmt_vec(sim.friction_solimp))  # fmt: skip
+    etree.SubElement(default, "tendon", solreffriction=fmt_vec(sim.stiff_solref),
+                     solimpfriction=fmt_vec(sim.friction_solimp))  # fmt: skip
+    etree.SubElement(default, "equality", solref=fmt_vec(sim.stiff_solref),
                      solimp=fmt_vec(sim.solimp))  # fmt: skip
     visual = etree.SubElement(default, "default", attrib={"class": VISUAL})
     etree.SubElement(visual, "geom", type="mesh", contype="0", conaffinity="0", group="2")
@@ -190,19 +205,33 @@ def _inertial(inertial: Inertial) -> etree._Element:
     )  # fmt: skip
 
 
-def _joint(joint, coordinate) -> etree._Element:
+def rail_static_friction(model: RobotModel) -> dict[str, float]:
+    """Rail name -> the static friction (N) of Table 2's wrist rows on it:
+    ``sum_rows s_row |d(row)/d(l_i)|`` at the subject's neutral pose (exact for one rail
+    moving alone there)."""
+    rows = wrist_friction_map(model)
+    out = dict.fromkeys(RAILS, 0.0)
+    for spec in model.friction:
+        if spec.variable in rows:
+            for rail, coef in zip(RAILS, rows[spec.variable], strict=True):
+                out[rail] += spec.static * abs(float(coef))
+    return out
+
+
+def _joint(joint, coordinate, rail_static: dict[str, float]) -> etree._Element:
     el = etree.Element("joint", name=joint.name, type=JOINT_TYPE[joint.kind],
                        axis=fmt_vec(joint.axis))  # fmt: skip
     el.set("range", fmt_vec([coordinate.lower, coordinate.upper]))
     el.set("limited", "true" if coordinate.role == ACTUATED else "false")
     if coordinate.damping:
         el.set("damping", fmt(coordinate.damping))
-    if coordinate.friction:
-        el.set("frictionloss", fmt(coordinate.friction))
+    friction = coordinate.friction + rail_static.get(coordinate.name, 0.0)
+    if friction:
+        el.set("frictionloss", fmt(friction))
     return el
 
 
-def _body_element(model: RobotModel, name: str, joint) -> etree._Element:
+def _body_element(model: RobotModel, name: str, joint, rail_static) -> etree._Element:
     body = model.body(name)
     el = etree.Element("body", name=name)
     _pose(el, joint.origin)
@@ -213,7 +242,7 @@ def _body_element(model: RobotModel, name: str, joint) -> etree._Element:
         el.append(_inertial(inertial))
     if joint.kind != FIXED:
         coordinate = model.coordinate(joint.coordinate)
-        el.append(_joint(joint, coordinate))
+        el.append(_joint(joint, coordinate, rail_static))
     if body.mesh is not None:
         etree.SubElement(el, "geom", mesh=_mesh_name(body.mesh), attrib={"class": VISUAL})
     if body.collision_mesh is not None:
@@ -260,12 +289,13 @@ def _worldbody(model: RobotModel, options: WriteOptions) -> etree._Element:
     for joint in model.joints:
         children.setdefault(joint.parent, []).append(joint)
     sites = _sites(model)
+    rail_static = rail_static_friction(model)
 
     def visit(link: str, el: etree._Element) -> None:
         for name, point in sites.get(link, ()):
             etree.SubElement(el, "site", name=name, pos=fmt_vec(point))
         for joint in children.get(link, ()):
-            child = _body_element(model, joint.child, joint)
+            child = _body_element(model, joint.child, joint, rail_static)
             el.append(child)
             visit(joint.child, child)
 
@@ -280,7 +310,7 @@ def _tendons(model: RobotModel) -> etree._Element | None:
         if spec.variable not in rows:
             continue  # elbow and forearm: the joint's own damping and frictionloss
         fixed = etree.SubElement(tendon, "fixed", name=tendon_name(spec.direction),
-                                 damping=fmt(spec.viscous), frictionloss=fmt(spec.static))
+                                 damping=fmt(spec.viscous))
         for rail, coef in zip(RAILS, rows[spec.variable], strict=True):
             etree.SubElement(fixed, "joint", joint=rail, coef=fmt(coef))
     return tendon if len(tendon) else None
@@ -383,6 +413,6 @@ def write(model: RobotModel, out_dir: Path, options: WriteOptions | None = None)
 
 __all__ = [
     "FILENAME", "NEUTRAL_KEY", "SIMULATION", "Simulation", "excluded_pairs", "lock_name",
-    "motor_name", "neutral_qpos", "quaternion", "tendon_name", "to_bytes", "to_element",
-    "tree_order", "wrist_friction_map", "write",
+    "motor_name", "neutral_qpos", "quaternion", "rail_static_friction", "tendon_name",
+    "to_bytes", "to_element", "tree_order", "wrist_friction_map", "write",
 ]  # fmt: skip
