@@ -68,13 +68,30 @@ DEPENDENT_RANGES = {
 }
 
 
-#: Bodies whose collision geometry overlaps by design: each rail runs through its slider's
-#: slot in the forearm ring (frame 5), whose convex collision hull is a solid disc. The SRDF
-#: disables these pairs (reason "Default", as MoveIt's setup assistant names pairs in
-#: contact at every pose); tests/writers/test_srdf.py finds no other colliding pair.
+#: Bodies whose collision geometry overlaps by design, because a convex collision hull fills
+#: what the part leaves open: each rail runs through its slider's slot in the forearm ring
+#: (frame 5), whose hull is a solid disc, and near xc = 0 the wrist ring and bearing housing
+#: 1 sit inside that ring's opening; the forearm's hull (its two bars from the elbow to the
+#: ring) encloses the space the rails' rear ends and, near xc = 0, the wrist ring move
+#: through. The SRDF disables these pairs (reason "Default", as MoveIt's setup assistant
+#: names pairs in contact at every pose) and the MJCF excludes them; tests/writers/test_srdf.py
+#: and tests/writers/test_mjcf.py find no other pair in contact at neutral and sampled poses.
 DESIGNED_CONTACTS: tuple[tuple[str, str], ...] = (
     ("wrist_base", "rail1"), ("wrist_base", "rail2"), ("wrist_base", "rail3"),
+    ("forearm", "rail1"), ("forearm", "rail2"), ("forearm", "rail3"),
+    ("wrist_base", "wrist_ring"), ("wrist_base", "bearing_housing1"),
+    ("forearm", "wrist_ring"),
 )
+
+
+#: The stand-in inertial of a massless link in the files whose simulators need one (URDF,
+#: MJCF), this project's choice: sdformat (Gazebo) drops a link without mass on a movable
+#: joint, with everything below it; pybullet gives it 1 kg; MuJoCo refuses a moving body
+#: without mass. A point-like 1e-9 kg with 1e-12 kg m^2 about each axis (a sphere of radius
+#: 5 cm) is positive definite, meets the triangle inequality, and adds at most 11e-9 kg to
+#: the robot's 13 kg (docs/urdf.md). The model itself stays massless there (errata 16).
+STAND_IN_MASS = 1e-9
+STAND_IN_INERTIA = 1e-12
 
 
 @dataclass(frozen=True, eq=False)
@@ -93,16 +110,6 @@ class Inertial:
     def stand_in(cls) -> Inertial:
         """:data:`STAND_IN_MASS` at the body's origin, :data:`STAND_IN_INERTIA` on each axis."""
         return cls(STAND_IN_MASS, np.zeros(3), STAND_IN_INERTIA * np.eye(3))
-
-
-#: The stand-in inertial of a massless link in the files whose simulators need one (URDF,
-#: MJCF), this project's choice: sdformat (Gazebo) drops a link without mass on a movable
-#: joint, with everything below it; pybullet gives it 1 kg; MuJoCo refuses a moving body
-#: without mass. A point-like 1e-9 kg with 1e-12 kg m^2 about each axis (a sphere of radius
-#: 5 cm) is positive definite, meets the triangle inequality, and adds at most 11e-9 kg to
-#: the robot's 13 kg (docs/urdf.md). The model itself stays massless there (errata 16).
-STAND_IN_MASS = 1e-9
-STAND_IN_INERTIA = 1e-12
 
 
 @dataclass(frozen=True, eq=False)

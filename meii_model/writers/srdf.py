@@ -128,7 +128,8 @@ def to_element(model: RobotModel, options: WriteOptions | None = None) -> etree.
     root.append(etree.Comment(" Links that touch by construction; closures join rail and ring "))
     for link_1, link_2 in adjacent_pairs(model):
         etree.SubElement(root, "disable_collisions", link1=link_1, link2=link_2, reason=ADJACENT)
-    root.append(etree.Comment(" Hulls that overlap by design: the rails in the ring's slots "))
+    root.append(etree.Comment(" Hulls that overlap by design: convex hulls fill the forearm ring"
+                              " and the forearm, through which the rails and the ring move "))
     for link_1, link_2 in model.designed_contacts:
         etree.SubElement(root, "disable_collisions", link1=link_1, link2=link_2, reason=DEFAULT)
     root.addprevious(etree.Comment(urdf.header_text(model, "SRDF")))
