@@ -116,7 +116,13 @@
     </joint>
   </xacro:macro>
   <link name="world"/>
-  <link name="cart_x_link"/>
+  <link name="cart_x_link">
+    <inertial>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <mass value="1e-09"/>
+      <inertia ixx="1e-12" ixy="0" ixz="0" iyy="1e-12" iyz="0" izz="1e-12"/>
+    </inertial>
+  </link>
   <joint name="cart_x" type="prismatic">
     <parent link="world"/>
     <child link="cart_x_link"/>
@@ -124,7 +130,13 @@
     <axis xyz="1 0 0"/>
     <limit lower="-2" upper="2" effort="0" velocity="0"/>
   </joint>
-  <link name="cart_z_link"/>
+  <link name="cart_z_link">
+    <inertial>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <mass value="1e-09"/>
+      <inertia ixx="1e-12" ixy="0" ixz="0" iyy="1e-12" iyz="0" izz="1e-12"/>
+    </inertial>
+  </link>
   <joint name="cart_z" type="prismatic">
     <parent link="cart_x_link"/>
     <child link="cart_z_link"/>
@@ -133,6 +145,11 @@
     <limit lower="-2" upper="2" effort="0" velocity="0"/>
   </joint>
   <link name="base">
+    <inertial>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <mass value="1e-09"/>
+      <inertia ixx="1e-12" ixy="0" ixz="0" iyy="1e-12" iyz="0" izz="1e-12"/>
+    </inertial>
     <visual>
       <geometry>
         <mesh filename="${mesh_prefix}/base.stl"/>
@@ -152,6 +169,11 @@
     <limit lower="-3.141592653589793" upper="3.141592653589793" effort="0" velocity="0"/>
   </joint>
   <link name="base_block">
+    <inertial>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <mass value="1e-09"/>
+      <inertia ixx="1e-12" ixy="0" ixz="0" iyy="1e-12" iyz="0" izz="1e-12"/>
+    </inertial>
     <visual>
       <geometry>
         <mesh filename="${mesh_prefix}/base_block.stl"/>
@@ -271,7 +293,13 @@
   <xacro:slider_rail_unit index="1" xyz="0 0.10149061454744565 ${0.036640418394196995*s}" rpy="${0.09451666500000001*s} 0 0"/>
   <xacro:slider_rail_unit index="2" xyz="0 -0.019013774139057586 ${-0.10621365964088095*s}" rpy="${-1.9998784373931953*s} 0 0"/>
   <xacro:slider_rail_unit index="3" xyz="0 -0.08247684040838804 ${0.06957324124668399*s}" rpy="${2.1889117673931953*s} 0 0"/>
-  <link name="bearing1_roll_link"/>
+  <link name="bearing1_roll_link">
+    <inertial>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <mass value="1e-09"/>
+      <inertia ixx="1e-12" ixy="0" ixz="0" iyy="1e-12" iyz="0" izz="1e-12"/>
+    </inertial>
+  </link>
   <joint name="bearing1_roll" type="revolute">
     <parent link="rail1"/>
     <child link="bearing1_roll_link"/>
@@ -279,7 +307,13 @@
     <axis xyz="${s} 0 0"/>
     <limit lower="-1.0471975511965976" upper="1.0471975511965976" effort="0" velocity="0"/>
   </joint>
-  <link name="bearing1_yaw_link"/>
+  <link name="bearing1_yaw_link">
+    <inertial>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <mass value="1e-09"/>
+      <inertia ixx="1e-12" ixy="0" ixz="0" iyy="1e-12" iyz="0" izz="1e-12"/>
+    </inertial>
+  </link>
   <joint name="bearing1_yaw" type="revolute">
     <parent link="bearing1_roll_link"/>
     <child link="bearing1_yaw_link"/>
@@ -288,6 +322,11 @@
     <limit lower="-1.0471975511965976" upper="1.0471975511965976" effort="0" velocity="0"/>
   </joint>
   <link name="bearing_housing1">
+    <inertial>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <mass value="1e-09"/>
+      <inertia ixx="1e-12" ixy="0" ixz="0" iyy="1e-12" iyz="0" izz="1e-12"/>
+    </inertial>
     <visual>
       <geometry>
         <mesh filename="${mesh_prefix}/bearing_housing1.stl"/>
@@ -352,25 +391,49 @@
     <axis xyz="1 0 0"/>
     <limit lower="-0.05" upper="0.05" effort="0" velocity="0"/>
   </joint>
-  <link name="rail2_tip"/>
+  <link name="rail2_tip">
+    <inertial>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <mass value="1e-09"/>
+      <inertia ixx="1e-12" ixy="0" ixz="0" iyy="1e-12" iyz="0" izz="1e-12"/>
+    </inertial>
+  </link>
   <joint name="rail2_tip_joint" type="fixed">
     <parent link="rail2"/>
     <child link="rail2_tip"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
   </joint>
-  <link name="wrist_ring_b2"/>
+  <link name="wrist_ring_b2">
+    <inertial>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <mass value="1e-09"/>
+      <inertia ixx="1e-12" ixy="0" ixz="0" iyy="1e-12" iyz="0" izz="1e-12"/>
+    </inertial>
+  </link>
   <joint name="wrist_ring_b2_joint" type="fixed">
     <parent link="wrist_ring"/>
     <child link="wrist_ring_b2"/>
     <origin xyz="1.5759904839485195e-10 -0.022348790730629422 ${-0.0479271372489212*s}" rpy="0 0 0"/>
   </joint>
-  <link name="rail3_tip"/>
+  <link name="rail3_tip">
+    <inertial>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <mass value="1e-09"/>
+      <inertia ixx="1e-12" ixy="0" ixz="0" iyy="1e-12" iyz="0" izz="1e-12"/>
+    </inertial>
+  </link>
   <joint name="rail3_tip_joint" type="fixed">
     <parent link="rail3"/>
     <child link="rail3_tip"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
   </joint>
-  <link name="wrist_ring_b3"/>
+  <link name="wrist_ring_b3">
+    <inertial>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <mass value="1e-09"/>
+      <inertia ixx="1e-12" ixy="0" ixz="0" iyy="1e-12" iyz="0" izz="1e-12"/>
+    </inertial>
+  </link>
   <joint name="wrist_ring_b3_joint" type="fixed">
     <parent link="wrist_ring"/>
     <child link="wrist_ring_b3"/>

@@ -38,7 +38,7 @@ for _module in [*FORMATS.values(), build_module.MESHES_MODULE]:
     pytest.importorskip(_module)
 
 FORMAT_FILES = {"urdf": "meii_exo.urdf", "xacro": "meii_exo.urdf.xacro",
-                "srdf": "meii_exo.srdf", "osim": "meii_exo.osim"}  # fmt: skip
+                "srdf": "meii_exo.srdf", "osim": "meii_exo.osim", "mjcf": "meii_exo.xml"}  # fmt: skip
 
 #: Table 5 as printed (m, rad).
 TABLE5 = {
@@ -130,8 +130,16 @@ def test_package_mesh_uri(tmp_path):
     options = WriteOptions(mesh_uri="package", package_name="my_exo")
     result = build("right", out=tmp_path / "pkg", formats="urdf", options=options)
     urdf = (result.out_dir / "meii_exo.urdf").read_text()
-    assert 'filename="package://my_exo/meshes/forearm.stl"' in urdf
-    assert result.manifest["xacro_args"]["mesh_prefix"] == "package://my_exo/meshes"
+    assert 'filename="package://my_exo/meshes/right/forearm.stl"' in urdf
+    assert result.manifest["xacro_args"]["mesh_prefix"] == "package://my_exo/meshes/right"
+    assert (result.out_dir / "meshes" / "right" / "forearm.stl").is_file()
+    left = build("left", out=tmp_path / "pkg_left", formats="urdf", options=options)
+    assert 'filename="package://my_exo/meshes/left/forearm.stl"' in (
+        left.out_dir / "meii_exo.urdf").read_text()
+    # Both arms' files in one package: no mesh path is shared.
+    paths = [{e["path"] for e in r.manifest["files"].values() if e["path"].startswith("meshes")}
+             for r in (result, left)]  # fmt: skip
+    assert paths[0] and not paths[0] & paths[1]
 
 
 def test_user_meshes_are_used(builds, tmp_path):
@@ -354,8 +362,10 @@ def test_manifest_header_and_json_form(builds, arm):
             for v in value:
                 walk(v, key)
         elif isinstance(value, int | float) and not isinstance(value, bool):
-            # Only the coordinate index q is an integer; every quantity is a JSON float.
-            assert isinstance(value, float) or key == "q", (key, value)
+            # Only the coordinate index q and the MJCF addresses are integers; every quantity
+            # is a JSON float.
+            assert isinstance(value, float) or key in ("q", "mjcf_qpos_address",
+                                                       "mjcf_dof_address"), (key, value)
 
     walk(data)
 

@@ -64,7 +64,7 @@ def test_example_subject_file_builds(tmp_path):
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["arm"] == "left" and set(manifest["files"]) >= {"srdf", "osim"}
     assert "urdf" not in manifest["files"]
-    assert manifest["xacro_args"]["mesh_prefix"] == "package://exo/meshes"
+    assert manifest["xacro_args"]["mesh_prefix"] == "package://exo/meshes/left"
 
 
 def test_existing_output_needs_force(tmp_path):
@@ -176,10 +176,13 @@ def test_validate_passing_exits_0_and_prints_the_table(tmp_path):
 
 
 def test_validate_failing_exits_1_and_keeps_the_build(tmp_path, monkeypatch):
-    # A URDF that MuJoCo cannot load (no mass bounds for the massless links) must fail.
+    # A URDF whose massless links carry another inertial than the stated stand-in must fail.
+    import numpy as np
+
     from meii_model.writers import urdf
 
-    monkeypatch.setattr(urdf, "MUJOCO_COMPILER", {"fusestatic": "false"})
+    monkeypatch.setattr(urdf.Inertial, "stand_in",
+                        classmethod(lambda cls: cls(2e-9, np.zeros(3), 1e-12 * np.eye(3))))
     out = tmp_path / "right"
     result = run("build", "--out", str(out), "--validate", "--samples", "3")
     assert result.exit_code == 1

@@ -15,7 +15,7 @@ from lxml import etree
 from meii_model import __version__
 from meii_model.kinematics.rotations import rot_x, rot_y, rot_z
 from meii_model.kinematics.serial import COORDINATES, FIXED, FRAME_LINK
-from meii_model.model import ARMS, MIRROR, build_model
+from meii_model.model import ARMS, MIRROR, STAND_IN_INERTIA, STAND_IN_MASS, build_model
 from meii_model.params import MASS_PROPERTIES, TABLE2
 from meii_model.subject import FIELD_RANGES, SubjectSettings
 from meii_model.writers import WriteOptions, urdf
@@ -134,12 +134,18 @@ def test_left_arm_mass_properties_are_the_mirror_images():
 
 
 @pytest.mark.parametrize("arm", ARMS)
-def test_massless_bodies_have_no_inertial(arm):
+def test_massless_bodies_carry_the_stand_in_and_the_root_nothing(arm):
     model = MODELS[arm]
     links = children(parse(model), "link")
     with_mass = {b.name for b in model.bodies if b.inertial is not None}
     assert {FRAME_LINK[f] for f in MASS_PROPERTIES} == with_mass  # frames 0, 1, 2, 12: none
-    assert {n for n, el in links.items() if el.find("inertial") is not None} == with_mass
+    assert links[model.root].find("inertial") is None
+    for name, el in links.items():
+        if name in with_mass or name == model.root:
+            continue
+        assert float(el.find("inertial/mass").get("value")) == STAND_IN_MASS, name
+        inertia = el.find("inertial/inertia")
+        assert [float(inertia.get(k)) for k in ("ixx", "iyy", "izz")] == [STAND_IN_INERTIA] * 3
 
 
 @pytest.mark.parametrize("arm", ARMS)

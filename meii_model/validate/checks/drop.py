@@ -110,7 +110,7 @@ def mujoco_rows(ctx: Context, drop) -> list[CheckResult]:
     ),)  # fmt: skip
     rows = [CheckResult(f"drop: {MJCF} loop gap over {DURATION:g} s", GROUP, gap,
                         tolerances.DROP_GAP, "m", failures,
-                        {"wall_s": drop.wall, "steps": len(drop.time) - 1})]  # fmt: skip
+                        {"steps": len(drop.time) - 1})]  # fmt: skip
     for kind, unit in ((REVOLUTE, "rad"), ("prismatic", "m")):
         tol = _tolerance(kind, tolerances.STOP_ANGLE, tolerances.STOP_LENGTH)
         worst, failures, details = 0.0, [], {}
@@ -154,7 +154,7 @@ def _window(ctx: Context, times, q_a, q_b, stops) -> tuple[int, str]:
 def comparison_rows(ctx: Context, drop) -> list[CheckResult]:
     """MuJoCo's drop against OpenSim's, the actuated coordinates at OpenSim's sample times."""
     mj, os_ = ctx.sources[MJCF], ctx.sources[OPENSIM]
-    times, q_os, stops, wall = ctx.timed(
+    times, q_os, stops, _wall = ctx.timed(
         "opensim drop", lambda: opensim_drop(ctx.path("osim"), stops_needed=_actuated(ctx)))
     if any(c.name not in stops for c in _actuated(ctx)):
         drop = ctx.engines[MJCF].drop(DURATION, friction=False)
@@ -181,7 +181,6 @@ def comparison_rows(ctx: Context, drop) -> list[CheckResult]:
                     f"MuJoCo ({mj.file}) and OpenSim ({os_.file}) at t = {times[k]:.2f} s",
                 ))  # fmt: skip
         what = "elbow, forearm" if kind == REVOLUTE else "rails"
-        details["opensim_wall_s"] = wall
         rows.append(CheckResult(f"drop: {MJCF} ~ {OPENSIM} ({what}, {window})", GROUP, worst,
                                 tol, unit, tuple(failures), details))  # fmt: skip
     return rows

@@ -13,11 +13,14 @@ from meii_model.model import MIRROR, build_model
 from meii_model.params import MASS_PROPERTIES
 from meii_model.validate.checks.inertia import (
     MassData,
+    is_stand_in,
     paper_mass,
     physical_problems,
+    read_mjcf,
     read_osim_xml,
     read_urdf,
 )
+from meii_model.writers import mjcf as mjcf_writer
 from meii_model.writers import osim as osim_writer
 from meii_model.writers import urdf as urdf_writer
 
@@ -88,11 +91,14 @@ def test_readers_return_the_models_values(arm):
     model = build_model(arm)
     urdf = read_urdf(etree.fromstring(urdf_writer.to_bytes(model)))
     osim = read_osim_xml(osim_writer.to_element(model))
+    mjcf = read_mjcf(etree.fromstring(mjcf_writer.to_bytes(model)))
     for body in model.bodies:
-        if body.inertial is None:
-            assert urdf.get(body.name) is None
+        if body.inertial is None:  # the stand-in in the URDF and the MJCF, none at the root
+            stand_in = body.name != model.root
+            assert is_stand_in(urdf.get(body.name)) == stand_in
+            assert is_stand_in(mjcf.get(body.name)) == stand_in
             continue
-        for data in (urdf[body.name], osim[body.name]):
+        for data in (urdf[body.name], osim[body.name], mjcf[body.name]):
             assert data.mass == body.inertial.mass
             assert np.array_equal(data.com, body.inertial.com)
             assert np.array_equal(data.inertia, body.inertial.inertia)

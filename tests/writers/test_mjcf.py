@@ -1,0 +1,263 @@
+"""The MJCF in MuJoCo: the model's robot with its loops closed, for both arms and up axes."""
+
+from __future__ import annotations
+
+import math
+import shutil
+
+import mujoco
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from lxml import etree
+
+from meii_model.engines import mjcf_engine
+from meii_model.kinematics.rps import FORWARD, VARIABLE_INDEX, solve_rps
+from meii_model.kinematics.serial import ACTUATED, COORDINATE_NAMES, PASSIVE
+from meii_model.kinematics.serial_map import rps_from_serial
+from meii_model.meshes import committed_mesh_dir
+from meii_model.model import ARMS, Inertial, build_model
+from meii_model.params import ACTUATED as HARDWARE
+from meii_model.subject import SubjectSettings
+from meii_model.validate import tolerances
+from meii_model.writers import WriteOptions, mjcf, srdf
+from meii_model.writers._format import Z_UP_ROTATION
+from meii_model.writers.osim import GRAVITY
+from tests.conftest import configurations
+
+MODELS = {arm: build_model(arm) for arm in ARMS}
+CASES = [(arm, up) for arm in ARMS for up in ("y", "z")]
+Q_BATCH = st.lists(configurations(MODELS["right"]), min_size=1, max_size=3).map(np.array)
+
+
+@pytest.fixture(scope="module")
+def written(tmp_path_factory) -> dict:
+    """(arm, up) -> the MJCF file, beside a copy of the arm's committed meshes."""
+    out = {}
+    for arm, up in CASES:
+        folder = tmp_path_factory.mktemp(f"mjcf_{arm}_{up}")
+        shutil.copytree(committed_mesh_dir(arm), folder / "meshes")
+        out[arm, up] = mjcf.write(MODELS[arm], folder, WriteOptions(up=up))[0]
+    return out
+
+
+@pytest.fixture(scope="module")
+def engines(written) -> dict:
+    return {case: mjcf_engine.load(path) for case, path in written.items()}
+
+
+def in_frame0(engine, poses, up):
+    if up == "y":
+        return poses
+    inverse = np.linalg.inv(poses["world_y_up"])
+    return {k: inverse @ v for k, v in poses.items()}
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_mujoco_loads_it_with_its_meshes_and_no_warning(written, case, tmp_path, monkeypatch,
+                                                        capfd):  # fmt: skip
+    monkeypatch.chdir(tmp_path)  # MuJoCo appends its warnings to MUJOCO_LOG.TXT here
+    model = mujoco.MjModel.from_xml_path(str(written[case]))
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, 0)
+    for _ in range(50):
+        mujoco.mj_step(model, data)
+    assert model.nmesh == sum(2 for b in MODELS[case[0]].bodies if b.mesh)
+    assert model.ngeom == model.nmesh
+    assert [w.number for w in data.warning] == [0] * len(data.warning)
+    assert "WARNING" not in capfd.readouterr().out
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_names_and_addresses_are_the_manifests(engines, case):
+    arm, up = case
+    model, engine = MODELS[arm], engines[case]
+    names = mjcf.tree_order(model)
+    assert sorted(names) == sorted(COORDINATE_NAMES)
+    for k, name in enumerate(names):
+        joint = engine.model.joint(name)
+        assert (int(joint.qposadr[0]), int(joint.dofadr[0])) == (k, k)
+    bodies = {b.name for b in model.bodies} | ({"world_y_up"} if up == "z" else set())
+    assert set(engine.bodies) == bodies
+    assert set(engine.sites) == {f for c in model.closures for f in (c.frame_1, c.frame_2)}
+
+
+@settings(max_examples=10, deadline=None)
+@given(q=Q_BATCH)
+def test_every_body_and_closure_site_is_where_the_model_puts_it(engines, q):
+    for (arm, up), engine in engines.items():
+        model = MODELS[arm]
+        poses = in_frame0(engine, engine.link_poses(q), up)
+        expected = model.link_poses(q)
+        for body in model.bodies:
+            name = WriteOptions(up=up).frame0_link() if body.name == model.root else body.name
+            assert np.max(np.abs(poses[name] - expected[body.name])) < 1e-12, body.name
+        for c in model.closures:
+            tip, ring = poses[c.frame_1][:, :3, 3], poses[c.frame_2][:, :3, 3]
+            assert np.max(np.linalg.norm(tip - ring, axis=-1)) < tolerances.CLOSURE
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_gravity_is_minus_y_of_frame_0(engines, case):
+    gravity = np.array(GRAVITY)
+    expected = Z_UP_ROTATION @ gravity if case[1] == "z" else gravity
+    assert np.array_equal(engines[case].model.opt.gravity, expected)
+    if case[1] == "z":
+        assert np.array_equal(expected, [0.0, 0.0, GRAVITY[1]])
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_the_neutral_keyframe_closes_the_loops_and_meets_the_locks(engines, arm):
+    engine, model = engines[arm, "y"], MODELS[arm]
+    qpos = engine.model.key("neutral").qpos
+    assert np.array_equal(qpos[list(engine.qpos_index)], model.default_q)
+    residuals = engine.equality_residuals(None)
+    assert set(residuals) == {c.name for c in model.closures} | {
+        mjcf.lock_name(c.name) for c in model.coordinates if c.role == PASSIVE}
+    assert max(float(r[0]) for r in residuals.values()) <= tolerances.CLOSURE
+
+
+def test_the_locks_hold_a_subjects_settings():
+    subject = SubjectSettings(shoulder_abduction=0.2, slide_height=0.31, handle_position=0.01)
+    model = build_model("left", subject)
+    root = etree.fromstring(mjcf.to_bytes(model))
+    locks = {el.get("joint1"): float(el.get("polycoef").split()[0])
+             for el in root.iterfind("equality/joint")}  # fmt: skip
+    assert locks == {c.name: c.default for c in model.coordinates if c.role == PASSIVE}
+    assert locks["shoulder_abduction"] == 0.2
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_motors_ranges_and_joint_friction_come_from_the_model(engines, arm):
+    engine, model = engines[arm, "y"], MODELS[arm]
+    m = engine.model
+    assert m.nu == len(HARDWARE)
+    for k in range(m.nu):
+        name = COORDINATE_NAMES[[i for i in range(18)
+                                 if engine.dof_index[i] == m.actuator_trnid[k, 0]][0]]  # fmt: skip
+        limit = HARDWARE[name]
+        assert list(m.actuator_ctrlrange[k]) == [-limit.effort, limit.effort]
+        assert list(m.actuator_forcerange[k]) == [-limit.effort, limit.effort]
+    for c in model.coordinates:
+        joint = m.joint(c.name)
+        assert list(joint.range) == [c.lower, c.upper]
+        assert bool(m.jnt_limited[joint.id]) == (c.role == ACTUATED)
+    rows = {f.variable: f for f in model.friction}
+    for name in ("elbow_flexion", "forearm_pronation"):
+        dof = m.jnt_dofadr[m.joint(name).id]
+        assert m.dof_damping[dof] == rows[name].viscous
+        assert m.dof_frictionloss[dof] == rows[name].static
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_the_wrist_tendons_move_at_the_rate_of_alpha_and_beta_at_neutral(engines, arm):
+    """A small rail move from neutral (the wrist solved forward) changes each tendon's length
+    as alpha or beta changes, to first order; the tendons carry Table 2's wrist viscous rows
+    and the rails the static rows through |d(row)/d(l_i)|."""
+    engine, model = engines[arm, "y"], MODELS[arm]
+    m = engine.model
+    qp0 = rps_from_serial(model.default_q[None, 8:17])[0]
+    step = np.array([1e-6, -2e-6, 0.5e-6])
+    qp1 = solve_rps(qp0[3:6] + step, given=FORWARD).q[0]
+    coef = mjcf.wrist_friction_map(model)
+    for f in model.friction:
+        if f.variable not in coef:
+            continue
+        tendon = m.tendon(mjcf.tendon_name(f.direction))
+        assert m.tendon_damping[tendon.id] == f.viscous
+        change = qp1[VARIABLE_INDEX[f.variable]] - qp0[VARIABLE_INDEX[f.variable]]
+        assert math.isclose(coef[f.variable] @ step, change, rel_tol=1e-4)
+    static = mjcf.rail_static_friction(model)
+    for rail, value in static.items():
+        expected = sum(f.static * abs(coef[f.variable][int(rail[4]) - 1])
+                       for f in model.friction if f.variable in coef)  # fmt: skip
+        assert m.dof_frictionloss[m.jnt_dofadr[m.joint(rail).id]] == pytest.approx(expected)
+        assert value > 0
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_a_one_second_passive_drop_keeps_the_loops_closed_and_the_stops(engines, case):
+    arm, _ = case
+    drop = engines[case].drop(1.0, every=10)
+    assert np.max(drop.gap) <= tolerances.DROP_GAP
+    assert drop.warnings == 0
+    for c in MODELS[arm].coordinates:
+        values = drop.q[:, c.q - 1]
+        if c.role == ACTUATED:
+            slack = tolerances.STOP_ANGLE if c.kind == "revolute" else tolerances.STOP_LENGTH
+            assert c.lower - slack <= values.min() and values.max() <= c.upper + slack, c.name
+        elif c.role == PASSIVE:  # locked
+            assert np.max(np.abs(values - c.default)) < 1e-4, c.name
+    moved = np.ptp(drop.q, axis=0)
+    assert moved[COORDINATE_NAMES.index("rail1_translation")] > 1e-3  # it does drop
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_no_enabled_pair_of_hulls_touches_at_neutral_or_sampled_wrist_poses(engines, arm):
+    from meii_model.validate.sampling import assemble_q
+
+    engine, model = engines[arm, "y"], MODELS[arm]
+    m, data = engine.model, engine.data
+    rng = np.random.default_rng(3)
+    poses = [model.default_q]
+    while len(poses) < 40:
+        values = {"elbow_flexion": rng.uniform(-1.5, 0.05), "forearm_pronation":
+                  rng.uniform(-1.7, 1.8)}  # fmt: skip
+        wrist = (rng.uniform(-0.52, 0.52), rng.uniform(-0.52, 0.52), rng.uniform(0.0, 0.12))
+        q = assemble_q(model, values, wrist)
+        if q is not None:
+            poses.append(q)
+    assert m.ngeom > 0
+    for q in poses:
+        engine._set(q)
+        mujoco.mj_forward(m, data)
+        pairs = [(m.body(m.geom_bodyid[c.geom1]).name, m.body(m.geom_bodyid[c.geom2]).name)
+                 for c in data.contact[: data.ncon]]  # fmt: skip
+        assert pairs == [], q
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_contact_exclusions_are_the_srdfs_disabled_pairs(arm):
+    model = MODELS[arm]
+    root = etree.fromstring(mjcf.to_bytes(model))
+    excluded = {frozenset((e.get("body1"), e.get("body2"))) for e in root.iterfind("contact/exclude")}
+    disabled = {frozenset((e.get("link1"), e.get("link2")))
+                for e in etree.fromstring(srdf.to_bytes(model)).iterfind("disable_collisions")}
+    bodies = {b.name for b in model.bodies}
+    assert excluded == {pair for pair in disabled if pair <= bodies}
+    assert frozenset(("wrist_base", "rail1")) in excluded
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_inertials_are_the_models_and_massless_moving_bodies_get_the_stand_in(engines, arm):
+    engine, model = engines[arm, "y"], MODELS[arm]
+    m = engine.model
+    stand_in = Inertial.stand_in()
+    for body in model.bodies[1:]:
+        b = m.body(body.name)
+        inertial = body.inertial or stand_in
+        assert b.mass[0] == inertial.mass
+        assert np.allclose(b.ipos, inertial.com, rtol=0, atol=1e-15)
+        principal = np.sort(np.linalg.eigvalsh(inertial.inertia))
+        assert np.allclose(np.sort(b.inertia), principal, rtol=1e-12, atol=0)
+    total = float(np.sum(m.body_mass))
+    assert abs(total - model.total_mass) < tolerances.TOTAL_MASS
+
+
+def test_numbers_are_written_in_full_and_the_bytes_repeat():
+    model = MODELS["left"]
+    assert mjcf.to_bytes(model) == mjcf.to_bytes(build_model("left"))
+    root = etree.fromstring(mjcf.to_bytes(model))
+    mass = float(root.find(".//body[@name='wrist_ring']/inertial").get("mass"))
+    assert mass == model.body("wrist_ring").inertial.mass
+
+
+def test_quaternion_round_trips_every_rotation_of_the_chain():
+    for joint in MODELS["left"].joints:
+        rot = joint.origin[:3, :3]
+        quat = mjcf.quaternion(rot)
+        matrix = np.zeros(9)
+        mujoco.mju_quat2Mat(matrix, quat)
+        assert np.max(np.abs(matrix.reshape(3, 3) - rot)) < 1e-15, joint.name
