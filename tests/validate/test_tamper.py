@@ -39,11 +39,12 @@ class Tamper:
 
 
 def _add_inertial(link) -> None:
-    """Frame 12 is massless (errata 16): give it 10 g."""
-    inertial = etree.SubElement(link, "inertial")
-    etree.SubElement(inertial, "mass", value="0.01")
-    etree.SubElement(inertial, "inertia", ixx="1e-6", iyy="1e-6", izz="1e-6", ixy="0",
-                     ixz="0", iyz="0")  # fmt: skip
+    """Frame 12 is massless (errata 16; the URDF's stand-in 1e-9 kg): give it 10 g."""
+    inertial = link.find("inertial")
+    inertial.find("mass").set("value", "0.01")
+    inertia = inertial.find("inertia")
+    for key in ("ixx", "iyy", "izz"):
+        inertia.set(key, "1e-6")
 
 
 TAMPERS = {
@@ -209,7 +210,8 @@ def test_a_rotated_urdf_inertial_fails_the_dynamics_naming_the_urdf(builds, tmp_
     failed = _dynamics_failures(report)
     expected = {f"dynamics M(q): {a} ~ {b}" for a, b in (
         ("reference", "urdf/pinocchio"), ("reference", "urdf/mujoco"),
-        ("urdf/pinocchio", "osim/opensim"), ("urdf/mujoco", "osim/opensim"))}  # fmt: skip
+        ("urdf/pinocchio", "osim/opensim"), ("urdf/mujoco", "osim/opensim"),
+        ("urdf/pinocchio", "mjcf/mujoco"), ("urdf/mujoco", "mjcf/mujoco"))}  # fmt: skip
     if arm == "left":
         expected |= {f"dynamics mirror M(q): urdf/{e} = right arm" for e in ("pinocchio", "mujoco")}
     assert set(failed) == expected  # the .osim agrees with the model; no g(q) row fails
@@ -231,7 +233,8 @@ def test_a_moved_osim_mass_center_fails_the_dynamics_naming_the_osim(builds, tmp
     report = validate_build(copy, samples=4)
     failed = _dynamics_failures(report)
     assert set(failed) == {f"dynamics {m}(q): {a} ~ osim/opensim" for m in "Mg"
-                           for a in ("reference", "urdf/pinocchio", "urdf/mujoco")}  # fmt: skip
+                           for a in ("reference", "urdf/pinocchio", "urdf/mujoco")} | {
+        f"dynamics {m}(q): osim/opensim ~ mjcf/mujoco" for m in "Mg"}  # fmt: skip
     failure = failed["dynamics g(q): reference ~ osim/opensim"][0]
     assert failure.file == "meii_exo.osim" and failure.element == "g[shoulder_abduction]"
     assert "rows that differ: q5-q6" in failure.message
@@ -244,7 +247,8 @@ def test_a_wrong_osim_gravity_is_named_in_the_gravity_failures(builds, tmp_path)
     report = validate_build(copy, samples=2)
     failed = _dynamics_failures(report)
     assert set(failed) == {f"dynamics g(q): {a} ~ osim/opensim"
-                           for a in ("reference", "urdf/pinocchio", "urdf/mujoco")}  # fmt: skip
+                           for a in ("reference", "urdf/pinocchio", "urdf/mujoco")} | {
+        "dynamics g(q): osim/opensim ~ mjcf/mujoco"}  # fmt: skip
     assert all("the .osim's gravity is [0.0, -9.8033" in f.message
                for failures in failed.values() for f in failures)  # fmt: skip
 

@@ -19,7 +19,7 @@ from .tamper import copy_build
 
 ARMS = ("right", "left")
 POSE_SOURCES = ("reference", "urdf/yourdfpy", "urdf/pinocchio", "urdf/mujoco", "xacro/yourdfpy",
-                "osim/opensim")  # fmt: skip
+                "osim/opensim", "mjcf/mujoco")  # fmt: skip
 
 
 @pytest.mark.parametrize("arm", ARMS)
@@ -33,13 +33,13 @@ def test_a_clean_build_passes(clean_reports, arm):
 def test_every_pair_of_sources_is_compared_on_every_frame(clean_reports, arm):
     report = clean_reports[arm]
     pairs = [c for c in report.checks if c.group == "poses"]
-    assert len(pairs) == 2 * 15  # 6 sources, all pairs, position and rotation
+    assert len(pairs) == 2 * 21  # 7 sources, all pairs, position and rotation
     for check in pairs:
         assert set(check.details["frames"]) == {f.id for f in FRAMES}
         assert check.tolerance in (tol.POSE_POSITION, tol.POSE_ROTATION)
     names = " ".join(c.name for c in pairs)
     for source in POSE_SOURCES:
-        assert names.count(source) == 2 * 5
+        assert names.count(source) == 2 * 6
 
 
 @pytest.mark.parametrize("arm", ARMS)
@@ -62,20 +62,25 @@ def test_only_the_left_build_has_the_mirror_check(clean_reports):
     assert expected <= groups["right"]
 
 
-DYNAMICS_SOURCES = ("reference", "urdf/pinocchio", "urdf/mujoco", "osim/opensim")
+DYNAMICS_SOURCES = ("reference", "urdf/pinocchio", "urdf/mujoco", "osim/opensim", "mjcf/mujoco")
 
 
 @pytest.mark.parametrize("arm", ARMS)
 def test_every_engine_has_the_same_dynamics(clean_reports, arm):
-    """M(q) and g(q) in every pair of the 4 sources: round-off apart, but MuJoCo, whose
-    bounded helper masses (1e-9 kg each) show at ~1e-9 of max|M| and max|g|."""
+    """M(q) and g(q) in every pair of the 5 sources: round-off apart, but between files that
+    carry different stand-in inertials (1e-9 kg each: the URDF on its 11 massless links, the
+    MJCF on its 7 moving ones, the .osim none), which show at ~1e-9 of max|M| and max|g|. The
+    reference is computed with the stand-ins of the file it is compared with."""
     report = clean_reports[arm]
     pairs = [c for c in report.checks if c.name.startswith(("dynamics M(q): ", "dynamics g(q): "))]
-    assert len(pairs) == 2 * 6
+    assert len(pairs) == 2 * 10
+    families = {"urdf/pinocchio": "urdf", "urdf/mujoco": "urdf", "osim/opensim": "osim",
+                "mjcf/mujoco": "mjcf"}  # fmt: skip
     for check in pairs:
         assert check.passed, "\n".join(f.text() for f in check.failures)
         assert check.details["configurations"] == list(range(min(SAMPLES, tol.DYNAMICS_SAMPLES)))
-        if "urdf/mujoco" in check.name:
+        a, b = check.name.split(": ", 1)[1].split(" ~ ")
+        if a != "reference" and families[a] != families[b]:
             assert check.tolerance == tol.DYNAMICS_MUJOCO
             assert 1e-10 < check.worst < check.tolerance / 5, check.name
         else:
@@ -83,7 +88,7 @@ def test_every_engine_has_the_same_dynamics(clean_reports, arm):
             assert check.worst < 1e-14, check.name
     names = " ".join(c.name for c in pairs)
     for source in DYNAMICS_SOURCES:
-        assert names.count(source) == 2 * 3
+        assert names.count(source) == 2 * 4
     validity = report.check("dynamics: M(q) symmetric positive definite (every source)")
     assert validity.passed and set(validity.details) == set(DYNAMICS_SOURCES)
     assert all(d["min_eigenvalue"] > 1e-4 for d in validity.details.values())
@@ -91,7 +96,7 @@ def test_every_engine_has_the_same_dynamics(clean_reports, arm):
 
 def test_the_left_files_have_the_right_arms_dynamics(clean_reports):
     mirrored = [c for c in clean_reports["left"].checks if c.name.startswith("dynamics mirror")]
-    assert len(mirrored) == 2 * 3 and all(c.passed for c in mirrored)
+    assert len(mirrored) == 2 * 4 and all(c.passed for c in mirrored)
     assert not any(c.name.startswith("dynamics mirror") for c in clean_reports["right"].checks)
 
 

@@ -33,7 +33,7 @@ from itertools import combinations
 import numpy as np
 
 from meii_model.kinematics.serial import COORDINATE_INDEX, COORDINATES, PRISMATIC, REVOLUTE, as_q
-from meii_model.model import RobotModel, mirror_model
+from meii_model.model import Inertial, RobotModel, mirror_model
 from meii_model.validate import tolerances
 from meii_model.validate.context import Context, PoseSource, first_line
 from meii_model.validate.report import CheckResult, Failure, count_check
@@ -55,9 +55,28 @@ OPENSIM = "osim/opensim"
 NAMES = tuple(c.name for c in COORDINATES)
 
 
-def model_dynamics(model: RobotModel, q, gravity=GRAVITY) -> tuple[np.ndarray, np.ndarray]:
+def mass_bodies(model: RobotModel, stand_ins: str | None = None):
+    """(body the mass rides on, inertial) of every mass of the model; with ``stand_ins``
+    "urdf" or "mjcf" also the stand-in inertials that file carries (its massless links but
+    the root, and in the URDF the closure frame links at their points)."""
+    out = [(b.name, b.inertial) for b in model.bodies if b.inertial is not None]
+    if stand_ins is None:
+        return out
+    stand_in = Inertial.stand_in()
+    out += [(name, stand_in) for name in model.massless_links()]
+    if stand_ins == "urdf":
+        for c in model.closures:
+            for body, point in ((c.body_1, c.point_1), (c.body_2, c.point_2)):
+                out.append((body, Inertial(stand_in.mass, np.asarray(point, float),
+                                           stand_in.inertia)))  # fmt: skip
+    return out
+
+
+def model_dynamics(model: RobotModel, q, gravity=GRAVITY,
+                   stand_ins: str | None = None) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """M (N, 18, 18) and g (N, 18) of the model's tree at coordinates q (N, 18), from its
-    joints and inertials alone (no file, no engine).
+    joints and inertials alone (no file, no engine); ``stand_ins``: with the stand-in
+    inertials of that format's file (:func:`mass_bodies`).
 
     Each body's COM Jacobian: a revolute joint with world axis a through p moves the COM c
     by a x (c - p) and turns the body by a; a prismatic one moves it by a. Then
@@ -76,15 +95,13 @@ def model_dynamics(model: RobotModel, q, gravity=GRAVITY) -> tuple[np.ndarray, n
             points[joint.name] = frame[:, :3, 3]
     mass = np.zeros((n, 18, 18))
     force = np.zeros((n, 18))
-    for body in model.bodies:
-        if body.inertial is None:
-            continue
-        pose = poses[body.name]
+    for name, inertial in mass_bodies(model, stand_ins):
+        pose = poses[name]
         rot = pose[:, :3, :3]
-        com = rot @ body.inertial.com + pose[:, :3, 3]
-        inertia = rot @ body.inertial.inertia @ np.swapaxes(rot, -1, -2)
+        com = rot @ inertial.com + pose[:, :3, 3]
+        inertia = rot @ inertial.inertia @ np.swapaxes(rot, -1, -2)
         jv, jw = np.zeros((n, 3, 18)), np.zeros((n, 3, 18))
-        link = body.name
+        link = name
         while link in by_child:
             joint = by_child[link]
             if joint.coordinate is not None:
@@ -96,8 +113,8 @@ def model_dynamics(model: RobotModel, q, gravity=GRAVITY) -> tuple[np.ndarray, n
                     jv[:, :, k] = axis
             link = joint.parent
         jv_t, jw_t = np.swapaxes(jv, -1, -2), np.swapaxes(jw, -1, -2)
-        mass += body.inertial.mass * jv_t @ jv + jw_t @ inertia @ jw
-        force -= body.inertial.mass * jv_t @ gravity
+        mass += inertial.mass * jv_t @ jv + jw_t @ inertia @ jw
+        force -= inertial.mass * jv_t @ gravity
     return mass, force
 
 
@@ -108,8 +125,9 @@ def chosen(q: np.ndarray) -> list[int]:
 
 def tolerance(*keys: str) -> float:
     """Sources whose files carry different stand-in masses differ by them
-    (docs/validation.md); the others by round-off only."""
-    families = {STAND_IN_FAMILY.get(key) for key in keys}
+    (docs/validation.md); the others by round-off only. The reference is computed with
+    the stand-ins of the source it is compared with."""
+    families = {STAND_IN_FAMILY.get(key) for key in keys if key != REFERENCE}
     return tolerances.DYNAMICS_MUJOCO if len(families) > 1 else tolerances.DYNAMICS
 
 
@@ -268,11 +286,12 @@ def _mirror(ctx: Context, subset, q, computed: dict) -> list[CheckResult]:
     the mirror image of the expected one)."""
     if ctx.arm != "left" or ctx.expected is None:
         return []
-    mass, force = model_dynamics(mirror_model(ctx.expected), q)
+    right = mirror_model(ctx.expected)
     results = []
     for key, (source, m, g) in computed.items():
         if key == REFERENCE:
             continue
+        mass, force = model_dynamics(right, q, stand_ins=STAND_IN_FAMILY.get(key))
         tol = tolerance(key, REFERENCE)
         for quantity, va, vb in (("M", m, mass), ("g", g, force)):
             results.append(_compare(
@@ -298,8 +317,14 @@ def run(ctx: Context) -> list[CheckResult]:
                                        tolerance(key), "relative", (failure,)))  # fmt: skip
             continue
         computed[source.key] = (source, mass, force)
+    references = {}
     for ka, kb in combinations(computed, 2):
         (a, ma, ga), (b, mb, gb) = computed[ka], computed[kb]
+        family = STAND_IN_FAMILY.get(kb)
+        if ka == REFERENCE and family is not None:  # the model with that file's stand-ins
+            if family not in references:
+                references[family] = model_dynamics(ctx.expected, q, stand_ins=family)
+            ma, ga = references[family]
         tol = tolerance(ka, kb)
         results.append(_compare(ctx, subset, a, b, "M", ma, mb, tol))
         results.append(_compare(ctx, subset, a, b, "g", ga, gb, tol))
