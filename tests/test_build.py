@@ -38,7 +38,8 @@ for _module in [*FORMATS.values(), build_module.MESHES_MODULE]:
     pytest.importorskip(_module)
 
 FORMAT_FILES = {"urdf": "meii_exo.urdf", "xacro": "meii_exo.urdf.xacro",
-                "srdf": "meii_exo.srdf", "osim": "meii_exo.osim", "mjcf": "meii_exo.xml"}  # fmt: skip
+                "srdf": "meii_exo.srdf", "osim": "meii_exo.osim",
+                "mjcf": "meii_exo.xml"}  # fmt: skip
 
 #: Table 5 as printed (m, rad).
 TABLE5 = {

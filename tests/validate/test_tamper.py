@@ -13,7 +13,6 @@ from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
-from lxml import etree
 
 from meii_model.validate import validate_build
 from meii_model.writers import manifest as manifest_writer

@@ -222,7 +222,8 @@ def test_no_enabled_pair_of_hulls_touches_at_neutral_or_sampled_wrist_poses(engi
 def test_contact_exclusions_are_the_srdfs_disabled_pairs(arm):
     model = MODELS[arm]
     root = etree.fromstring(mjcf.to_bytes(model))
-    excluded = {frozenset((e.get("body1"), e.get("body2"))) for e in root.iterfind("contact/exclude")}
+    excluded = {frozenset((e.get("body1"), e.get("body2")))
+                for e in root.iterfind("contact/exclude")}
     disabled = {frozenset((e.get("link1"), e.get("link2")))
                 for e in etree.fromstring(srdf.to_bytes(model)).iterfind("disable_collisions")}
     bodies = {b.name for b in model.bodies}
