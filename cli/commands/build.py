@@ -70,9 +70,9 @@ _DEFAULTS = WriteOptions()
 )
 @click.option(
     "--up",
-    type=click.Choice(UP_AXES),
     default=_DEFAULTS.up,
     show_default=True,
+    metavar="|".join(UP_AXES),
     help="Up axis of the URDF and the MJCF: 'y' (frame 0 as the paper and OpenSim have it) or "
     "'z' (rooted in a frame turned so that +z is up, REP-103). The .osim stays y-up.",
 )

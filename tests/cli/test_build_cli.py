@@ -83,7 +83,7 @@ def test_help_documents_every_option_with_units():
     result = run("build", "--help")
     assert result.exit_code == 0
     for option in ("--arm", "--config", "--out", "--formats", "--mesh-uri", "--package-name",
-                   "--mesh-dir", "--force", "--validate", "--samples"):  # fmt: skip
+                   "--mesh-dir", "--up", "--force", "--validate", "--samples"):  # fmt: skip
         assert option in result.output, option
     assert "_deg" in result.output and "metres" in result.output
 

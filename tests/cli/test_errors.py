@@ -77,3 +77,12 @@ def test_build_package_name_goes_with_package_uris(tmp_path):
              "--formats", "urdf")  # fmt: skip
     assert ok.exit_code == 0, ok.output
     assert "package://my_pkg/meshes/" in (tmp_path / "p" / "meii_exo.urdf").read_text()
+
+
+def test_build_up_axis_is_y_or_z(tmp_path):
+    _one_line(run("build", "--out", tmp_path / "x", "--up", "x"), "--up 'x'", "y, z")
+    assert not (tmp_path / "x").exists()
+    ok = run("build", "--out", tmp_path / "z", "--up", "z", "--formats", "urdf,mjcf")
+    assert ok.exit_code == 0, ok.output
+    manifest = (tmp_path / "z" / "manifest.json").read_text()
+    assert '"up": "z"' in manifest and "world_y_up" in (tmp_path / "z" / "meii_exo.xml").read_text()

@@ -84,3 +84,16 @@ def test_a_z_up_build_validates_in_frame_0(tmp_path):
     report = validate_build(out, samples=min(SAMPLES, 4))
     assert report.passed, _failed(report)
     assert report.check(f"poses position: urdf/pinocchio ~ {MJCF}").worst < 1e-12
+
+
+def test_the_manifest_maps_every_coordinate_to_its_mujoco_joint_and_addresses(builds):
+    import mujoco
+
+    for arm, folder in builds.items():
+        manifest = read_manifest(folder)
+        model = mujoco.MjModel.from_xml_path(str(folder / manifest["files"]["mjcf"]["path"]))
+        for entry in manifest["coordinates"]:
+            joint = model.joint(entry["mjcf_joint"])
+            assert entry["mjcf_qpos_address"] == int(joint.qposadr[0]), (arm, entry["name"])
+            assert entry["mjcf_dof_address"] == int(joint.dofadr[0]), (arm, entry["name"])
+        assert len({e["mjcf_qpos_address"] for e in manifest["coordinates"]}) == model.nq == 18
