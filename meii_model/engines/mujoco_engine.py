@@ -2,11 +2,11 @@
 
 The written URDF carries ``<mujoco><compiler fusestatic="false" inertiafromgeom="false"/>``
 so every link stays a MuJoCo body (the ring and the closure frames hang on fixed joints) and
-massless links stay massless. MuJoCo refuses massless *moving* links (the cart and bearing
-helpers, frames 1 and 2: "mass and inertia of moving bodies must be larger than mjMINVAL");
-the same element sets ``boundmass``/``boundinertia`` (:data:`MASS_BOUNDS`, MuJoCo's
-documented remedy for URDF dummy links) far below every mass of Section 4, so the file loads
-in MuJoCo as written (docs/urdf.md).
+no link takes a mass from its meshes. MuJoCo refuses massless *moving* links ("mass and
+inertia of moving bodies must be larger than mjMINVAL"): the URDF gives each massless link
+the stand-in inertial (``model.Inertial.stand_in``, docs/urdf.md), and the same element's
+``boundmass``/``boundinertia`` (:data:`MASS_BOUNDS`, MuJoCo's documented remedy for URDF
+dummy links, equal to the stand-in) keep a hand-edited URDF loadable too.
 
 Meshes are used when every referenced file exists, with absolute paths (MuJoCo's URDF import
 would otherwise keep only each file's name); otherwise visual and collision elements are
@@ -38,8 +38,9 @@ from meii_model.writers.urdf import MUJOCO_COMPILER
 
 NAME = "mujoco"
 
-#: Lower bounds MuJoCo puts on every body's mass (kg) and principal inertia (kg m^2): only the
-#: massless links reach them (the smallest Section 4 values are 0.0599 kg and ~9e-6 kg m^2).
+#: Lower bounds MuJoCo puts on every body's mass (kg) and principal inertia (kg m^2): the
+#: stand-in's values, so they bind nothing in a written URDF (the smallest Section 4 values
+#: are 0.0599 kg and ~9e-6 kg m^2).
 MASS_BOUNDS = {key: MUJOCO_COMPILER[key] for key in ("boundmass", "boundinertia")}
 
 
@@ -80,7 +81,7 @@ class MujocoEngine:
         """M (N, 18, 18) and g (N, 18) of the tree at coordinates q (N, 18), rows and columns
         q1..q18; ``gravity`` (3,) m/s^2 in the world frame (set in ``opt.gravity``: a URDF
         carries none and MuJoCo's default is (0, 0, -9.81)). The massless links carry the
-        compiler's ``boundmass``/``boundinertia`` (:data:`MASS_BOUNDS`)."""
+        URDF's stand-in inertials."""
         mujoco = _mujoco()
         model, data = self.model, self.data
         model.opt.gravity[:] = np.asarray(gravity, dtype=float)

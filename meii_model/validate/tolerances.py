@@ -66,14 +66,13 @@ DYNAMICS_SAMPLES = 20
 #: symmetric about) changes M by 6e-9 (the 60 g sliders) to 2e-4 (wrist base), a COM moved
 #: 1 mm by 5e-6 or more: all far above 1e-12.
 DYNAMICS = 1e-12
-#: Pairs with MuJoCo: its compiler's ``boundmass`` = 1e-9 kg and ``boundinertia`` = 1e-12
-#: kg m^2 (the URDF's <mujoco><compiler>) give the 11 massless bodies (helper, frame and
-#: closure links) a mass the other engines do not have: + 11e-9 kg on the cart and slide
-#: entries of M (max|M| ~13 kg: 8.5e-10 relative, measured) and + 8e-9 kg on the slide's
-#: gravity load (6.2e-10 relative, measured). 1e-8 is that perturbation with a margin of
-#: 12 (the rotation entries add boundmass r^2 with lever arms r < 1 m, less than the cart's
-#: 11e-9 kg). It sees a 0.3 rad rotation of every inertia but the sliders' (6e-9 .. 9e-8),
-#: which the 1e-12 pairs (Pinocchio, OpenSim, reference) catch.
+#: Pairs of files with different stand-in inertials (1e-9 kg, 1e-12 kg m^2 each, docs/urdf.md:
+#: the URDF on its 11 massless links, the MJCF on its 7 moving ones, the .osim none): + 11e-9
+#: kg on the cart and slide entries of M (max|M| ~13 kg: 8.5e-10 relative, measured) and
+#: + 8e-9 kg on the slide's gravity load (6.2e-10 relative, measured). 1e-8 is that
+#: perturbation with a margin of 12 (the rotation entries add m r^2 with lever arms r < 1 m,
+#: less than the cart's 11e-9 kg). The reference is computed with each file's stand-ins, so
+#: every file is also held to DYNAMICS against it.
 DYNAMICS_MUJOCO = 1e-8
 #: max|M - M^T| / max|M|: OpenSim computes every entry (measured 7e-16); Pinocchio's and
 #: MuJoCo's are symmetric by construction.
