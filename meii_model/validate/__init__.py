@@ -33,6 +33,7 @@ from meii_model.validate.checks import (
     inertia,
     load,
     mirror,
+    mjcf,
     poses,
 )
 from meii_model.validate.context import FORMAT_ROLES, REFERENCE, Context, first_line
@@ -49,6 +50,7 @@ DEFAULT_SAMPLES = 200
 CHECKS = {
     "load": load.run, "poses": poses.run, "closures": closures.run, "assembly": assembly.run,
     "inertia": inertia.run, "dynamics": dynamics.run, "coordinates": coordinates.run,
+    "mjcf": mjcf.run,
     "mirror": mirror.run, "drop": drop.run,
 }  # fmt: skip
 

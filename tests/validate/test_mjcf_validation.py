@@ -97,3 +97,20 @@ def test_the_manifest_maps_every_coordinate_to_its_mujoco_joint_and_addresses(bu
             assert entry["mjcf_qpos_address"] == int(joint.qposadr[0]), (arm, entry["name"])
             assert entry["mjcf_dof_address"] == int(joint.dofadr[0]), (arm, entry["name"])
         assert len({e["mjcf_qpos_address"] for e in manifest["coordinates"]}) == model.nq == 18
+
+
+@pytest.mark.parametrize(("xpath", "attribute", "element"), [
+    ("//joint[@name='elbow_flexion']", "frictionloss", "joint elbow_flexion"),
+    ("actuator/motor[@joint='rail2_translation']", "ctrlrange", "motor rail2_translation"),
+    ("equality/joint[@joint1='slide_height']", "polycoef", "lock slide_height"),
+    ("tendon/fixed[@name='wrist_flexion_friction']/joint[@joint='rail3_translation']", "coef",
+     "tendon wrist_flexion_friction"),
+])  # fmt: skip
+def test_an_edited_mjcf_value_fails_its_coordinates_row_naming_it(builds, tmp_path, xpath,
+                                                                  attribute, element):  # fmt: skip
+    copy = copy_build(builds["right"], tmp_path / "build")
+    edit_xml(copy / "meii_exo.xml", xpath, shift(attribute, 0, 1e-3))
+    rehash(copy)
+    report = validate_build(copy, samples=2)
+    check = report.check("coordinates & names: meii_exo.xml")
+    assert not check.passed and check.failures[0].element == element
