@@ -20,6 +20,16 @@ SHARED_REFERENCE = REPO.parent / "shared" / "reference"
 MIN_XC = 0.04
 
 
+@pytest.fixture(scope="session")
+def default_builds(tmp_path_factory) -> dict:
+    """arm -> the BuildResult of a build with the default settings and every format, made
+    once per session. Never modified: a test that changes files works on a copy."""
+    from meii_model.build import build
+
+    root = tmp_path_factory.mktemp("default_builds")
+    return {arm: build(arm, out=root / arm) for arm in ("right", "left")}
+
+
 @functools.cache
 def _default_model():
     from meii_model.model import build_model
@@ -78,3 +88,20 @@ def paper_text() -> str:
 @pytest.fixture(scope="session")
 def hardware_text() -> str:
     return reference_text("hardware-facts.md")
+
+
+#: The modules whose tests load real engines or validate whole builds: ``make test`` runs them,
+#: ``make test-fast`` (``-m "not slow"``) leaves them out. Single slow tests elsewhere carry
+#: ``@pytest.mark.slow`` themselves.
+SLOW_MODULES = frozenset({
+    "tests/cli/test_validate.py", "tests/engines/test_opensim_engine.py",
+    "tests/engines/test_urdf_engines.py", "tests/test_release.py", "tests/test_render.py",
+    "tests/validate/checks/test_mirror.py", "tests/validate/test_tamper.py",
+    "tests/validate/test_validate.py",
+})  # fmt: skip
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if Path(item.fspath).relative_to(REPO).as_posix() in SLOW_MODULES:
+            item.add_marker(pytest.mark.slow)
