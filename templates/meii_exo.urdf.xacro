@@ -12,6 +12,8 @@
   <xacro:arg name="arm" default="right"/>
   <!-- mesh_prefix: what precedes each mesh file name; the left arm's meshes are the mirror images of the right's, so point it at the arm's own mesh folder -->
   <xacro:arg name="mesh_prefix" default="meshes"/>
+  <!-- up: y (frame 0 is the root) | z (a +z-up root world, REP-103) -->
+  <xacro:arg name="up" default="y"/>
   <!--
     The subject's passive settings q1-q5, q7, q18 (rad, m). URDF holds no joint
     positions, so they do not change the robot: they are range-checked and kept as
@@ -30,6 +32,10 @@
   <!-- s: the sign the mirror M = diag(1, 1, -1) gives a z component -->
   <xacro:property name="s" value="${1 if arm == 'right' else -1}"/>
   <xacro:property name="mesh_prefix" value="$(arg mesh_prefix)"/>
+  <xacro:property name="up" value="$(arg up)"/>
+  <xacro:unless value="${up in ('y', 'z')}">${xacro.fatal('up:=' + str(up) + ': allowed values are y or z')}</xacro:unless>
+  <!-- frame0: the link of frame 0 (the root, or world_y_up below it) -->
+  <xacro:property name="frame0" value="${'world_y_up' if up == 'z' else 'world'}"/>
   <xacro:property name="cart_rotation" value="$(arg cart_rotation)"/>
   <xacro:unless value="${-3.141592653589793 &lt;= float(cart_rotation) &lt;= 3.141592653589793}">${xacro.fatal('cart_rotation:=' + str(cart_rotation) + ': outside the allowed range -3.141592653589793 .. 3.141592653589793 rad')}</xacro:unless>
   <xacro:property name="cart_x" value="$(arg cart_x)"/>
@@ -116,6 +122,20 @@
     </joint>
   </xacro:macro>
   <link name="world"/>
+  <xacro:if value="${up == 'z'}">
+    <link name="world_y_up">
+      <inertial>
+        <origin xyz="0 0 0" rpy="0 0 0"/>
+        <mass value="1e-09"/>
+        <inertia ixx="1e-12" ixy="0" ixz="0" iyy="1e-12" iyz="0" izz="1e-12"/>
+      </inertial>
+    </link>
+    <joint name="world_y_up_joint" type="fixed">
+      <parent link="world"/>
+      <child link="world_y_up"/>
+      <origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/>
+    </joint>
+  </xacro:if>
   <link name="cart_x_link">
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -124,7 +144,7 @@
     </inertial>
   </link>
   <joint name="cart_x" type="prismatic">
-    <parent link="world"/>
+    <parent link="${frame0}"/>
     <child link="cart_x_link"/>
     <origin xyz="0 -0.5 0" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>

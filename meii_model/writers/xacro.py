@@ -5,8 +5,10 @@ Expanding the template (``xacro meii_exo.urdf.xacro arm:=left``) gives the robot
 functions, with numbers written as expressions of one sign property.
 
 - Arguments: ``arm`` (right | left), ``mesh_prefix`` (default ``meshes``; e.g.
-  ``package://meii_exo_description/meshes``) and the seven passive settings q1-q5, q7, q18 in
-  SI units. Only ``arm`` and ``mesh_prefix`` change the URDF: URDF holds no joint positions.
+  ``package://meii_exo_description/meshes``), ``up`` (y | z: z roots the robot in a +z-up
+  ``world`` with frame 0 the link ``world_y_up``, as ``--up z``) and the seven passive
+  settings q1-q5, q7, q18 in SI units. Only ``arm``, ``mesh_prefix`` and ``up`` change the
+  URDF: URDF holds no joint positions.
   The settings are range-checked and become xacro properties of the same names for files
   that include this one (docs/urdf.md).
 - The left arm is the mirror image of the right (:func:`meii_model.model.mirror_model`). The
@@ -31,7 +33,7 @@ from lxml import etree
 from meii_model.kinematics.serial import PASSIVE
 from meii_model.model import ARMS, RobotModel, arm_pair
 from meii_model.writers import urdf
-from meii_model.writers._format import WriteOptions, fmt, write_file, xml_bytes
+from meii_model.writers._format import Z_UP_FRAME0, WriteOptions, fmt, write_file, xml_bytes
 
 FILENAME = "meii_exo.urdf.xacro"
 USES_MESHES = True
@@ -97,6 +99,15 @@ class XacroStyle(urdf.Style):
     def mesh(self, filename: str) -> str:
         return f"${{mesh_prefix}}/{filename}"
 
+    def parent(self, link: str, root: str) -> str:
+        return "${frame0}" if link == root else link
+
+    def up_elements(self, root: str) -> list[etree._Element]:
+        """The z-up root's elements, present when ``up:=z``."""
+        block = etree.Element(_x("if"), value="${up == 'z'}")
+        block.extend(urdf.z_up_elements(root, urdf.Style(self.options)))
+        return [block]
+
 
 def mesh_prefix(model: RobotModel, options: WriteOptions) -> str:
     """The default of the ``mesh_prefix`` argument: what precedes every mesh file name."""
@@ -121,7 +132,7 @@ def xacro_args(model: RobotModel, options: WriteOptions | None = None) -> dict[s
     arm, the mesh prefix and the passive settings (SI, exact). A template written from the
     model has them as its defaults; the build's manifest records them."""
     options = options or WriteOptions()
-    args = {"arm": model.arm, "mesh_prefix": mesh_prefix(model, options)}
+    args = {"arm": model.arm, "mesh_prefix": mesh_prefix(model, options), "up": options.up}
     args.update({c.name: fmt(c.default) for c in _passive(model)})
     return args
 
@@ -136,6 +147,8 @@ def _arguments(model: RobotModel, options: WriteOptions) -> list[etree._Element]
             " mirror images of the right's, so point it at the arm's own mesh folder "
         ),
         etree.Element(_x("arg"), name="mesh_prefix", default=defaults.pop("mesh_prefix")),
+        etree.Comment(" up: y (frame 0 is the root) | z (a +z-up root world, REP-103) "),
+        etree.Element(_x("arg"), name="up", default=defaults.pop("up")),
         etree.Comment(
             "\n    The subject's passive settings q1-q5, q7, q18 (rad, m). URDF holds no joint"
             "\n    positions, so they do not change the robot: they are range-checked and kept as"
@@ -164,6 +177,11 @@ def _properties(model: RobotModel) -> list[etree._Element]:
         etree.Comment(" s: the sign the mirror M = diag(1, 1, -1) gives a z component "),
         etree.Element(_x("property"), name="s", value="${1 if arm == 'right' else -1}"),
         etree.Element(_x("property"), name="mesh_prefix", value="$(arg mesh_prefix)"),
+        etree.Element(_x("property"), name="up", value="$(arg up)"),
+        _fatal_unless("up in ('y', 'z')", "'up:=' + str(up) + ': allowed values are y or z'"),
+        etree.Comment(" frame0: the link of frame 0 (the root, or world_y_up below it) "),
+        etree.Element(_x("property"), name="frame0",
+                      value=f"${{'{Z_UP_FRAME0}' if up == 'z' else 'world'}}"),
     ]
     for c in _passive(model):
         lower, upper = fmt(c.lower), fmt(c.upper)

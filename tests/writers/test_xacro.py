@@ -26,7 +26,8 @@ PASSIVE_SETTINGS = st.fixed_dictionaries(
     {name: st.floats(*FIELD_RANGES[name], allow_nan=False) for name in PASSIVE_NAMES}
 )
 MESH_OPTIONS = st.sampled_from(
-    [WriteOptions(), WriteOptions(mesh_uri="package"), WriteOptions("package", "my_exo_pkg")]
+    [WriteOptions(), WriteOptions(mesh_uri="package"), WriteOptions("package", "my_exo_pkg"),
+     WriteOptions(up="z"), WriteOptions("package", "my_exo_pkg", up="z")]
 )
 
 
@@ -140,7 +141,8 @@ def test_one_macro_for_the_three_slider_rail_units():
 
 def test_arguments_and_their_defaults():
     assert xacro_engine.declared_args(xacro_writer.TEMPLATE) == {
-        "arm": "right", "mesh_prefix": "meshes", **{name: "0" for name in PASSIVE_NAMES}
+        "arm": "right", "mesh_prefix": "meshes", "up": "y",
+        **{name: "0" for name in PASSIVE_NAMES}
     }  # fmt: skip
 
 
@@ -148,6 +150,7 @@ def test_arguments_and_their_defaults():
     ("args", "message"),
     [
         ({"arm": "middle"}, "arm:=middle: allowed values are right or left"),
+        ({"up": "x"}, "up:=x: allowed values are y or z"),
         ({"cart_x": 2.5}, "cart_x:=2.5: outside the allowed range -2 .. 2 m"),
         ({"counterweight": -0.01}, "counterweight:=-0.01: outside the allowed range 0 .. 0.15 m"),
         ({"shoulder_abduction": "wide"}, "could not convert string to float: 'wide'"),
@@ -174,3 +177,13 @@ def test_the_signs_come_from_the_two_arms_numbers():
     assert xacro_writer.signed("1", "-1") == "${s}" and xacro_writer.signed("-1", "1") == "${-s}"
     with pytest.raises(ValueError, match="neither the same nor its negative"):
         xacro_writer.signed("0.25", "0.5")
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_up_z_expands_to_the_z_up_urdf(arm):
+    model = build_model(arm)
+    options = WriteOptions(up="z")
+    expanded = xacro_engine.expand(xacro_writer.TEMPLATE, xacro_writer.xacro_args(model, options))
+    assert robot_differences(expanded, urdf.to_bytes(model, options)) == []
+    assert b"world_y_up" in expanded
+    assert b"world_y_up" not in xacro_engine.expand(xacro_writer.TEMPLATE, {"arm": arm})
