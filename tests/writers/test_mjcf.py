@@ -108,9 +108,10 @@ def test_gravity_is_minus_y_of_frame_0(engines, case):
         assert np.array_equal(expected, [0.0, 0.0, GRAVITY[1]])
 
 
-@pytest.mark.parametrize("arm", ARMS)
-def test_the_neutral_keyframe_closes_the_loops_and_meets_the_locks(engines, arm):
-    engine, model = engines[arm, "y"], MODELS[arm]
+@pytest.mark.parametrize("case", CASES)
+def test_the_neutral_keyframe_closes_the_loops_and_meets_the_locks(engines, case):
+    arm = case[0]
+    engine, model = engines[case], MODELS[arm]
     qpos = engine.model.key("neutral").qpos
     assert np.array_equal(qpos[list(engine.qpos_index)], model.default_q)
     residuals = engine.equality_residuals(None)
@@ -129,9 +130,10 @@ def test_the_locks_hold_a_subjects_settings():
     assert locks["shoulder_abduction"] == 0.2
 
 
-@pytest.mark.parametrize("arm", ARMS)
-def test_motors_ranges_and_joint_friction_come_from_the_model(engines, arm):
-    engine, model = engines[arm, "y"], MODELS[arm]
+@pytest.mark.parametrize("case", CASES)
+def test_motors_ranges_and_joint_friction_come_from_the_model(engines, case):
+    arm = case[0]
+    engine, model = engines[case], MODELS[arm]
     m = engine.model
     assert m.nu == len(HARDWARE)
     for k in range(m.nu):
@@ -151,12 +153,13 @@ def test_motors_ranges_and_joint_friction_come_from_the_model(engines, arm):
         assert m.dof_frictionloss[dof] == rows[name].static
 
 
-@pytest.mark.parametrize("arm", ARMS)
-def test_the_wrist_tendons_move_at_the_rate_of_alpha_and_beta_at_neutral(engines, arm):
+@pytest.mark.parametrize("case", CASES)
+def test_the_wrist_tendons_move_at_the_rate_of_alpha_and_beta_at_neutral(engines, case):
+    arm = case[0]
     """A small rail move from neutral (the wrist solved forward) changes each tendon's length
     as alpha or beta changes, to first order; the tendons carry Table 2's wrist viscous rows
     and the rails the static rows through |d(row)/d(l_i)|."""
-    engine, model = engines[arm, "y"], MODELS[arm]
+    engine, model = engines[case], MODELS[arm]
     m = engine.model
     qp0 = rps_from_serial(model.default_q[None, 8:17])[0]
     step = np.array([1e-6, -2e-6, 0.5e-6])
@@ -194,11 +197,12 @@ def test_a_one_second_passive_drop_keeps_the_loops_closed_and_the_stops(engines,
     assert moved[COORDINATE_NAMES.index("rail1_translation")] > 1e-3  # it does drop
 
 
-@pytest.mark.parametrize("arm", ARMS)
-def test_no_enabled_pair_of_hulls_touches_at_neutral_or_sampled_wrist_poses(engines, arm):
+@pytest.mark.parametrize("case", CASES)
+def test_no_enabled_pair_of_hulls_touches_at_neutral_or_sampled_wrist_poses(engines, case):
+    arm = case[0]
     from meii_model.validate.sampling import assemble_q
 
-    engine, model = engines[arm, "y"], MODELS[arm]
+    engine, model = engines[case], MODELS[arm]
     m, data = engine.model, engine.data
     rng = np.random.default_rng(3)
     poses = [model.default_q]
@@ -231,9 +235,10 @@ def test_contact_exclusions_are_the_srdfs_disabled_pairs(arm):
     assert frozenset(("wrist_base", "rail1")) in excluded
 
 
-@pytest.mark.parametrize("arm", ARMS)
-def test_inertials_are_the_models_and_massless_moving_bodies_get_the_stand_in(engines, arm):
-    engine, model = engines[arm, "y"], MODELS[arm]
+@pytest.mark.parametrize("case", CASES)
+def test_inertials_are_the_models_and_massless_moving_bodies_get_the_stand_in(engines, case):
+    arm = case[0]
+    engine, model = engines[case], MODELS[arm]
     m = engine.model
     stand_in = Inertial.stand_in()
     for body in model.bodies[1:]:
