@@ -7,8 +7,9 @@ sources (reference kinematics, URDF in yourdfpy / Pinocchio / MuJoCo, expanded x
 .osim in OpenSim); the loop closures; OpenSim's assembler with the rails locked; mass
 properties against the paper and their physical validity; the mass matrix and gravity
 force of every engine (and the model); coordinate names, limits,
-defaults and roles; for a left build, the mirror relation to the right arm; and, with an
-MJCF, the 1 s passive drop in MuJoCo against OpenSim's.
+defaults and roles; the friction OpenSim applies against the model's (Table 2); for a
+left build, the mirror relation to the right arm; and, with an MJCF, the 1 s passive drop in
+MuJoCo against OpenSim's.
 
 Every tolerance and its reason: :mod:`.tolerances` and docs/validation.md.
 """
@@ -30,6 +31,7 @@ from meii_model.validate.checks import (
     coordinates,
     drop,
     dynamics,
+    friction,
     hashes,
     inertia,
     load,
@@ -50,8 +52,7 @@ DEFAULT_SAMPLES = 200
 CHECKS = {
     "load": load.run, "poses": poses.run, "closures": closures.run, "assembly": assembly.run,
     "inertia": inertia.run, "dynamics": dynamics.run, "coordinates": coordinates.run,
-    "mjcf": mjcf.run,
-    "mirror": mirror.run, "drop": drop.run,
+    "mjcf": mjcf.run, "friction": friction.run, "mirror": mirror.run, "drop": drop.run,
 }  # fmt: skip
 
 

@@ -18,10 +18,11 @@ Everything comes from :class:`meii_model.model.RobotModel`; this module only tra
   stops (hardware facts); damping and frictionloss of the elbow and the forearm from Table 2
   (``model.friction``). The wrist rows are defined about alpha and beta, which are not
   joints: their viscous part is carried by two fixed tendons whose coefficients are the
-  velocity map d(alpha, beta)/d(l1, l2, l3) at the subject's neutral pose (the tendon's rate
-  is alpha_dot there, so its damping is the row's about alpha); their static part as a
-  frictionloss on each rail, ``sum_rows s |d(row)/d(l_i)|``, the per-rail equivalent the
-  .osim and the URDF carry (docs/mujoco.md: the differences, measured).
+  velocity map d(alpha, beta)/d(l1, l2, l3) at the reference pose of ``physics`` (the level
+  wrist, rails at 0.12 m: the tendon's rate is alpha_dot there, so its damping is the row's
+  about alpha, as the .osim's bushing); their static part as a frictionloss on each rail, the
+  sum of ``physics.rail_friction``'s static terms, the per-rail equivalent the .osim and the
+  URDF carry (docs/mujoco.md: the differences, measured).
 - a motor per actuated joint, ``ctrlrange`` and ``forcerange`` +-effort (hardware facts).
 - gravity along -y of frame 0; a ``neutral`` keyframe (the subject's settings and the neutral
   pose, loops closed); contact exclusions: the SRDF's disabled pairs between bodies.
@@ -39,9 +40,8 @@ from pathlib import Path
 import numpy as np
 from lxml import etree
 
-from meii_model.kinematics.rps import FORWARD, VARIABLE_INDEX, velocity_map
+from meii_model import physics
 from meii_model.kinematics.serial import ACTUATED, FIXED, PASSIVE, PRISMATIC, REVOLUTE
-from meii_model.kinematics.serial_map import rps_from_serial
 from meii_model.model import Inertial, RobotModel
 from meii_model.writers import srdf, urdf
 from meii_model.writers._format import (
@@ -59,7 +59,7 @@ FILENAME = "meii_exo.xml"
 USES_MESHES = True
 NEUTRAL_KEY = "neutral"
 JOINT_TYPE = {REVOLUTE: "hinge", PRISMATIC: "slide"}
-RAILS = ("rail1_translation", "rail2_translation", "rail3_translation")
+RAILS = physics.RAILS
 #: Geom classes: visual meshes never collide; collision hulls do (group 3, hidden by default).
 VISUAL, COLLISION = "visual", "collision"
 
@@ -140,13 +140,11 @@ def _mesh_name(filename: str) -> str:
 
 
 def wrist_friction_map(model: RobotModel) -> dict[str, np.ndarray]:
-    """alpha, beta -> d(alpha)/d(l1, l2, l3) (3,) at the subject's neutral pose: the rows of
-    the velocity map rho* (Eq. 12) with the rails given. A fixed tendon with these
-    coefficients has the length rate alpha_dot (beta_dot) exactly at that pose."""
-    q = model.default_q
-    qp = rps_from_serial(q[None, 8:17], model.params)
-    rho = velocity_map(qp, FORWARD, model.params)[0]
-    return {name: rho[VARIABLE_INDEX[name]] for name in ("alpha", "beta")}
+    """alpha, beta -> d(alpha)/d(l1, l2, l3) (3,) at ``physics``' reference pose: the rows of
+    the velocity map rho* (Eq. 12) with the rails given (``physics.wrist_jacobian``). A fixed
+    tendon with these coefficients has the length rate alpha_dot (beta_dot) there."""
+    rows = physics.rps_friction(model)
+    return {f.variable: row for f, row in zip(rows, physics.wrist_jacobian(model), strict=True)}
 
 
 def tendon_name(direction: str) -> str:
@@ -206,16 +204,10 @@ def _inertial(inertial: Inertial) -> etree._Element:
 
 
 def rail_static_friction(model: RobotModel) -> dict[str, float]:
-    """Rail name -> the static friction (N) of Table 2's wrist rows on it:
-    ``sum_rows s_row |d(row)/d(l_i)|`` at the subject's neutral pose (exact for one rail
-    moving alone there)."""
-    rows = wrist_friction_map(model)
-    out = dict.fromkeys(RAILS, 0.0)
-    for spec in model.friction:
-        if spec.variable in rows:
-            for rail, coef in zip(RAILS, rows[spec.variable], strict=True):
-                out[rail] += spec.static * abs(float(coef))
-    return out
+    """Rail name -> the static friction (N) of Table 2's wrist rows on it: the sum of
+    ``physics.rail_friction``'s static terms, ``sum_rows s_row |d(row)/d(l_i)|`` (exact for
+    one rail moving alone at the reference pose)."""
+    return {rail.coordinate: float(sum(rail.static)) for rail in physics.rail_friction(model)}
 
 
 def _joint(joint, coordinate, rail_static: dict[str, float]) -> etree._Element:

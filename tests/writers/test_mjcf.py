@@ -12,10 +12,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from lxml import etree
 
+from meii_model import physics
 from meii_model.engines import mjcf_engine
 from meii_model.kinematics.rps import FORWARD, VARIABLE_INDEX, solve_rps
 from meii_model.kinematics.serial import ACTUATED, COORDINATE_NAMES, PASSIVE
-from meii_model.kinematics.serial_map import rps_from_serial
 from meii_model.meshes import committed_mesh_dir
 from meii_model.model import ARMS, Inertial, build_model
 from meii_model.params import ACTUATED as HARDWARE
@@ -154,14 +154,14 @@ def test_motors_ranges_and_joint_friction_come_from_the_model(engines, case):
 
 
 @pytest.mark.parametrize("case", CASES)
-def test_the_wrist_tendons_move_at_the_rate_of_alpha_and_beta_at_neutral(engines, case):
-    arm = case[0]
-    """A small rail move from neutral (the wrist solved forward) changes each tendon's length
-    as alpha or beta changes, to first order; the tendons carry Table 2's wrist viscous rows
-    and the rails the static rows through |d(row)/d(l_i)|."""
-    engine, model = engines[case], MODELS[arm]
+def test_the_wrist_tendons_move_at_the_rate_of_alpha_and_beta_at_the_reference(engines, case):
+    """A small rail move from the reference pose (level wrist, rails at 0.12 m; the wrist
+    solved forward) changes each tendon's length as alpha or beta changes, to first order;
+    the tendons carry Table 2's wrist viscous rows and the rails the static rows through
+    |d(row)/d(l_i)|."""
+    engine, model = engines[case], MODELS[case[0]]
     m = engine.model
-    qp0 = rps_from_serial(model.default_q[None, 8:17])[0]
+    qp0 = physics.reference_rps(model)
     step = np.array([1e-6, -2e-6, 0.5e-6])
     qp1 = solve_rps(qp0[3:6] + step, given=FORWARD).q[0]
     coef = mjcf.wrist_friction_map(model)
