@@ -81,7 +81,7 @@ DYNAMICS_SYMMETRY = 1e-12
 #: the largest (eigvalsh's round-off is ~1e-16 of it; measured ratio >= 3.6e-5).
 DYNAMICS_DEFINITE = 1e-12
 #: The passive drop (checks/drop.py): every loop gap of MuJoCo's 1 s drop from neutral (m).
-#: The MJCF's solver settings are chosen to meet it (writers/mjcf.py, measured 5.6e-6 m).
+#: The MJCF's solver settings are chosen to meet it (writers/mjcf.py, measured 4.6e-6 m).
 DROP_GAP = 1e-5
 #: How far past its range an actuated coordinate may go in the drop: the stops hold it within
 #: 1 mm (rails) and 1 deg (elbow, forearm).
@@ -91,8 +91,8 @@ STOP_ANGLE = math.radians(1.0)
 #: masses, stops and friction, but not the same friction law: OpenSim's static friction is
 #: Table 2's smoothed s tanh(v / v0), which lets a loaded joint creep at v ~ v0, while
 #: MuJoCo's frictionloss holds it (docs/mujoco.md). Measured over 1 s: 0.44 deg (the elbow
-#: creeps in OpenSim) and 1.1 mm (rails 2 and 3); a lost stop or a wrong mass is 10 deg
-#: or 50 mm. The tolerances are about twice the measured.
+#: creeps in OpenSim) and 0.95 mm (the rails); a lost stop or a wrong mass is 10 deg or
+#: 50 mm. The tolerances are about twice the measured.
 DROP_ANGLE = math.radians(1.0)
 DROP_LENGTH = 2e-3
 #: A rotation block's determinant must be +1 within this (a reflection gives -1): the test

@@ -76,7 +76,7 @@ class Simulation:
     same (impedance 0.99 .. 0.9999 over 0.1 mm); ``iterations`` of the Newton solver.
     """
 
-    timestep: float = 0.002
+    timestep: float = 0.0015
     integrator: str = "Euler"
     solimp: tuple[float, float, float] = (0.99, 0.9999, 0.0001)
     iterations: int = 50
