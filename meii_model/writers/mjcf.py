@@ -68,7 +68,7 @@ VISUAL, COLLISION = "visual", "collision"
 class Simulation:
     """Solver options and timestep, chosen by measurement (benchmarks/bench_mjcf.py,
     docs/mujoco.md): the cheapest settings whose 1 s passive drop from neutral keeps every
-    loop gap <= 1e-5 m on both arms.
+    loop gap within 1e-5 m / 1.5 on both arms (measured 4.6e-6 m at 1.5 ms).
 
     ``timestep`` (s) and ``integrator``; the closures and the locks are soft constraints
     whose time constant MuJoCo bounds below by two timesteps (``refsafe``): they get that
