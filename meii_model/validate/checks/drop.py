@@ -22,7 +22,9 @@ Coulomb term: docs/mujoco.md): the tolerances carry that, measured.
 
 from __future__ import annotations
 
+import hashlib
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -44,6 +46,23 @@ INTERVAL = 0.01
 OPENSIM_INTEGRATOR = "SemiExplicitEuler2"
 OPENSIM_ACCURACY = 1e-3
 STOP_FORCE = "CoordinateLimitForce"
+
+
+#: OpenSim drops already run in this process, by the .osim's bytes (SHA-256) and the run's
+#: settings: the same file gives the same drop, and a validation of a copy whose .osim is
+#: unchanged need not integrate it again (about 1 s each with the stops).
+_DROPS: dict[tuple, tuple] = {}
+
+
+def cached_opensim_drop(path, stops_needed=()):
+    """:func:`opensim_drop` of the file at ``path``, once per content and settings."""
+    digest = hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    key = (digest, DURATION, INTERVAL, OPENSIM_ACCURACY, OPENSIM_INTEGRATOR,
+           tuple((c.name, c.lower, c.upper) for c in stops_needed))  # fmt: skip
+    if key not in _DROPS:
+        _DROPS[key] = opensim_drop(path, stops_needed=stops_needed)
+    times, q, stops, wall = _DROPS[key]
+    return times.copy(), q.copy(), set(stops), wall
 
 
 def opensim_drop(path, duration: float = DURATION, interval: float = INTERVAL,
@@ -155,7 +174,7 @@ def comparison_rows(ctx: Context, drop) -> list[CheckResult]:
     """MuJoCo's drop against OpenSim's, the actuated coordinates at OpenSim's sample times."""
     mj, os_ = ctx.sources[MJCF], ctx.sources[OPENSIM]
     times, q_os, stops, _wall = ctx.timed(
-        "opensim drop", lambda: opensim_drop(ctx.path("osim"), stops_needed=_actuated(ctx)))
+        "opensim drop", lambda: cached_opensim_drop(ctx.path("osim"), _actuated(ctx)))
     if any(c.name not in stops for c in _actuated(ctx)):
         drop = ctx.engines[MJCF].drop(DURATION, friction=False)
     q_mj = np.stack([np.interp(times, drop.time, drop.q[:, k]) for k in range(18)], axis=1)
@@ -197,4 +216,4 @@ def run(ctx: Context) -> list[CheckResult]:
     return rows
 
 
-__all__ = ["opensim_drop", "run"]
+__all__ = ["cached_opensim_drop", "opensim_drop", "run"]
