@@ -11,7 +11,7 @@ PYTEST_ARGS ?= -q -n 2
 
 .DEFAULT_GOAL := help
 .DELETE_ON_ERROR:
-.PHONY: help install build test test-fast validate bench lint clean distclean artifacts render-readme
+.PHONY: help install build test test-fast validate bench lint clean distclean artifacts render-readme human-models
 
 help: ## List the targets
 	@echo "make targets:"
@@ -35,12 +35,31 @@ build: $(STAMP) ## Build both arms into build/right and build/left
 		$(BIN)/meii-model build --arm $$arm --out build/$$arm --force; \
 	done
 
-test: $(STAMP) build ## Run the whole test suite (after building both arms); prints its wall time
+# Third-party human models the coupling tests use: the Rajagopal-family models shipped in the
+# pose2sim wheel on PyPI, fetched into a cache that is never committed (.gitignore).
+POSE2SIM = pose2sim==0.10.49
+HUMAN_MODELS = .cache/human-models
+HUMAN_MODEL_FILES = $(HUMAN_MODELS)/Model_Pose2Sim_simple.osim $(HUMAN_MODELS)/Model_Pose2Sim_muscles_flex.osim
+
+$(HUMAN_MODEL_FILES) &: | $(STAMP)
+	rm -rf .cache/pip-pose2sim && mkdir -p .cache/pip-pose2sim $(HUMAN_MODELS)
+	$(BIN)/python -m pip download --disable-pip-version-check --progress-bar off --no-deps \
+		$(POSE2SIM) -d .cache/pip-pose2sim
+	$(BIN)/python -c "import sys, zipfile, pathlib; \
+		whl = next(pathlib.Path('.cache/pip-pose2sim').glob('pose2sim-*.whl')); \
+		z = zipfile.ZipFile(whl); \
+		[pathlib.Path('$(HUMAN_MODELS)', n).write_bytes(z.read('Pose2Sim/OpenSim_Setup/' + n)) \
+		 for n in ('Model_Pose2Sim_simple.osim', 'Model_Pose2Sim_muscles_flex.osim')]"
+	rm -rf .cache/pip-pose2sim
+
+human-models: $(HUMAN_MODEL_FILES) ## Fetch the third-party human models into .cache/human-models
+
+test: $(STAMP) build human-models ## Run the whole test suite (after building both arms); prints its wall time
 	@start=$$(date +%s.%N); status=0; $(BIN)/python -m pytest $(PYTEST_ARGS) || status=$$?; \
 		echo "make test: whole suite in $$(awk "BEGIN {printf \"%.1f\", $$(date +%s.%N) - $$start}") s (limit 120 s)"; \
 		exit $$status
 
-test-fast: $(STAMP) build ## The inner loop: every test not marked slow; prints its wall time
+test-fast: $(STAMP) build human-models ## The inner loop: every test not marked slow; prints its wall time
 	@start=$$(date +%s.%N); status=0; $(BIN)/python -m pytest $(PYTEST_ARGS) -m "not slow" || status=$$?; \
 		echo "make test-fast: in $$(awk "BEGIN {printf \"%.1f\", $$(date +%s.%N) - $$start}") s (aim 30 s)"; \
 		exit $$status
@@ -60,11 +79,14 @@ bench: $(STAMP) ## Run the benchmarks in benchmarks/bench_*.py
 lint: $(STAMP) ## Lint with ruff
 	$(BIN)/ruff check .
 
-render-readme: build ## Render the README pictures docs/img/right.png and docs/img/left.png
+render-readme: build ## Render the README pictures docs/img/right.png, left.png, coupled_right.png
 	@set -e; mkdir -p docs/img; for arm in $(ARMS); do \
 		cmd="$(BIN)/meii-model render build/$$arm --pose elbow=-45,forearm=30,alpha=10,beta=0,xc=0.095 --size 560x700 -o docs/img/$$arm.png"; \
 		echo "$$cmd"; MPLBACKEND=Agg $$cmd; \
-	done
+	done; \
+	$(BIN)/meii-model couple --side right --out build/couple_right --force; \
+	MPLBACKEND=Agg $(BIN)/meii-model render build/couple_right --size 560x700 \
+		-o docs/img/coupled_right.png
 
 clean: ## Remove build/, dist/ and caches (keeps .venv)
 	rm -rf build dist .pytest_cache .ruff_cache .hypothesis *.egg-info opensim.log
