@@ -40,8 +40,8 @@ DURATION = 1.0
 INTERVAL = 0.01
 #: OpenSim's integrator for the comparison: the stops (K = 20000) and the smoothed static
 #: friction (v0 = 0.01) make the drop stiff, so the step, not the accuracy, sets the cost.
-#: SemiExplicitEuler2 at 1e-3 follows RungeKuttaMerson at 1e-5 within 0.22 mm and 0.0013 deg
-#: over the drop at a third of its wall time (measured, docs/mujoco.md): small beside
+#: SemiExplicitEuler2 at 1e-3 follows RungeKuttaMerson at 1e-5 within 0.20 mm and 0.0013 deg
+#: over the drop at 40% of its wall time (measured, docs/mujoco.md): small beside
 #: DROP_LENGTH and DROP_ANGLE.
 OPENSIM_INTEGRATOR = "SemiExplicitEuler2"
 OPENSIM_ACCURACY = 1e-3
