@@ -50,5 +50,6 @@ def test_a_coordinate_entry_without_a_key_names_it(default_builds, tmp_path):
     data = json.loads((copy / "manifest.json").read_text())
     del data["coordinates"][5]["default"]
     (copy / "manifest.json").write_text(json.dumps(data))
-    with pytest.raises(InputError, match="coordinate q6: KeyError\\('default'\\)"):
+    # refused when the manifest is read (meii_model.manifest_check), naming q6 and the key
+    with pytest.raises(InputError, match=r"coordinate q6 elbow_flexion\.default = None"):
         _ = BuildFolder.open(copy).coordinates
