@@ -11,6 +11,7 @@ for every source:
   Jacobian from the model's joints, M = sum m Jv^T Jv + Jw^T I Jw, g = -sum m Jv^T gravity);
 - ``urdf/pinocchio``: ``crba`` and ``computeGeneralizedGravity``;
 - ``urdf/mujoco``: ``mj_fullM`` and ``qfrc_bias`` after ``mj_forward`` at qvel = 0;
+- ``mjcf/mujoco``: the same from the MJCF, with the file's own gravity;
 - ``osim/opensim``: ``calcM`` and the residual of the gravity body forces, u order mapped
   to q1..q18 by probing unit speeds, with the file's own gravity;
 
@@ -32,10 +33,11 @@ from itertools import combinations
 import numpy as np
 
 from meii_model.kinematics.serial import COORDINATE_INDEX, COORDINATES, PRISMATIC, REVOLUTE, as_q
-from meii_model.model import RobotModel, mirror_model
+from meii_model.model import Inertial, RobotModel, mirror_model
 from meii_model.validate import tolerances
 from meii_model.validate.context import Context, PoseSource, first_line
 from meii_model.validate.report import CheckResult, Failure, count_check
+from meii_model.writers._format import Z_UP_ROTATION
 from meii_model.writers.osim import GRAVITY
 
 GROUP = "dynamics"
@@ -43,15 +45,38 @@ REFERENCE = "reference"
 REFERENCE_SOURCE = PoseSource(REFERENCE, "", "numpy")
 REFERENCE_LABEL = "reference dynamics (model rebuilt from manifest.json)"
 MIRROR_LABEL = "the right arm's reference dynamics"
-ENGINES = ("urdf/pinocchio", "urdf/mujoco", "osim/opensim")
+ENGINES = ("urdf/pinocchio", "urdf/mujoco", "osim/opensim", "mjcf/mujoco")
 MUJOCO = "urdf/mujoco"
+MJCF = "mjcf/mujoco"
+#: Which stand-in inertials a source's file carries (``model.Inertial.stand_in``): the URDF's
+#: on every massless link, the MJCF's on the moving ones; the model and the .osim none.
+STAND_IN_FAMILY = {"urdf/pinocchio": "urdf", "urdf/mujoco": "urdf", MJCF: "mjcf"}
 OPENSIM = "osim/opensim"
 NAMES = tuple(c.name for c in COORDINATES)
 
 
-def model_dynamics(model: RobotModel, q, gravity=GRAVITY) -> tuple[np.ndarray, np.ndarray]:
+def mass_bodies(model: RobotModel, stand_ins: str | None = None):
+    """(body the mass rides on, inertial) of every mass of the model; with ``stand_ins``
+    "urdf" or "mjcf" also the stand-in inertials that file carries (its massless links but
+    the root, and in the URDF the closure frame links at their points)."""
+    out = [(b.name, b.inertial) for b in model.bodies if b.inertial is not None]
+    if stand_ins is None:
+        return out
+    stand_in = Inertial.stand_in()
+    out += [(name, stand_in) for name in model.massless_links()]
+    if stand_ins == "urdf":
+        for c in model.closures:
+            for body, point in ((c.body_1, c.point_1), (c.body_2, c.point_2)):
+                out.append((body, Inertial(stand_in.mass, np.asarray(point, float),
+                                           stand_in.inertia)))  # fmt: skip
+    return out
+
+
+def model_dynamics(model: RobotModel, q, gravity=GRAVITY,
+                   stand_ins: str | None = None) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """M (N, 18, 18) and g (N, 18) of the model's tree at coordinates q (N, 18), from its
-    joints and inertials alone (no file, no engine).
+    joints and inertials alone (no file, no engine); ``stand_ins``: with the stand-in
+    inertials of that format's file (:func:`mass_bodies`).
 
     Each body's COM Jacobian: a revolute joint with world axis a through p moves the COM c
     by a x (c - p) and turns the body by a; a prismatic one moves it by a. Then
@@ -70,15 +95,13 @@ def model_dynamics(model: RobotModel, q, gravity=GRAVITY) -> tuple[np.ndarray, n
             points[joint.name] = frame[:, :3, 3]
     mass = np.zeros((n, 18, 18))
     force = np.zeros((n, 18))
-    for body in model.bodies:
-        if body.inertial is None:
-            continue
-        pose = poses[body.name]
+    for name, inertial in mass_bodies(model, stand_ins):
+        pose = poses[name]
         rot = pose[:, :3, :3]
-        com = rot @ body.inertial.com + pose[:, :3, 3]
-        inertia = rot @ body.inertial.inertia @ np.swapaxes(rot, -1, -2)
+        com = rot @ inertial.com + pose[:, :3, 3]
+        inertia = rot @ inertial.inertia @ np.swapaxes(rot, -1, -2)
         jv, jw = np.zeros((n, 3, 18)), np.zeros((n, 3, 18))
-        link = body.name
+        link = name
         while link in by_child:
             joint = by_child[link]
             if joint.coordinate is not None:
@@ -90,8 +113,8 @@ def model_dynamics(model: RobotModel, q, gravity=GRAVITY) -> tuple[np.ndarray, n
                     jv[:, :, k] = axis
             link = joint.parent
         jv_t, jw_t = np.swapaxes(jv, -1, -2), np.swapaxes(jw, -1, -2)
-        mass += body.inertial.mass * jv_t @ jv + jw_t @ inertia @ jw
-        force -= body.inertial.mass * jv_t @ gravity
+        mass += inertial.mass * jv_t @ jv + jw_t @ inertia @ jw
+        force -= inertial.mass * jv_t @ gravity
     return mass, force
 
 
@@ -101,8 +124,11 @@ def chosen(q: np.ndarray) -> list[int]:
 
 
 def tolerance(*keys: str) -> float:
-    """MuJoCo's bounded helper masses perturb its M and g (docs/validation.md)."""
-    return tolerances.DYNAMICS_MUJOCO if MUJOCO in keys else tolerances.DYNAMICS
+    """Sources whose files carry different stand-in masses differ by them
+    (docs/validation.md); the others by round-off only. The reference is computed with
+    the stand-ins of the source it is compared with."""
+    families = {STAND_IN_FAMILY.get(key) for key in keys if key != REFERENCE}
+    return tolerances.DYNAMICS_MUJOCO if len(families) > 1 else tolerances.DYNAMICS
 
 
 # --------------------------------------------------------------------------------------
@@ -113,9 +139,12 @@ def _compute(ctx: Context, key: str, q: np.ndarray):
     if key == REFERENCE:
         return model_dynamics(ctx.expected, q)
     engine = ctx.engines[key]
-    if key == OPENSIM:
+    if key in (OPENSIM, MJCF):
         return engine.dynamics(q)  # the file's gravity: part of what is checked
-    return engine.dynamics(q, GRAVITY)
+    gravity = np.asarray(GRAVITY, dtype=float)
+    if ctx.up == "z":  # the URDF's world is +z up: frame 0's -y is its -z
+        gravity = Z_UP_ROTATION @ gravity
+    return engine.dynamics(q, gravity)
 
 
 def _sources(ctx: Context) -> list[PoseSource]:
@@ -257,12 +286,13 @@ def _mirror(ctx: Context, subset, q, computed: dict) -> list[CheckResult]:
     the mirror image of the expected one)."""
     if ctx.arm != "left" or ctx.expected is None:
         return []
-    mass, force = model_dynamics(mirror_model(ctx.expected), q)
+    right = mirror_model(ctx.expected)
     results = []
     for key, (source, m, g) in computed.items():
         if key == REFERENCE:
             continue
-        tol = tolerance(key)
+        mass, force = model_dynamics(right, q, stand_ins=STAND_IN_FAMILY.get(key))
+        tol = tolerance(key, REFERENCE)
         for quantity, va, vb in (("M", m, mass), ("g", g, force)):
             results.append(_compare(
                 ctx, subset, source, REFERENCE_SOURCE, quantity, va, vb, tol,
@@ -287,8 +317,14 @@ def run(ctx: Context) -> list[CheckResult]:
                                        tolerance(key), "relative", (failure,)))  # fmt: skip
             continue
         computed[source.key] = (source, mass, force)
+    references = {}
     for ka, kb in combinations(computed, 2):
         (a, ma, ga), (b, mb, gb) = computed[ka], computed[kb]
+        family = STAND_IN_FAMILY.get(kb)
+        if ka == REFERENCE and family is not None:  # the model with that file's stand-ins
+            if family not in references:
+                references[family] = model_dynamics(ctx.expected, q, stand_ins=family)
+            ma, ga = references[family]
         tol = tolerance(ka, kb)
         results.append(_compare(ctx, subset, a, b, "M", ma, mb, tol))
         results.append(_compare(ctx, subset, a, b, "g", ga, gb, tol))
