@@ -9,7 +9,9 @@
   per-rail equivalents of the wrist's static friction and its hard stops are switched off
   in OpenSim, and the wrist's static rows in ours: those two are not the same law.
 - Pinocchio on the URDF: passive joints locked (``buildReducedModel``), the closure frame
-  pairs as ``RigidConstraintModel``s (3D), constrained forward dynamics.
+  pairs as ``RigidConstraintModel``s (3D), constrained forward dynamics. The URDF's
+  stand-in inertials on the model's massless links (there for Gazebo and pybullet) are
+  taken out first: the model has no mass there.
 """
 
 from __future__ import annotations
@@ -155,6 +157,25 @@ def test_opensim_forward_dynamics_equals_ours(opensim_chains, models, arm):
 # Pinocchio
 
 
+def without_stand_ins(path, model) -> str:
+    """The URDF's text without the stand-in inertials of the links the model holds massless
+    (written so that Gazebo and pybullet load the robot; the model, and so the dynamics,
+    has no mass there)."""
+    from lxml import etree
+
+    tree = etree.parse(str(path))
+    massless = {b.name for b in model.bodies if b.inertial is None}
+    massless |= {c.frame_1 for c in model.closures} | {c.frame_2 for c in model.closures}
+    removed = 0
+    for link in tree.iterfind("link"):
+        if link.get("name") in massless:
+            for inertial in link.findall("inertial"):
+                link.remove(inertial)
+                removed += 1
+    assert removed > 0
+    return etree.tostring(tree, encoding="unicode")
+
+
 @pytest.fixture(scope="module")
 def pinocchio_chains(models, tmp_path_factory):
     import pinocchio as pin
@@ -162,7 +183,7 @@ def pinocchio_chains(models, tmp_path_factory):
     out = {}
     for arm, model in models.items():
         (path,) = urdf_writer.write(model, tmp_path_factory.mktemp(f"dyn_urdf_{arm}"))
-        full = pin.buildModelFromUrdf(str(path))
+        full = pin.buildModelFromXML(without_stand_ins(path, model))
         q_ref = np.zeros(full.nq)
         for spec in model.coordinates:
             q_ref[full.joints[full.getJointId(spec.name)].idx_q] = spec.default
