@@ -17,7 +17,7 @@ import os
 import re
 import shutil
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from meii_model import build_output
@@ -34,6 +34,7 @@ from meii_model.writers import (
     parse_formats,
 )
 from meii_model.writers import manifest as manifest_writer
+from meii_model.writers._format import UP_AXES
 
 DEFAULT_OPTIONS = WriteOptions()
 #: A ROS package name (REP 144): lower case letters, digits and underscores, a letter first.
@@ -69,6 +70,16 @@ def check_options(options: WriteOptions) -> None:
         )
     if not _FOLDER_NAME.match(options.mesh_dir) or options.mesh_dir in (".", ".."):
         raise InputError(f"mesh folder {options.mesh_dir!r}: must be a single folder name")
+    if options.up not in UP_AXES:
+        raise InputError(f"--up {options.up!r}: allowed values are {', '.join(UP_AXES)}")
+
+
+def arm_options(options: WriteOptions, arm: str) -> WriteOptions:
+    """``--mesh-uri package``: each arm's meshes in ``meshes/<arm>``, so that the two arms'
+    files can live in one ROS package (their meshes are mirror images under the same names)."""
+    if options.mesh_uri == "package":
+        return replace(options, mesh_dir=f"{options.mesh_dir}/{arm}")
+    return options
 
 
 def _check_target(target: Path, force: bool) -> None:
@@ -123,7 +134,7 @@ def _write_formats(
         from meii_model import meshes  # trimesh: imported only when meshes are written
 
         mesh_out = work / options.mesh_dir
-        mesh_out.mkdir()
+        mesh_out.mkdir(parents=True)
         written += meshes.write_meshes(model, mesh_out, mesh_dir)
     return written
 
@@ -156,6 +167,7 @@ def build(
     check_arm(arm)
     chosen = parse_formats(formats)
     check_options(options)
+    options = arm_options(options, arm)
     mesh_dir = None if mesh_dir is None else Path(mesh_dir)
     if mesh_dir is not None and not mesh_dir.is_dir():
         raise InputError(f"--mesh-dir {mesh_dir}: not found or not a folder")

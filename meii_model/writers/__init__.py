@@ -20,7 +20,7 @@ from collections.abc import Iterable
 from types import ModuleType
 
 from meii_model.errors import InputError
-from meii_model.writers import osim, srdf, urdf, xacro
+from meii_model.writers import mjcf, osim, srdf, urdf, xacro
 from meii_model.writers._format import (
     MESH_URIS,
     WriteOptions,
@@ -31,7 +31,9 @@ from meii_model.writers._format import (
 )
 
 #: Format name (= role in the manifest's ``files``) -> writer module, in canonical order.
-FORMATS: dict[str, ModuleType] = {"urdf": urdf, "xacro": xacro, "srdf": srdf, "osim": osim}
+FORMATS: dict[str, ModuleType] = {
+    "urdf": urdf, "xacro": xacro, "srdf": srdf, "osim": osim, "mjcf": mjcf,
+}  # fmt: skip
 ALL_FORMATS: tuple[str, ...] = tuple(FORMATS)
 #: Formats whose files refer to meshes: the build writes ``meshes/`` when one is requested.
 MESH_FORMATS: frozenset[str] = frozenset(name for name, m in FORMATS.items() if m.USES_MESHES)
