@@ -286,9 +286,7 @@ def solve_file(src: Path, dst: Path) -> SolveSummary:
     given, layout, names, header = next(tables)
     counts = {"rows": 0, "not_ok": 0, "worst": 0.0}
 
-    def chunks():
-        head = ["time", *OUTPUT_HEADER] if "time" in names else list(OUTPUT_HEADER)
-        yield (",".join(head) + "\n").encode("ascii")
+    def solved():
         for data in tables:
             table = _pose_table(layout, names, data, given)
             sol = solve_rps(table.values, given=table.given)
@@ -296,9 +294,15 @@ def solve_file(src: Path, dst: Path) -> SolveSummary:
             counts["rows"] += len(sol)
             counts["not_ok"] += int(np.count_nonzero(~ok))
             counts["worst"] = max(counts["worst"], float(sol.residual[ok].max(initial=0.0)))
-            yield from _texts(table, sol)
+            yield table, sol
         if counts["rows"] == 0:
             raise InputError(f"{where}: no data rows after the header (line {header.line})")
+
+    def chunks():
+        head = ["time", *OUTPUT_HEADER] if "time" in names else list(OUTPUT_HEADER)
+        yield (",".join(head) + "\n").encode("ascii")
+        for table, sol in ahead(solved()):  # three stages: read and solve, format, write
+            yield from _texts(table, sol)
 
     atomic_write(dst, ahead(chunks()), OUTPUT_OPTION, inputs=[src])
     return SolveSummary(counts["rows"], counts["not_ok"], counts["worst"])

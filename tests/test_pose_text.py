@@ -18,7 +18,8 @@ EDGES = np.array([0.0, -0.0, np.nan, np.inf, -np.inf, 1e16, -1e16, 9999999999999
 def _solution(rng, n: int, edges: bool) -> tuple[pose_csv.PoseTable, RPSSolution]:
     poses = np.column_stack([rng.uniform(-0.5, 0.5, n), rng.uniform(-0.4, 0.4, n),
                              rng.uniform(0.075, 0.095, n)])  # fmt: skip
-    sol = solve_rps(poses, workers=1)
+    with np.errstate(invalid="ignore"):  # a pose out of reach: NaN, its status says so
+        sol = solve_rps(poses, workers=1)
     q = sol.q.copy()
     residual = sol.residual.copy()
     time = rng.uniform(-1e6, 1e6, n) * 10.0 ** rng.integers(-20, 20, n)
