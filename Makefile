@@ -1,6 +1,7 @@
 # meii-model: build, test and package the MAHI Exo-II models.
 # Everything runs from the virtualenv $(VENV), created on first use with `pip install -e '.[all]'`.
-# The install is editable on purpose: the library reads templates/ and meshes/ from the repo.
+# The install is editable so that a change to the sources needs no reinstall (the library itself
+# needs no file of the checkout: see the README for pip installs).
 
 PYTHON ?= python3
 VENV = .venv
@@ -27,7 +28,7 @@ $(STAMP): pyproject.toml
 		echo "error: PYTHON=$(PYTHON) must be Python 3.11 or newer (found: $$($(PYTHON) --version 2>&1))" >&2; \
 		exit 1; }
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --disable-pip-version-check --progress-bar off --upgrade pip
+	$(BIN)/python -m pip install --disable-pip-version-check --progress-bar off --upgrade pip 'setuptools>=77'
 	$(BIN)/python -m pip install --disable-pip-version-check --progress-bar off -e '.[all]'
 	touch $@
 
@@ -75,7 +76,7 @@ render-readme: build ## Render the README pictures docs/img/right.png and docs/i
 	else echo "render command not available yet"; fi
 
 clean: ## Remove build/, dist/ and caches (keeps .venv)
-	rm -rf build dist .pytest_cache .ruff_cache .hypothesis *.egg-info opensim.log
+	rm -rf build dist .setuptools-build .pytest_cache .ruff_cache .hypothesis *.egg-info opensim.log
 	find . -path ./$(VENV) -prune -o -type d -name __pycache__ -prune -exec rm -rf {} +
 
 distclean: clean ## Also remove .venv

@@ -15,6 +15,7 @@ import time
 import traceback
 
 import benchmarks
+from benchmarks._timing import machine
 
 
 def discover() -> list[str]:
@@ -32,6 +33,7 @@ def main(argv: list[str] | None = None) -> int:
     if not names:
         print("no benchmarks found (benchmarks/bench_*.py)")
         return 0
+    print(f"machine: {machine()}", flush=True)
     failed: list[str] = []
     targets: list[tuple[str, str, bool]] = []  # (benchmark, target, met)
     for name in names:

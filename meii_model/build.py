@@ -34,8 +34,12 @@ FORMATS: dict[str, str] = {
     "xacro": "meii_model.writers.xacro",
     "srdf": "meii_model.writers.srdf",
     "osim": "meii_model.writers.osim",
+    "ros2": "meii_model.writers.ros2",
 }
 ALL_FORMATS: tuple[str, ...] = tuple(FORMATS)
+#: What a build writes unless --formats says otherwise: every format but the ROS 2 package
+#: (its own folder with a second copy of the URDF, SRDF and meshes; docs/ros.md).
+DEFAULT_FORMATS: tuple[str, ...] = ("urdf", "xacro", "srdf", "osim")
 #: Formats whose files refer to meshes: the build writes ``meshes/`` when one is requested.
 MESH_FORMATS = frozenset({"urdf", "xacro", "osim"})
 MESH_URIS = ("relative", "package")
@@ -161,7 +165,8 @@ def _write_formats(
     written: list[Path] = []
     for name in formats:
         writer = _import(FORMATS[name], f"--formats {name}")
-        written += writer.write(model, work, options)
+        extra = {"mesh_dir": mesh_dir} if getattr(writer, "TAKES_MESH_DIR", False) else {}
+        written += writer.write(model, work, options, **extra)
     if MESH_FORMATS.intersection(formats):
         meshes = _import(MESHES_MODULE, "meshes")
         mesh_out = work / options.mesh_dir
@@ -201,7 +206,7 @@ def build(
     arm: str = "right",
     subject_path: str | Path | None = None,
     out: str | Path | None = None,
-    formats: str | Iterable[str] = ALL_FORMATS,
+    formats: str | Iterable[str] = DEFAULT_FORMATS,
     options: WriteOptions = DEFAULT_OPTIONS,
     mesh_dir: str | Path | None = None,
     force: bool = False,
@@ -244,4 +249,7 @@ def build(
     return BuildResult(out_dir=target, files=files, manifest=data)
 
 
-__all__ = ["ALL_FORMATS", "FORMATS", "BuildResult", "build", "default_out", "parse_formats"]
+__all__ = [
+    "ALL_FORMATS", "DEFAULT_FORMATS", "FORMATS", "BuildResult", "build", "default_out",
+    "parse_formats",
+]  # fmt: skip

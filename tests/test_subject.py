@@ -63,9 +63,13 @@ def _span(table: str, key: str) -> str:
 # The example file and the ranges.
 
 
-def test_example_file_holds_the_defaults_and_documents_every_key():
+def test_example_file_is_a_real_subject_and_documents_every_key():
     text = EXAMPLE.read_text(encoding="utf-8")
-    assert load_subject(EXAMPLE) == SubjectSettings()
+    example, default = load_subject(EXAMPLE).as_dict(), SubjectSettings().as_dict()
+    changed = {key for key in example if example[key] != default[key]}
+    # A subject, not the defaults: the passive set-up and the resting elbow differ.
+    assert {"slide_height", "shoulder_abduction", "counterweight", "handle_position",
+            "elbow_flexion"} <= changed  # fmt: skip
     for table, key in KEYS:
         assert key in text, f"examples/subject.toml does not mention {table}.{key}"
         rng = SCHEMA[table][key][1]

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from meii_model.build import ALL_FORMATS, MESH_URIS, build
+from meii_model.build import ALL_FORMATS, DEFAULT_FORMATS, MESH_URIS, build
 from meii_model.errors import InputError
 from meii_model.writers._format import WriteOptions
 
@@ -40,10 +40,11 @@ _DEFAULTS = WriteOptions()
 )
 @click.option(
     "--formats",
-    default=",".join(ALL_FORMATS),
+    default=",".join(DEFAULT_FORMATS),
     show_default=True,
     metavar="LIST",
-    help="Comma-separated formats to write, from urdf, xacro, srdf, osim. meshes/ and "
+    help=f"Comma-separated formats to write, from {', '.join(ALL_FORMATS)}; ros2 writes the "
+    "ROS 2 description package meii_exo_<arm>_description/ (docs/ros.md). meshes/ and "
     "manifest.json are always written (meshes only when a format uses them).",
 )
 @click.option(
@@ -102,13 +103,21 @@ def command(
         arm, subject_path=config, out=out,
         formats=formats, options=options, mesh_dir=mesh_dir, force=force,
     )  # fmt: skip
-    meshes = [f for f in result.files if f.parent.name == options.mesh_dir]
+    meshes = [f for f in result.files if f.parent == result.out_dir / options.mesh_dir]
+    folders: dict[str, int] = {}  # other folders (the ROS 2 package): one line each
     click.echo(f"built the {arm} arm into {result.out_dir}:")
     for path in result.files:
-        if path not in meshes:
-            click.echo(f"  {path.relative_to(result.out_dir)}")
+        relative = path.relative_to(result.out_dir)
+        if path in meshes:
+            continue
+        if len(relative.parts) > 1:
+            folders[relative.parts[0]] = folders.get(relative.parts[0], 0) + 1
+        else:
+            click.echo(f"  {relative}")
     if meshes:
         click.echo(f"  {options.mesh_dir}/ ({len(meshes)} meshes)")
+    for folder, count in folders.items():
+        click.echo(f"  {folder}/ ({count} files)")
     if do_validate:
         from meii_model.validate import validate_build
         from meii_model_cli.commands.validate import show

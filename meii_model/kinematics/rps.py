@@ -96,6 +96,12 @@ class RPSSolution:
     def ok(self) -> np.ndarray:
         return self.status == Status.OK
 
+    @property
+    def statuses(self) -> tuple[Status, ...]:
+        """The per-pose outcome as :class:`Status` members (``status`` holds their codes as
+        an int8 array, for speed over large batches)."""
+        return tuple(Status(int(code)) for code in self.status)
+
     def __len__(self) -> int:
         return self.q.shape[0]
 

@@ -41,7 +41,12 @@ from meii_model.validate.report import (
     ValidationReport,
 )
 from meii_model.validate.sampling import sample_configurations
-from meii_model.writers.manifest import model_from_manifest, read_manifest
+from meii_model.writers.manifest import (
+    MANIFEST_NAME,
+    file_sha256,
+    model_from_manifest,
+    read_manifest,
+)
 
 DEFAULT_SAMPLES = 200
 CHECKS = {
@@ -142,6 +147,7 @@ def validate_build(
         seed=int(seed), configurations=q, checks=tuple(results), timings=dict(ctx.timings),
         json_path=Path(json_path) if json_path is not None else build_dir / VALIDATION_NAME,
         missing_engines={name: entry.install for name, entry in ctx.missing.items()},
+        manifest_sha256=file_sha256(build_dir / MANIFEST_NAME),
     )  # fmt: skip
     _write(report)
     return report

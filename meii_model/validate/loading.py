@@ -26,6 +26,7 @@ from meii_model.validate.context import (
     reference_poses,
 )
 from meii_model.validate.report import Failure
+from meii_model.writers.manifest import frame_key
 
 
 @dataclass(frozen=True)
@@ -120,7 +121,7 @@ def compute_poses(ctx: Context, key: str) -> None:
     for label in ctx.frame_poses(key)[1]:
         link = ctx.frame_link(source, label)
         ctx.load_failures.append(Failure(
-            file=source.file, element=f"frame {label} ({link})",
+            file=source.file, element=f"frame {frame_key(label)} ({link})",
             message=f"{source.label}: no link or body {link!r} for Table 7 frame {label}",
         ))  # fmt: skip
 

@@ -6,25 +6,45 @@ joint, coordinate or constraint) and, where it depends on one, the configuration
 index among the samples and its q values).
 
 ``validation.json`` is deterministic: keys sorted, no timestamps, no timings, no absolute
-paths; it holds the samples and seed, every configuration's q and every figure.
+paths; it holds the samples and seed, every configuration's q and every figure. It follows
+``meii_model/schemas/validation.schema.json`` (``format_version``): every check has a stable
+``id`` (:func:`check_id`) beside its display ``name``, the report carries the SHA-256 of the
+``manifest.json`` it checked, and a Table 7 frame is keyed as in the manifest ("4p" for 4',
+:func:`meii_model.writers.manifest.frame_key`).
 """
 
 from __future__ import annotations
 
 import json
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from meii_model import __version__
+from meii_model.kinematics.serial import FRAMES
+from meii_model.writers.manifest import frame_key
 
 VALIDATION_NAME = "validation.json"
+#: The version of the layout of validation.json (its JSON Schema's): the major number changes
+#: when a key is removed or changes meaning, the minor when one is added.
+FORMAT_VERSION = "1.0"
+#: Table 7 labels that are not already their own key ("4'" -> "4p").
+_FRAME_KEYS = {f.id: frame_key(f.id) for f in FRAMES if frame_key(f.id) != f.id}
 #: How many failures the terminal lists (all of them are in validation.json).
 SHOWN_FAILURES = 25
 #: The element of the failure of an engine that is not installed: "engine opensim".
 ENGINE_ELEMENT = "engine "
+
+
+def check_id(name: str) -> str:
+    """The stable identifier of the check called ``name``: its words in lower case joined by
+    "-", a comparison's "~" as "vs" ("poses position: reference ~ urdf/yourdfpy" ->
+    "poses-position-reference-vs-urdf-yourdfpy")."""
+    words = re.sub(r"[^a-z0-9]+", "-", name.lower().replace("~", " vs ").replace("'", "p"))
+    return words.strip("-")
 
 
 def describe_q(q) -> str:
@@ -72,13 +92,21 @@ class CheckResult:
     failures: tuple[Failure, ...] = ()
     details: dict = field(default_factory=dict)
     counted: bool = False  # worst is a count of mismatches, not an error
+    #: The stable identifier, for a check whose display name holds figures; default
+    #: :func:`check_id` of the name.
+    key: str = ""
 
     @property
     def passed(self) -> bool:
         return not self.failures
 
+    @property
+    def id(self) -> str:
+        return self.key or check_id(self.name)
+
     def as_dict(self) -> dict:
         return {
+            "id": self.id,
             "name": self.name,
             "group": self.group,
             "worst": json_number(self.worst),
@@ -114,6 +142,8 @@ class ValidationReport:
     #: Optional engines that are not installed -> the ``pip install`` that installs them;
     #: each is also a failed row (``engine <name>: not installed``).
     missing_engines: dict[str, str] = field(default_factory=dict)
+    #: SHA-256 of the manifest.json checked: ties the report to its build.
+    manifest_sha256: str | None = None
 
     @property
     def passed(self) -> bool:
@@ -178,8 +208,10 @@ class ValidationReport:
 
     def as_dict(self) -> dict:
         return {
+            "format_version": FORMAT_VERSION,
             "tool": "meii-model validate",
             "version": __version__,
+            "manifest_sha256": self.manifest_sha256,
             "arm": self.arm,
             "robot_name": self.robot_name,
             "samples": self.samples,
@@ -214,9 +246,10 @@ def json_number(value) -> float | None:
 
 
 def json_ready(value):
-    """Numpy arrays and scalars as lists and floats, recursively; non-finite as null."""
+    """Numpy arrays and scalars as lists and floats, recursively; non-finite as null; a
+    Table 7 label as a key becomes the manifest's frame key ("4'" -> "4p")."""
     if isinstance(value, dict):
-        return {str(k): json_ready(v) for k, v in value.items()}
+        return {_FRAME_KEYS.get(str(k), str(k)): json_ready(v) for k, v in value.items()}
     if isinstance(value, list | tuple):
         return [json_ready(v) for v in value]
     if isinstance(value, np.ndarray):
@@ -231,6 +264,6 @@ def json_ready(value):
 
 
 __all__ = [
-    "CheckResult", "Failure", "VALIDATION_NAME", "ValidationReport", "count_check",
-    "describe_q", "json_ready",
+    "CheckResult", "FORMAT_VERSION", "Failure", "VALIDATION_NAME", "ValidationReport",
+    "check_id", "count_check", "describe_q", "json_ready",
 ]  # fmt: skip

@@ -3,13 +3,15 @@
 Written last by ``meii-model build`` so that it can carry the SHA-256 of every other file. It
 records, in SI units:
 
-- ``arm``, ``tool``, ``version``, ``mirror_plane_normal`` (docs/conventions.md);
+- ``format_version`` (the layout's, ``meii_model/schemas/manifest.schema.json``), ``arm``,
+  ``tool``, ``version``, ``mirror_plane_normal`` (docs/conventions.md);
 - ``parameters``: every Table 5 value and the Section 4 mass properties of this build's bodies,
   each with its source;
 - ``subject``: the subject's settings (the fields of ``SubjectSettings``, rad and m);
 - ``coordinates``: q1..q18 with their type, unit, range, default, role and dynamics, and the
   names of the URDF joint and the OpenSim coordinate that carry them;
-- ``frames``: every Table 7 frame ("4p" for 4') -> its URDF link and OpenSim body;
+- ``frames``: every Table 7 frame, keyed by :func:`frame_key` ("4p" for 4', the key used in
+  every JSON file) -> its label, URDF link and OpenSim body;
 - ``closures``: the loop closures of the wrist, their points and their names in each format;
 - ``files``: role -> relative path and SHA-256;
 - ``xacro_args``: the xacro arguments that expand the build's xacro file into its URDF.
@@ -36,6 +38,9 @@ from meii_model.writers import osim, srdf, urdf, xacro
 from meii_model.writers._format import ZERO_SNAP, WriteOptions
 
 MANIFEST_NAME = "manifest.json"
+#: The version of the manifest's layout (its JSON Schema, meii_model/schemas/): the major
+#: number changes when a key is removed or changes meaning, the minor when one is added.
+FORMAT_VERSION = "1.0"
 DEFAULT_OPTIONS = WriteOptions()
 TOOL = "meii-model"
 
@@ -211,6 +216,7 @@ def manifest_dict(
 ) -> dict:
     """The manifest of ``model`` built into ``out_dir`` (see the module docstring)."""
     return {
+        "format_version": FORMAT_VERSION,
         "arm": model.arm,
         "tool": TOOL,
         "version": __version__,
@@ -295,6 +301,6 @@ def model_from_manifest(data: dict) -> RobotModel:
 
 
 __all__ = [
-    "FORMAT_FILES", "MANIFEST_NAME", "file_role", "file_sha256", "frame_key", "manifest_dict",
-    "model_from_manifest", "read_manifest", "to_bytes", "write",
+    "FORMAT_FILES", "FORMAT_VERSION", "MANIFEST_NAME", "file_role", "file_sha256", "frame_key",
+    "manifest_dict", "model_from_manifest", "read_manifest", "to_bytes", "write",
 ]  # fmt: skip

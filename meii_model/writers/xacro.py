@@ -276,7 +276,11 @@ def template_bytes() -> bytes:
 
 
 def update_template() -> Path:
-    """Regenerate the committed template (``python -m meii_model.writers.xacro``)."""
+    """Regenerate the committed template (``python -m meii_model.writers.xacro``), in a
+    source checkout only: an installed package is never written."""
+    from meii_model.resources import require_checkout
+
+    require_checkout("regenerating templates/")
     TEMPLATE.parent.mkdir(parents=True, exist_ok=True)
     TEMPLATE.write_bytes(template_bytes())
     return TEMPLATE

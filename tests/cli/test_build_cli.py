@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner
 
-from meii_model.build import FORMATS, MESHES_MODULE
+from meii_model.build import DEFAULT_FORMATS, FORMATS, MESHES_MODULE
 from meii_model_cli.main import cli
 
 for _module in [*FORMATS.values(), MESHES_MODULE]:
@@ -49,7 +49,7 @@ def test_default_output_is_build_arm_in_the_working_directory(tmp_path, monkeypa
     assert result.exit_code == 0, result.stderr
     manifest = json.loads((tmp_path / "build" / "right" / "manifest.json").read_text())
     assert manifest["arm"] == "right"
-    assert set(manifest["files"]) >= set(FORMATS)
+    assert set(manifest["files"]) >= set(DEFAULT_FORMATS)
     assert "built the right arm into" in result.output and "meshes/ (" in result.output
     assert listing(tmp_path)[:2] == ["build", "build/right"]
 

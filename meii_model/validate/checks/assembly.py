@@ -133,6 +133,7 @@ def run(ctx: Context) -> list[CheckResult]:
                 "min_xc": tolerances.ASSEMBLY_MIN_XC,
                 "cap": tolerances.ASSEMBLY_SAMPLES,
             },
+            key=f"assembly-{OPENSIM.replace('/', '-')}-rails-locked",  # the name holds counts
         )  # fmt: skip
     ]
 

@@ -122,9 +122,9 @@ def check_manifest(ctx: Context, model: RobotModel) -> Findings:
     for label, body in model.frame_bodies.items():
         entry = manifest.get("frames", {}).get(frame_key(label), {})
         ground = label == "0"
-        found.expect(f"frame {label}", "urdf_link", entry.get("urdf_link"),
+        found.expect(f"frame {frame_key(label)}", "urdf_link", entry.get("urdf_link"),
                      "world" if ground else body)  # fmt: skip
-        found.expect(f"frame {label}", "osim_body", entry.get("osim_body"),
+        found.expect(f"frame {frame_key(label)}", "osim_body", entry.get("osim_body"),
                      "ground" if ground else body)  # fmt: skip
     closures = {c.get("name"): c for c in manifest.get("closures", [])}
     for closure in model.closures:

@@ -18,6 +18,7 @@ from meii_model.validate import tolerances
 from meii_model.validate.checks.poses import pose_errors
 from meii_model.validate.context import REFERENCE, Context, mirror_poses
 from meii_model.validate.report import CheckResult, Failure
+from meii_model.writers.manifest import frame_key
 
 GROUP = "mirror"
 PLANE_NORMAL = [0.0, 0.0, 1.0]
@@ -54,12 +55,13 @@ def run(ctx: Context) -> list[CheckResult]:
         details[key] = {}
         for quantity, errors, tol, unit in rows:
             value, k, f = _worst(errors)
-            details[key][quantity] = {"worst": value, "configuration": k, "frame": frames[f]}
+            details[key][quantity] = {"worst": value, "configuration": k,
+                                      "frame": frame_key(frames[f])}
             if quantity != "det R - 1":
                 worst = max(worst, value)
             if value > tol:
                 failures.append(Failure(
-                    source.file, f"frame {frames[f]}",
+                    source.file, f"frame {frame_key(frames[f])}",
                     f"{source.label}: frame {frames[f]} is not the mirror image M T_right M of "
                     f"the right arm: {quantity} off by {value:.3e} {unit} > {tol:g}",
                     configuration=k, q=tuple(map(float, ctx.q[k])),

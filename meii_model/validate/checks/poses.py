@@ -18,6 +18,7 @@ from meii_model.params import DEFAULT
 from meii_model.validate import tolerances
 from meii_model.validate.context import REFERENCE, Context, PoseSource
 from meii_model.validate.report import CheckResult, Failure
+from meii_model.writers.manifest import frame_key
 
 GROUP = "poses"
 
@@ -86,7 +87,7 @@ def _pair_result(ctx, a: PoseSource, b: PoseSource, quantity: str, errors, frame
             continue
         k, count = int(worst_k[i]), int(np.sum(errors[:, i] > tol))
         failures.append(Failure(
-            file=_files(a, b), element=f"frame {label}",
+            file=_files(a, b), element=f"frame {frame_key(label)}",
             message=f"{a.label} vs {b.label}: {_frame_text(ctx, named, label)}: {quantity} "
             f"differs by {worst[i]:.3e} {unit} > {tol:g} {unit} in {count} of "
             f"{errors.shape[0]} configurations; the worst",

@@ -1,0 +1,274 @@
+"""The ROS 2 description package (writers/ros2.py) and its joint-state logic (joint_states.py).
+
+What this machine can check without ROS: package.xml parsed and validated by catkin_pkg,
+CMakeLists.txt installing every share folder, the URDF loaded by yourdfpy with package://
+resolved to the package (every mesh found), the launch file and the node compiled and their
+logic run (the launch file against recording stand-ins for launch/launch_ros), and the
+published states keeping the wrist's loops closed in the package's own URDF.
+"""
+
+from __future__ import annotations
+
+import json
+import py_compile
+import re
+import sys
+import types
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yourdfpy
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from meii_model import __version__
+from meii_model.build import build
+from meii_model.engines import yourdfpy_engine
+from meii_model.joint_states import ACTUATED, ANATOMICAL, CommandState, JointStateSolver
+from meii_model.kinematics.serial import COORDINATE_NAMES
+from meii_model.writers import ros2
+from meii_model.writers.manifest import file_sha256
+from tests.conftest import ALPHA_BETA, REPO, XC
+
+catkin_package = pytest.importorskip("catkin_pkg.package")
+
+#: Loop closure: the two closure frames of a solved state coincide (m); as validation's.
+CLOSURE_TOLERANCE = 1e-9
+SUBJECT = REPO / "examples" / "subject.toml"
+
+
+@pytest.fixture(scope="module")
+def left(tmp_path_factory) -> Path:
+    """A left-arm build with the example subject: the ROS 2 package beside the plain URDF,
+    SRDF and meshes."""
+    out = tmp_path_factory.mktemp("ros2") / "left"
+    return build("left", subject_path=SUBJECT, out=out, formats="urdf,srdf,ros2").out_dir
+
+
+@pytest.fixture(scope="module")
+def package(left) -> Path:
+    return left / "meii_exo_left_description"
+
+
+def _resolver(package: Path):
+    prefix = f"package://{package.name}/"
+
+    def resolve(fname: str) -> str:
+        assert fname.startswith(prefix), fname  # no mesh is referred to any other way
+        return str(package / fname[len(prefix):])
+
+    return resolve
+
+
+@pytest.fixture(scope="module")
+def package_urdf(package) -> yourdfpy.URDF:
+    return yourdfpy.URDF.load(str(package / "urdf" / "meii_exo.urdf"), load_meshes=True,
+                              filename_handler=_resolver(package))  # fmt: skip
+
+
+def test_package_xml_is_a_valid_format_3_package(package):
+    parsed = catkin_package.parse_package(package / "package.xml")
+    parsed.validate()
+    assert parsed.package_format == 3
+    assert parsed.name == package.name == "meii_exo_left_description"
+    assert parsed.version == __version__
+    assert [d.name for d in parsed.buildtool_depends] == ["ament_cmake"]
+    assert parsed.get_build_type() == "ament_cmake"
+    runs = {d.name for d in parsed.exec_depends}
+    assert {"robot_state_publisher", "rviz2", "rclpy", "sensor_msgs", "launch_ros"} <= runs
+    assert parsed.licenses == ["BSD-3-Clause"]
+
+
+def test_cmakelists_installs_every_folder_and_the_node(package):
+    text = (package / "CMakeLists.txt").read_text()
+    assert re.search(rf"^project\({package.name}\b", text, re.M)
+    assert "find_package(ament_cmake REQUIRED)" in text
+    assert text.rstrip().endswith("ament_package()")
+    installed = re.search(r"install\(DIRECTORY ([^)]*?)\s+DESTINATION share/\$\{PROJECT_NAME\}\)",
+                          text).group(1).split()  # fmt: skip
+    folders = {p.name for p in package.iterdir() if p.is_dir()}
+    assert set(installed) == folders - {"scripts"}
+    assert {"urdf", "meshes", "srdf", "launch", "rviz"} <= set(installed)
+    programs = re.search(r"install\(PROGRAMS (\S+)\s+DESTINATION lib/\$\{PROJECT_NAME\}\)", text)
+    node = package / programs.group(1)
+    assert node.is_file() and node.stat().st_mode & 0o111
+
+
+def test_the_urdf_loads_with_package_uris_resolved_and_every_mesh(package, package_urdf, left):
+    text = (package / "urdf" / "meii_exo.urdf").read_text()
+    uris = re.findall(r'filename="([^"]+)"', text)
+    assert uris and all(u.startswith(f"package://{package.name}/meshes/") for u in uris)
+    visuals = sum(len(link.visuals) for link in package_urdf.robot.links)
+    assert len(package_urdf.scene.geometry) == visuals > 0  # every visual mesh was found
+    # The same robot as the build's URDF: only the mesh URIs differ.
+    plain = (left / "meii_exo.urdf").read_text()
+    assert text.replace(f"package://{package.name}/meshes/", "meshes/") == plain
+    srdf_file = package / "srdf" / "meii_exo.srdf"
+    assert srdf_file.read_bytes() == (left / "meii_exo.srdf").read_bytes()
+    for mesh in (left / "meshes").iterdir():
+        assert (package / "meshes" / mesh.name).read_bytes() == mesh.read_bytes()
+    assert {p.name for p in (package / "meshes").iterdir()} == {
+        p.name for p in (left / "meshes").iterdir()
+    }
+
+
+def test_the_manifest_hashes_every_file_of_the_package(left, package):
+    files = json.loads((left / "manifest.json").read_text())["files"]
+    by_path = {entry["path"]: entry["sha256"] for entry in files.values()}
+    inside = sorted(p for p in package.rglob("*") if p.is_file())
+    assert len(inside) > 30
+    for path in inside:
+        assert by_path[path.relative_to(left).as_posix()] == file_sha256(path)
+
+
+class _Recorder:
+    """Stands in for a launch / launch_ros class: remembers its arguments."""
+
+    def __init__(self, *args, **kwargs):
+        self.args, self.kwargs = args, kwargs
+
+
+def _fake_launch_modules(monkeypatch):
+    modules = {name: types.ModuleType(name) for name in (
+        "launch", "launch.actions", "launch.conditions", "launch.substitutions", "launch_ros",
+        "launch_ros.actions",
+    )}  # fmt: skip
+    classes = {"launch": ["LaunchDescription"], "launch.actions": ["DeclareLaunchArgument"],
+               "launch.conditions": ["IfCondition"],
+               "launch.substitutions": ["LaunchConfiguration"],
+               "launch_ros.actions": ["Node"]}  # fmt: skip
+    for module, names in classes.items():
+        for name in names:
+            setattr(modules[module], name, type(name, (_Recorder,), {}))
+    for name, module in modules.items():
+        monkeypatch.setitem(sys.modules, name, module)
+
+
+def _load(path: Path, name: str):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_launch_file_starts_the_three_nodes_on_the_package_files(package, monkeypatch):
+    launch_file = package / "launch" / ros2.LAUNCH
+    py_compile.compile(str(launch_file), cfile=str(package.parent / "launch.pyc"), doraise=True)
+    _fake_launch_modules(monkeypatch)
+    module = _load(launch_file, "meii_display_launch")
+    description = module.generate_launch_description()
+    actions = description.args[0]
+    nodes = {a.kwargs["package"]: a.kwargs for a in actions if type(a).__name__ == "Node"}
+    # Our node, not joint_state_publisher (which would move the dependent joints on their own).
+    assert set(nodes) == {"robot_state_publisher", package.name, "rviz2"}
+    urdf_text = nodes["robot_state_publisher"]["parameters"][0]["robot_description"]
+    assert urdf_text == (package / "urdf" / "meii_exo.urdf").read_text()
+    ours = nodes[package.name]
+    assert ours["executable"] == ros2.NODE and (package / "scripts" / ros2.NODE).is_file()
+    assert Path(ours["parameters"][0]["config"]) == package / "config" / "joint_states.json"
+    rviz = nodes["rviz2"]["arguments"]
+    assert rviz[0] == "-d" and Path(rviz[1]) == package / "rviz" / "display.rviz"
+    assert Path(rviz[1]).is_file()
+    arguments = {a.args[0]: a.kwargs for a in actions
+                 if type(a).__name__ == "DeclareLaunchArgument"}  # fmt: skip
+    assert arguments["mode"]["choices"] == ["actuated", "anatomical"]
+
+
+def test_the_rviz_configuration_shows_the_robot_in_the_world_frame(package):
+    text = (package / "rviz" / "display.rviz").read_text()
+    assert "rviz_default_plugins/RobotModel" in text
+    assert re.search(r"Description Topic:\s+Value: /robot_description", text)
+    assert re.search(r"Fixed Frame: world\b", text)
+
+
+@pytest.fixture(scope="module")
+def node(package):
+    path = package / "scripts" / ros2.NODE
+    py_compile.compile(str(path), cfile=str(package.parent / "node.pyc"), doraise=True)
+    assert "import rclpy" not in path.read_text().split("def main")[0]  # importable without ROS
+    return _load(path, "meii_joint_states_node")
+
+
+def _closure_gaps(engine, names, positions, closures) -> float:
+    """The largest gap (m) between the two frames of a loop closure, at one joint state."""
+    assert tuple(names) == COORDINATE_NAMES  # published in q1..q18 order
+    poses = engine.link_poses(np.array([positions]))
+    return max(float(np.linalg.norm(poses[a][0, :3, 3] - poses[b][0, :3, 3]))
+               for a, b in closures)  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def package_engine(package):
+    """The package's URDF in the project's yourdfpy engine (exact below 10 nm)."""
+    return yourdfpy_engine.from_bytes((package / "urdf" / "meii_exo.urdf").read_bytes(), package,
+                                      meshes=False)  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def closures(left):
+    return [tuple(c["urdf_links"]) for c in json.loads((left / "manifest.json").read_text())
+            ["closures"]]  # fmt: skip
+
+
+def test_the_node_starts_at_the_builds_neutral_pose(node, package, left, package_urdf,
+                                                   package_engine, closures):
+    state = node.make_state(str(package / "config" / "joint_states.json"), "actuated")
+    names, positions = state.joint_state()
+    assert set(names) == set(package_urdf.actuated_joint_names) and len(names) == 18
+    manifest = json.loads((left / "manifest.json").read_text())
+    defaults = {c["urdf_joint"]: c["default"] for c in manifest["coordinates"]}
+    np.testing.assert_allclose(positions, [defaults[n] for n in names], atol=1e-9)
+    assert any(abs(defaults[c["urdf_joint"]]) > 0 for c in manifest["coordinates"]
+               if c["role"] == "passive")  # the example subject's settings, not zeros
+    assert _closure_gaps(package_engine, names, positions, closures) < CLOSURE_TOLERANCE
+
+
+@settings(max_examples=25, deadline=None)
+@given(alpha=ALPHA_BETA, beta=ALPHA_BETA, xc=XC, elbow=st.floats(-1.5, 0.0),
+       forearm=st.floats(-1.5, 1.5))  # fmt: skip
+def test_every_published_state_keeps_the_loops_closed(node, package, package_engine, closures,
+                                                     alpha, beta, xc, elbow, forearm):
+    config = str(package / "config" / "joint_states.json")
+    anatomical = node.make_state(config, "anatomical")
+    refused = anatomical.command(list(ANATOMICAL), [elbow, forearm, alpha, beta, xc])
+    names, positions = anatomical.joint_state()
+    assert _closure_gaps(package_engine, names, positions, closures) < CLOSURE_TOLERANCE
+    if refused is not None:  # out of reach or out of range: the neutral pose stays
+        assert positions == node.make_state(config, "anatomical").joint_state()[1]
+        return
+    q = dict(zip(names, positions, strict=True))
+    assert (q["elbow_flexion"], q["forearm_pronation"]) == (elbow, forearm)
+    # The same pose driven by its rails (forward kinematics) gives the same 18 joints.
+    actuated = node.make_state(config, "actuated")
+    assert actuated.command(list(ACTUATED), [q[n] for n in ACTUATED]) is None
+    np.testing.assert_allclose(actuated.joint_state()[1], positions, atol=1e-9)
+
+
+def test_a_command_the_wrist_cannot_take_is_refused_and_the_state_stays(node, package):
+    state = node.make_state(str(package / "config" / "joint_states.json"), "actuated")
+    before = state.joint_state()
+    refused = state.command(["rail1_translation"], [0.3])  # beyond the rail's travel
+    assert refused is not None and "rail" in refused
+    assert state.joint_state() == before
+    assert "unknown input 'alpha'" in state.command(["alpha"], [0.1])
+    assert "not a finite number" in state.command(["elbow_flexion"], [float("nan")])
+    assert "2 names but 1 positions" in state.command(["elbow_flexion", "x"], [0.1])
+    assert state.joint_state() == before
+    assert state.command(["elbow_flexion"], [-0.5]) is None
+    assert dict(zip(*state.joint_state(), strict=True))["elbow_flexion"] == -0.5
+
+
+def test_the_solver_rejects_a_configuration_that_is_not_table_6(package):
+    data = json.loads((package / "config" / "joint_states.json").read_text())
+    data["coordinates"][8]["role"] = "actuated"
+    with pytest.raises(Exception, match="q9 is actuated revolute; Table 6 has dependent"):
+        JointStateSolver.from_config(data)
+    del data["coordinates"][0]
+    with pytest.raises(Exception, match="expected q1..q18"):
+        JointStateSolver.from_config(data)
+    with pytest.raises(Exception, match="mode 'joints'"):
+        CommandState(JointStateSolver.from_file(package / "config" / "joint_states.json"),
+                     "joints")
