@@ -6,8 +6,6 @@ from pathlib import Path
 
 import click
 
-from meii_model.meshes import committed_mesh_dir, write_meshes
-from meii_model.model import ARMS, build_model
 from meii_model.resources import require_checkout
 from meii_model_cli.commands._common import output_folder
 
@@ -24,11 +22,12 @@ from meii_model_cli.commands._common import output_folder
 )
 def command(out: Path | None) -> None:
     """Write every body's visual and collision mesh (binary STL) for the right and left arm."""
-    if out is None:
+    if out is None:  # checked before trimesh is imported: a refusal is immediate
         require_checkout("meii-model meshes without --out")
-        root = committed_mesh_dir("right").parent
-    else:
-        root = output_folder(out, "--out")
+    from meii_model.meshes import committed_mesh_dir, write_meshes
+    from meii_model.model import ARMS, build_model
+
+    root = committed_mesh_dir("right").parent if out is None else output_folder(out, "--out")
     for arm in ARMS:
         written = write_meshes(build_model(arm), root / arm)
         click.echo(f"{len(written)} meshes -> {root / arm}")
