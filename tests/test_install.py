@@ -103,7 +103,7 @@ def test_the_wheel_runs_every_command_outside_the_checkout(wheel, tmp_path):
     env["MPLBACKEND"] = "Agg"
     _run([sys.executable, "-m", "pip", "--python", python, "install", "--no-deps", "--no-index",
           "--disable-pip-version-check", "-q", wheel], tmp_path, env)  # fmt: skip
-    before = _snapshot(site)
+    before, listing = _snapshot(site), sorted(p.name for p in site.iterdir())
     assert "meii_model/schemas/manifest.schema.json" in before
     assert "meii_model/writers/ros2_files/display.launch.py" in before
 
@@ -138,4 +138,4 @@ def test_the_wheel_runs_every_command_outside_the_checkout(wheel, tmp_path):
     where, installed = json.loads(probe.stdout)
     assert Path(where).is_relative_to(site) and installed
     assert _snapshot(site) == before  # nothing written into the installed package
-    assert not (site / "meshes").exists() and not (site / "templates").exists()
+    assert sorted(p.name for p in site.iterdir()) == listing  # nor beside it

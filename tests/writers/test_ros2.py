@@ -272,3 +272,14 @@ def test_the_solver_rejects_a_configuration_that_is_not_table_6(package):
     with pytest.raises(Exception, match="mode 'joints'"):
         CommandState(JointStateSolver.from_file(package / "config" / "joint_states.json"),
                      "joints")
+
+
+def test_the_package_is_reproducible(left, tmp_path):
+    again = build("left", subject_path=SUBJECT, out=tmp_path / "x" / "left",
+                  formats="ros2").out_dir  # fmt: skip
+    name = "meii_exo_left_description"
+    files = sorted(p.relative_to(left / name) for p in (left / name).rglob("*") if p.is_file())
+    assert files == sorted(p.relative_to(again / name) for p in (again / name).rglob("*")
+                           if p.is_file())  # fmt: skip
+    for rel in files:
+        assert (again / name / rel).read_bytes() == (left / name / rel).read_bytes(), rel
