@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import py_compile
 import re
+import shutil
 import sys
 import types
 from pathlib import Path
@@ -283,3 +284,17 @@ def test_the_package_is_reproducible(left, tmp_path):
                            if p.is_file())  # fmt: skip
     for rel in files:
         assert (again / name / rel).read_bytes() == (left / name / rel).read_bytes(), rel
+
+
+def test_the_package_takes_the_users_meshes(left, tmp_path):
+    import trimesh
+
+    user = tmp_path / "cad"
+    shutil.copytree(left / "meshes", user)
+    mesh = trimesh.load_mesh(user / "forearm.stl")
+    mesh.apply_scale(1.01)
+    mesh.export(user / "forearm.stl")
+    out = build("left", out=tmp_path / "b", formats="ros2", mesh_dir=user).out_dir
+    package = out / "meii_exo_left_description" / "meshes"
+    assert (package / "forearm.stl").read_bytes() == (user / "forearm.stl").read_bytes()
+    assert (package / "forearm.stl").read_bytes() != (left / "meshes" / "forearm.stl").read_bytes()
