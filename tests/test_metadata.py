@@ -95,7 +95,9 @@ def test_the_readme_says_how_to_run_the_command_after_make_build(readme):
     first = setup.index("make test")
     after = setup[first:]
     assert ".venv/bin/meii-model" in after and "source .venv/bin/activate" in after
-    assert "pip install" in after and ".whl" in after and ".tar.gz" in after
+    version = meii_model.__version__
+    assert f"meii_model-{version}-py3-none-any.whl" in after  # the names pip writes
+    assert f"meii_model-{version}.tar.gz" in after and "pip install" in after
 
 
 def test_the_readme_describes_the_xacro_file_as_generated_not_a_copy(readme):
