@@ -30,10 +30,11 @@ from meii_model.model import RobotModel
 from meii_model.writers import srdf, urdf
 from meii_model.writers._format import WriteOptions, write_file, xml_bytes
 
-#: The package's folder in the build: ``package_name(model)``; this writer's files are
-#: inside it, and none of them is a top-level format file.
-FILENAME = "package.xml"
+#: No top-level file: everything is inside the package's folder, ``package_name(model)``
+#: (the manifest gives each of its files its path as its role).
+FILENAME = None
 USES_MESHES = False  # its meshes are inside the package, not the build's meshes/
+IN_DEFAULT_BUILD = False  # a second copy of the URDF, SRDF and meshes: on request only
 #: ``write`` takes the build's ``mesh_dir`` (the user's own meshes) as a keyword.
 TAKES_MESH_DIR = True
 LICENSE = "BSD-3-Clause"

@@ -14,11 +14,8 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner
 
-from meii_model.build import DEFAULT_FORMATS, FORMATS, MESHES_MODULE
+from meii_model.writers import DEFAULT_FORMATS, FORMATS
 from meii_model_cli.main import cli
-
-for _module in [*FORMATS.values(), MESHES_MODULE]:
-    pytest.importorskip(_module)
 
 EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "subject.toml"
 
@@ -166,6 +163,7 @@ def test_samples_must_be_positive(tmp_path):
     assert listing(tmp_path) == []
 
 
+@pytest.mark.slow
 def test_validate_passing_exits_0_and_prints_the_table(tmp_path):
     out = tmp_path / "left"
     result = run("build", "--arm", "left", "--out", str(out), "--validate", "--samples", "5")
@@ -175,6 +173,7 @@ def test_validate_passing_exits_0_and_prints_the_table(tmp_path):
     assert report["samples"] == 5 and report["seed"] == 0
 
 
+@pytest.mark.slow
 def test_validate_failing_exits_1_and_keeps_the_build(tmp_path, monkeypatch):
     # A URDF that MuJoCo cannot load (no mass bounds for the massless links) must fail.
     from meii_model.writers import urdf
@@ -185,3 +184,19 @@ def test_validate_failing_exits_1_and_keeps_the_build(tmp_path, monkeypatch):
     assert result.exit_code == 1
     assert "validation of" in result.stderr and "meii_exo.urdf" in result.output
     assert (out / "manifest.json").is_file()  # kept, to be inspected
+
+
+def test_enumerated_options_are_choices_in_the_help_and_the_completion():
+    """--arm and --mesh-uri list their values; --formats completes each item of its list."""
+    import click
+
+    from meii_model_cli.commands import build as build_command
+
+    text = run("build", "--help").output
+    assert "--arm [right|left]" in text and "--mesh-uri [relative|package]" in text
+    ctx = click.Context(build_command.command)
+    formats = next(p for p in build_command.command.params if p.name == "formats")
+    assert [c.value for c in formats.type.shell_complete(ctx, formats, "urdf,x")] == ["urdf,xacro"]
+    assert [c.value for c in formats.type.shell_complete(ctx, formats, "")] == list(FORMATS)
+    arm = next(p for p in build_command.command.params if p.name == "arm")
+    assert [c.value for c in arm.type.shell_complete(ctx, arm, "l")] == ["left"]

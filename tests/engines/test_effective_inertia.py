@@ -3,7 +3,7 @@
 Pinocchio's M(q) of the URDF and OpenSim's of the ``.osim`` (the open tree, 18 x 18), at the
 model's neutral pose, mapped onto the closed chain by the velocity map
 (``kinematics.velocities``: J^T M J, the other independent velocities zero). Errata item 18
-(shared/reference/errata.md, docs/errata.md) quotes what the COM tensors give about the
+(docs/errata.md) quotes what the COM tensors give about the
 forearm, wrist flexion and wrist deviation; Table 2's identified values include the motors.
 
 ``pytest -s -k errata_table`` prints the table of docs/errata.md item 18.
