@@ -121,3 +121,26 @@ def test_the_checkout_is_recognised_as_one():
 
     assert source_checkout() == REPO  # the tests run on the checkout (editable install)
     assert require_checkout("regenerating") == REPO
+
+
+def _complete(*words: str, cword: int | None = None, shell: str = "bash_complete") -> str:
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "_MEII_MODEL_COMPLETE": shell, "COMP_WORDS": " ".join(words),
+           "COMP_CWORD": str(len(words) - 1 if cword is None else cword)}  # fmt: skip
+    proc = subprocess.run([sys.executable, "-m", "meii_model_cli.main"], env=env,
+                          capture_output=True, text=True, timeout=60, check=True)  # fmt: skip
+    return proc.stdout
+
+
+def test_the_documented_shell_completion_completes_commands_and_choices(readme):
+    assert "_MEII_MODEL_COMPLETE=bash_source meii-model" in readme
+    assert "complete -o nosort -F" in _complete(shell="bash_source")
+    assert "plain,build" in _complete("meii-model", "bu").splitlines()
+    assert _complete("meii-model", "build", "--arm", "").splitlines() == ["plain,right",
+                                                                          "plain,left"]
+    assert "plain,package" in _complete("meii-model", "build", "--mesh-uri", "").splitlines()
+    formats = _complete("meii-model", "build", "--formats", "urdf,").splitlines()
+    assert "plain,urdf,ros2" in formats
