@@ -17,6 +17,7 @@ from meii_model.params import DEFAULT, Params
 
 #: The option that names the output in messages (``meii-model motion -o``).
 OUTPUT_OPTION = "-o"
+STATES_OPTION = "--states"
 
 
 @dataclass(frozen=True, eq=False)
@@ -32,10 +33,21 @@ class Conversion:
         return self.motion.bad_count
 
 
+def _check_states_paths(csv_path: Path, out_path: Path, states_path: Path, setup: bool) -> None:
+    """The states file and the analysis files may replace neither an input nor each other."""
+    from meii_model.motion.analysis_setup import check_analysis_paths
+
+    csv_input.check_output(states_path, STATES_OPTION)
+    if states_path.resolve() in {csv_path.resolve(), out_path.resolve()}:
+        raise InputError(f"{STATES_OPTION} {states_path}: is the input or the -o file")
+    if setup:
+        check_analysis_paths(out_path, (csv_path, out_path, states_path))
+
+
 def convert(
     csv_path: str | Path, model: str | Path | ModelInfo, out_path: str | Path,
     source: str | None = None, skip_bad: bool = False, params: Params = DEFAULT,
-    progress: Progress | None = None,
+    progress: Progress | None = None, states_path: str | Path | None = None,
 ) -> Conversion:  # fmt: skip
     """Convert a recording CSV into an OpenSim .mot file for the model of a build folder.
 
@@ -45,7 +57,17 @@ def convert(
     that does not exist), else when it is written; either is an InputError.
     """
     csv_input.check_output(out_path, OUTPUT_OPTION)
+    if states_path is not None:
+        _check_states_paths(Path(csv_path), Path(out_path), Path(states_path),
+                            not isinstance(model, ModelInfo))  # fmt: skip
     info = model if isinstance(model, ModelInfo) else load_model_info(model)
+    if states_path is not None and not isinstance(model, ModelInfo):
+        from meii_model.motion.analysis_setup import build_osim
+
+        try:  # the AnalyzeTool setup runs the build's .osim: refuse a build without it
+            build_osim(Path(model))
+        except InputError as exc:
+            raise InputError(f"--states needs the build's .osim: {exc}") from None
     recording = read_recording(csv_path, source)
     motion = solve_motion(recording, info, params, progress)
     bad = motion.bad_count
@@ -68,4 +90,16 @@ def convert(
     }
     time, q = (recording.time, motion.q) if not bad else (recording.time[ok], motion.q[ok])
     path = write_mot(out_path, time, q, info.names, metadata, progress, OUTPUT_OPTION)
+    if states_path is not None:  # values and speeds, and an AnalyzeTool setup beside the .mot
+        from meii_model.motion.analysis_setup import write_analysis_files
+        from meii_model.motion.solve import GIVEN
+        from meii_model.motion.states import motion_speeds, write_states
+
+        try:
+            u = motion_speeds(time, q, GIVEN[recording.source], info, params)
+        except ValueError as exc:  # e.g. fewer than 3 frames: no speed to differentiate
+            raise InputError(f"{STATES_OPTION} {states_path}: {exc}") from None
+        write_states(states_path, time, q, u, info, metadata)
+        if not isinstance(model, ModelInfo):
+            write_analysis_files(Path(model), path, Path(states_path), time)
     return Conversion(path, motion, frames)

@@ -78,11 +78,18 @@ DYNAMICS_DEFINITE = 1e-12
 #: A rotation block's determinant must be +1 within this (a reflection gives -1): the test
 #: that the left arm's frames are right-handed.
 DETERMINANT = 1e-12
+#: Configurations of the friction check (each costs two OpenSim inverse-dynamics solves).
+FRICTION_SAMPLES = 20
+#: The .osim's friction power against the model's, relative: the same expressions in double
+#: precision through OpenSim's force and Jacobian computations, round-off only (measured
+#: 1.3e-15, both arms). The bushing's frame on frame 5 turned by 0.3 rad gives 4e-3
+#: (measured; tests/validate/test_tamper.py).
+FRICTION_POWER = 1e-12
 
 
 __all__ = [
     "ASSEMBLY", "ASSEMBLY_MAX_CONDITION", "ASSEMBLY_MIN_XC", "ASSEMBLY_SAMPLES", "CLOSURE",
     "COORDINATE_VALUES", "DETERMINANT", "DYNAMICS", "DYNAMICS_DEFINITE", "DYNAMICS_MUJOCO",
-    "DYNAMICS_SAMPLES", "DYNAMICS_SYMMETRY", "MASS_RELATIVE", "POSE_POSITION", "POSE_ROTATION",
-    "TRIANGLE_SLACK",
+    "DYNAMICS_SAMPLES", "DYNAMICS_SYMMETRY", "FRICTION_POWER", "FRICTION_SAMPLES",
+    "MASS_RELATIVE", "POSE_POSITION", "POSE_ROTATION", "TRIANGLE_SLACK",
 ]  # fmt: skip
