@@ -52,14 +52,44 @@ def in_column_unit(column: str, si_value: float) -> str:
 
 
 def read_bytes(path: str | Path, where: str) -> bytes:
+    """The bytes of a CSV file (``-``: standard input). A pipe is read; a folder or a
+    device (``/dev/zero`` never ends) is refused."""
+    import os
+    import stat
+    import sys
+
+    if str(path) == "-":
+        return sys.stdin.buffer.read()
     try:
-        return Path(path).read_bytes()
+        info = os.stat(path)
     except FileNotFoundError:
         raise InputError(f"{where}: no such file") from None
-    except IsADirectoryError:
-        raise InputError(f"{where}: is a folder, not a CSV file") from None
     except OSError as exc:
         raise InputError(f"{where}: cannot read it ({exc.strerror})") from None
+    if stat.S_ISDIR(info.st_mode):
+        raise InputError(f"{where}: is a folder, not a CSV file")
+    if not (stat.S_ISREG(info.st_mode) or stat.S_ISFIFO(info.st_mode)):
+        raise InputError(f"{where}: is a device, not a CSV file")
+    try:
+        return Path(path).read_bytes()
+    except OSError as exc:
+        raise InputError(f"{where}: cannot read it ({exc.strerror})") from None
+
+
+def parse_float(text: str) -> float:
+    """A CSV number: what ``float`` reads, except digit separators (``1_0`` is not 10).
+    ValueError otherwise."""
+    if "_" in text:
+        raise ValueError(text)
+    return float(text)
+
+
+def check_duplicates(names: list[str], where: str) -> None:
+    """Refuse a header that names a column twice (``time,time``)."""
+    duplicates = sorted({name for name in names if names.count(name) > 1})
+    if duplicates:
+        raise InputError(f"{where}: column {', '.join(duplicates)} given twice in the header "
+                         f"{','.join(names)}; keep one")  # fmt: skip
 
 
 def decode(data: bytes, where: str) -> str:
@@ -70,6 +100,8 @@ def decode(data: bytes, where: str) -> str:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise InputError(f"{where}: not a UTF-8 text file ({exc})") from None
+    if "\0" in text:
+        raise InputError(f"{where}: not a UTF-8 text file (NUL bytes: a binary file)")
     return text.replace("\r\n", "\n").replace("\r", "\n") if "\r" in text else text
 
 
@@ -101,6 +133,85 @@ def split_header(raw: bytes, where: str, allowed: str) -> Header:
     raise InputError(f"{where}: empty file: no header; allowed: {allowed}")
 
 
+#: Bytes read at a time by :func:`read_blocks`: a block of about 100,000 rows, parsed,
+#: solved and written before the next is read, so that memory stays bounded.
+BLOCK_BYTES = 4 << 20
+#: The header must come within this many bytes (comment lines included).
+HEADER_LIMIT = 1 << 20
+
+
+def read_blocks(path, where: str, allowed: str, block_bytes: int = BLOCK_BYTES):
+    """The :class:`Header` of a CSV file (``-``: standard input), then (first line number,
+    bytes of whole lines) of the data after it, block by block of about ``block_bytes``:
+    what the streaming readers parse one block at a time, in bounded memory."""
+    import sys
+
+    from meii_model.files import STDIO
+
+    stream = sys.stdin.buffer if str(path) == STDIO else _open_input(path, where)
+    with stream if stream is not sys.stdin.buffer else _nullcontext(stream):
+        head, more = b"", b"-"
+        while more:  # whole lines, up to the header's (within HEADER_LIMIT bytes)
+            more = stream.read(block_bytes)
+            head += more
+            cut = head.rfind(b"\n") + 1 if more else len(head)
+            try:
+                header = split_header(head[:cut], where, allowed)
+                break
+            except InputError:
+                if not more or len(head) > HEADER_LIMIT:
+                    raise
+        yield header
+        pending, line = head[header.offset :], header.line + 1
+        while True:
+            more = stream.read(block_bytes)
+            if more:
+                pending += more
+                cut = pending.rfind(b"\n") + 1
+                if cut == 0:
+                    continue
+                block, pending = pending[:cut], pending[cut:]
+            else:
+                block, pending = pending, b""
+            if block:
+                yield line, block
+                line += block.count(b"\n")
+            if not more:
+                return
+
+
+class _nullcontext:
+    def __init__(self, value):
+        self.value = value
+
+    def __enter__(self):
+        return self.value
+
+    def __exit__(self, *exc):
+        return False
+
+
+def _open_input(path, where: str):
+    """The CSV opened for reading (the refusals of :func:`read_bytes`)."""
+    import os
+    import stat
+
+    try:
+        info = os.stat(path)
+    except FileNotFoundError:
+        raise InputError(f"{where}: no such file") from None
+    except OSError as exc:
+        raise InputError(f"{where}: cannot read it ({exc.strerror})") from None
+    if stat.S_ISDIR(info.st_mode):
+        raise InputError(f"{where}: is a folder, not a CSV file")
+    if not (stat.S_ISREG(info.st_mode) or stat.S_ISFIFO(info.st_mode)):
+        raise InputError(f"{where}: is a device, not a CSV file")
+    try:
+        return open(path, "rb")  # noqa: SIM115 - closed by the caller's with
+    except OSError as exc:
+        raise InputError(f"{where}: cannot read it ({exc.strerror})") from None
+
+
 def at_line(where: str, line: int, column: str | None = None) -> str:
     """Where in a file a value is: ``--input p.csv, line 3, column beta_deg``."""
     return f"{where}, line {line}" + (f", column {column}" if column is not None else "")
@@ -116,13 +227,9 @@ def wrong_width(values: int, columns: int) -> str:
     return f"{values} values; the header has {columns} columns"
 
 
-def check_output(path: str | Path, option: str) -> Path:
-    """Refuse a file to write before any work is done: a folder, or in a folder that does
-    not exist (nothing is created silently). Whether the place is writable shows when the
-    file is written (:func:`meii_model.files.atomic_write`, the same one-line errors)."""
-    path = Path(path)
-    if path.is_dir():
-        raise InputError(f"{option} {path}: is a folder; give the file to write")
-    if not path.parent.is_dir():
-        raise InputError(f"{option} {path}: the folder {path.parent} does not exist")
-    return path
+def check_output(path: str | Path, option: str, inputs=()) -> Path:
+    """Refuse a file to write before any work is done (:func:`meii_model.files.check_output`:
+    a folder, a folder that does not exist, a symbolic link, a device, one of ``inputs``)."""
+    from meii_model.files import check_output as check
+
+    return check(path, option, inputs)

@@ -4,6 +4,7 @@ coordinates, every column name ending in its unit (header parsing and units:
 
 from __future__ import annotations
 
+import io
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -139,6 +140,52 @@ def read_recording(path: str | Path, source: str | None = None) -> Recording:
                      values, line_numbers, problems, ignored)  # fmt: skip
 
 
+def read_recording_blocks(path: str | Path, source: str | None = None,
+                          block_bytes: int = csv_input.BLOCK_BYTES):
+    """A recording CSV as consecutive :class:`Recording` blocks of about ``block_bytes``
+    (``-``: standard input), in bounded memory; each block's ``lines`` are the file's line
+    numbers and its ``problems`` are keyed by the row within the block. Raises InputError
+    for a bad header, or a file with no data rows."""
+    where = str(path)
+    blocks = csv_input.read_blocks(path, where, _allowed_text(), block_bytes)
+    header = next(blocks)
+    names = header.names
+    source, columns = detect_columns(names, source, where)
+    used = [names.index(c) for c in columns]
+    factors = np.array([csv_input.si_factor(c) for c in columns[1:]])
+    ignored = tuple(h for h in names if h not in columns)
+    rows = 0
+    for line, block in blocks:
+        data, line_numbers, problems = _parse_block(where, block, line, names, columns)
+        if not data.shape[0]:
+            continue
+        rows += data.shape[0]
+        yield Recording(Path(path), source, tuple(columns),
+                        np.ascontiguousarray(data[:, used[0]]), data[:, used[1:]] * factors,
+                        line_numbers, problems, ignored)  # fmt: skip
+    if rows == 0:
+        raise InputError(f"{where}: no data rows after the header (line {header.line})")
+
+
+def _parse_block(where: str, block: bytes, line: int, names: list[str], columns: list[str]):
+    """(data, line numbers, problems) of one block of whole lines starting at ``line``."""
+    end = len(block)
+    while end and block[end - 1 : end].isspace():  # trailing blank lines are not rows
+        end -= 1
+    if end == 0:
+        return np.empty((0, len(names))), np.empty(0, dtype=np.int64), {}
+    body = block[:end]
+    data = _read_fast(io.BytesIO(body), body, 0, end, 0, len(names))
+    if data is not None:
+        return data, np.arange(line, line + data.shape[0]), {}
+    lines = csv_input.decode(body, where).split("\n")
+    keep = np.array([bool(text.strip()) for text in lines], dtype=bool)
+    line_numbers = np.arange(line, line + len(lines))[keep]
+    lines = [text for text, k in zip(lines, keep, strict=True) if k]  # blank: no row
+    data, problems = _parse_rows(lines, names, columns)
+    return data, line_numbers, problems
+
+
 def _read_fast(path: Path, raw: bytes, start: int, end: int, skip: int, width: int):
     """The data rows by numpy's C reader straight from the file, or None when the file is
     not a plain table (a bad value, a row of another length, not UTF-8, a blank line: numpy
@@ -146,8 +193,9 @@ def _read_fast(path: Path, raw: bytes, start: int, end: int, skip: int, width: i
     which row and why."""
     rows = raw.count(b"\n", start, end) + 1
     try:
-        data = np.loadtxt(path, delimiter=",", comments=None, dtype=float, ndmin=2,
-                          skiprows=skip, encoding="utf-8")  # fmt: skip
+        data = np.loadtxt(io.BytesIO(raw) if str(path) == "-" else path, delimiter=",",
+                          comments=None, dtype=float, ndmin=2, skiprows=skip,
+                          encoding="utf-8")  # fmt: skip
     except (ValueError, UnicodeDecodeError):
         return None
     return data if data.shape == (rows, width) else None
@@ -166,7 +214,7 @@ def _parse_rows(lines: list[str], header: list[str], columns: list[str]):
             continue
         for index, name in used.items():
             try:
-                data[row, index] = float(fields[index])
+                data[row, index] = csv_input.parse_float(fields[index])
             except ValueError:
                 problems[row] = csv_input.not_a_number(name, fields[index])
                 data[row] = np.nan

@@ -23,7 +23,7 @@ from pathlib import Path
 
 from meii_model.build_folder import BuildFolder
 from meii_model.files import atomic_write
-from meii_model.validate import loading
+from meii_model.validate import confine, loading
 from meii_model.validate.checks import (
     assembly,
     closures,
@@ -38,7 +38,6 @@ from meii_model.validate.checks import (
 )
 from meii_model.validate.context import REFERENCE, Context, first_line
 from meii_model.validate.report import (
-    VALIDATION_NAME,
     CheckResult,
     Failure,
     ValidationReport,
@@ -127,8 +126,10 @@ def validate_build(
     """
     build_dir = Path(build_dir)
     folder = BuildFolder.open(build_dir)
-    q = sample_configurations(folder.manifest, int(samples), int(seed))
-    ctx = Context(build_dir, folder.manifest, q, files=folder.format_files)
+    manifest = folder.manifest
+    json_out = confine.check_build_files(build_dir, manifest, json_path)
+    q = sample_configurations(manifest, int(samples), int(seed))
+    ctx = Context(build_dir, manifest, q, files=folder.format_files)
     try:
         ctx.expected = folder.model
     except Exception as exc:  # noqa: BLE001 - a manifest the model cannot be rebuilt from
@@ -143,16 +144,19 @@ def validate_build(
     report = ValidationReport(
         build_dir=build_dir, arm=ctx.arm, robot_name=ctx.robot_name, samples=int(samples),
         seed=int(seed), configurations=q, checks=tuple(results), timings=dict(ctx.timings),
-        json_path=Path(json_path) if json_path is not None else build_dir / VALIDATION_NAME,
+        json_path=json_out,
         missing_engines={name: entry.install for name, entry in ctx.missing.items()},
         manifest_sha256=file_sha256(folder.manifest_path),
     )  # fmt: skip
-    _write(report)
+    _write(report, manifest)
     return report
 
 
-def _write(report: ValidationReport) -> None:
-    atomic_write(report.json_path, report.to_bytes(), "--json")
+def _write(report: ValidationReport, report_manifest: dict) -> None:
+    """By :func:`meii_model.files.atomic_write`: never through a symbolic link, never over
+    one of the build's files, never half-written."""
+    inputs = confine.build_inputs(report.build_dir, report_manifest)
+    atomic_write(report.json_path, report.to_bytes(), "--json", inputs=inputs)
 
 
 __all__ = ["CheckResult", "Failure", "ValidationReport", "progress_bar", "validate_build"]
