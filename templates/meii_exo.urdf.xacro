@@ -12,6 +12,8 @@
   <xacro:arg name="arm" default="right"/>
   <!-- mesh_prefix: what precedes each mesh file name; the left arm's meshes are the mirror images of the right's, so point it at the arm's own mesh folder -->
   <xacro:arg name="mesh_prefix" default="meshes"/>
+  <!-- up: y (frame 0 is the root) | z (a +z-up root world, REP-103) -->
+  <xacro:arg name="up" default="y"/>
   <!--
     The subject's passive settings q1-q5, q7, q18 (rad, m). URDF holds no joint
     positions, so they do not change the robot: they are range-checked and kept as
@@ -30,6 +32,10 @@
   <!-- s: the sign the mirror M = diag(1, 1, -1) gives a z component -->
   <xacro:property name="s" value="${1 if arm == 'right' else -1}"/>
   <xacro:property name="mesh_prefix" value="$(arg mesh_prefix)"/>
+  <xacro:property name="up" value="$(arg up)"/>
+  <xacro:unless value="${up in ('y', 'z')}">${xacro.fatal('up:=' + str(up) + ': allowed values are y or z')}</xacro:unless>
+  <!-- frame0: the link of frame 0 (the root, or world_y_up below it) -->
+  <xacro:property name="frame0" value="${'world_y_up' if up == 'z' else 'world'}"/>
   <xacro:property name="cart_rotation" value="$(arg cart_rotation)"/>
   <xacro:unless value="${-3.141592653589793 &lt;= float(cart_rotation) &lt;= 3.141592653589793}">${xacro.fatal('cart_rotation:=' + str(cart_rotation) + ': outside the allowed range -3.141592653589793 .. 3.141592653589793 rad')}</xacro:unless>
   <xacro:property name="cart_x" value="$(arg cart_x)"/>
@@ -117,15 +123,41 @@
     </joint>
   </xacro:macro>
   <link name="world"/>
-  <link name="cart_x_link"/>
+  <xacro:if value="${up == 'z'}">
+    <link name="world_y_up">
+      <inertial>
+        <origin xyz="0 0 0" rpy="0 0 0"/>
+        <mass value="1e-09"/>
+        <inertia ixx="1e-12" ixy="0" ixz="0" iyy="1e-12" iyz="0" izz="1e-12"/>
+      </inertial>
+    </link>
+    <joint name="world_y_up_joint" type="fixed">
+      <parent link="world"/>
+      <child link="world_y_up"/>
+      <origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/>
+    </joint>
+  </xacro:if>
+  <link name="cart_x_link">
+    <inertial>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <mass value="1e-09"/>
+      <inertia ixx="1e-12" ixy="0" ixz="0" iyy="1e-12" iyz="0" izz="1e-12"/>
+    </inertial>
+  </link>
   <joint name="cart_x" type="prismatic">
-    <parent link="world"/>
+    <parent link="${frame0}"/>
     <child link="cart_x_link"/>
     <origin xyz="0 -0.5 0" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
     <limit lower="-2" upper="2" effort="0" velocity="0"/>
   </joint>
-  <link name="cart_z_link"/>
+  <link name="cart_z_link">
+    <inertial>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <mass value="1e-09"/>
+      <inertia ixx="1e-12" ixy="0" ixz="0" iyy="1e-12" iyz="0" izz="1e-12"/>
+    </inertial>
+  </link>
   <joint name="cart_z" type="prismatic">
     <parent link="cart_x_link"/>
     <child link="cart_z_link"/>
@@ -134,6 +166,11 @@
     <limit lower="-2" upper="2" effort="0" velocity="0"/>
   </joint>
   <link name="base">
+    <inertial>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <mass value="1e-09"/>
+      <inertia ixx="1e-12" ixy="0" ixz="0" iyy="1e-12" iyz="0" izz="1e-12"/>
+    </inertial>
     <visual>
       <geometry>
         <mesh filename="${mesh_prefix}/base.stl"/>
@@ -153,6 +190,11 @@
     <limit lower="-3.141592653589793" upper="3.141592653589793" effort="0" velocity="0"/>
   </joint>
   <link name="base_block">
+    <inertial>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <mass value="1e-09"/>
+      <inertia ixx="1e-12" ixy="0" ixz="0" iyy="1e-12" iyz="0" izz="1e-12"/>
+    </inertial>
     <visual>
       <geometry>
         <mesh filename="${mesh_prefix}/base_block.stl"/>
@@ -272,7 +314,13 @@
   <xacro:slider_rail_unit index="1" xyz="0 0.10149061454744565 ${0.036640418394196995*s}" rpy="${0.09451666500000001*s} 0 0" damping="4.396279970344183" friction="1.690739653196786"/>
   <xacro:slider_rail_unit index="2" xyz="0 -0.019013774139057586 ${-0.10621365964088095*s}" rpy="${-1.9998784373931953*s} 0 0" damping="5.3167246672728865" friction="2.0405096494964443"/>
   <xacro:slider_rail_unit index="3" xyz="0 -0.08247684040838804 ${0.06957324124668399*s}" rpy="${2.1889117673931953*s} 0 0" damping="5.146633362321146" friction="2.1439497382426564"/>
-  <link name="bearing1_roll_link"/>
+  <link name="bearing1_roll_link">
+    <inertial>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <mass value="1e-09"/>
+      <inertia ixx="1e-12" ixy="0" ixz="0" iyy="1e-12" iyz="0" izz="1e-12"/>
+    </inertial>
+  </link>
   <joint name="bearing1_roll" type="revolute">
     <parent link="rail1"/>
     <child link="bearing1_roll_link"/>
@@ -280,7 +328,13 @@
     <axis xyz="${s} 0 0"/>
     <limit lower="-1.0471975511965976" upper="1.0471975511965976" effort="0" velocity="0"/>
   </joint>
-  <link name="bearing1_yaw_link"/>
+  <link name="bearing1_yaw_link">
+    <inertial>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <mass value="1e-09"/>
+      <inertia ixx="1e-12" ixy="0" ixz="0" iyy="1e-12" iyz="0" izz="1e-12"/>
+    </inertial>
+  </link>
   <joint name="bearing1_yaw" type="revolute">
     <parent link="bearing1_roll_link"/>
     <child link="bearing1_yaw_link"/>
@@ -289,6 +343,11 @@
     <limit lower="-1.0471975511965976" upper="1.0471975511965976" effort="0" velocity="0"/>
   </joint>
   <link name="bearing_housing1">
+    <inertial>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <mass value="1e-09"/>
+      <inertia ixx="1e-12" ixy="0" ixz="0" iyy="1e-12" iyz="0" izz="1e-12"/>
+    </inertial>
     <visual>
       <geometry>
         <mesh filename="${mesh_prefix}/bearing_housing1.stl"/>
@@ -353,25 +412,49 @@
     <axis xyz="1 0 0"/>
     <limit lower="-0.05" upper="0.05" effort="0" velocity="0"/>
   </joint>
-  <link name="rail2_tip"/>
+  <link name="rail2_tip">
+    <inertial>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <mass value="1e-09"/>
+      <inertia ixx="1e-12" ixy="0" ixz="0" iyy="1e-12" iyz="0" izz="1e-12"/>
+    </inertial>
+  </link>
   <joint name="rail2_tip_joint" type="fixed">
     <parent link="rail2"/>
     <child link="rail2_tip"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
   </joint>
-  <link name="wrist_ring_b2"/>
+  <link name="wrist_ring_b2">
+    <inertial>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <mass value="1e-09"/>
+      <inertia ixx="1e-12" ixy="0" ixz="0" iyy="1e-12" iyz="0" izz="1e-12"/>
+    </inertial>
+  </link>
   <joint name="wrist_ring_b2_joint" type="fixed">
     <parent link="wrist_ring"/>
     <child link="wrist_ring_b2"/>
     <origin xyz="1.5759904839485195e-10 -0.022348790730629422 ${-0.0479271372489212*s}" rpy="0 0 0"/>
   </joint>
-  <link name="rail3_tip"/>
+  <link name="rail3_tip">
+    <inertial>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <mass value="1e-09"/>
+      <inertia ixx="1e-12" ixy="0" ixz="0" iyy="1e-12" iyz="0" izz="1e-12"/>
+    </inertial>
+  </link>
   <joint name="rail3_tip_joint" type="fixed">
     <parent link="rail3"/>
     <child link="rail3_tip"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
   </joint>
-  <link name="wrist_ring_b3"/>
+  <link name="wrist_ring_b3">
+    <inertial>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <mass value="1e-09"/>
+      <inertia ixx="1e-12" ixy="0" ixz="0" iyy="1e-12" iyz="0" izz="1e-12"/>
+    </inertial>
+  </link>
   <joint name="wrist_ring_b3_joint" type="fixed">
     <parent link="wrist_ring"/>
     <child link="wrist_ring_b3"/>

@@ -17,6 +17,7 @@ from meii_model.writers import (
     WriteOptions,
     parse_formats,
 )
+from meii_model.writers._format import UP_AXES
 from meii_model_cli.commands._common import Choice
 
 _DEFAULTS = WriteOptions()
@@ -81,7 +82,8 @@ class FormatList(click.ParamType):
     default=_DEFAULTS.mesh_uri,
     show_default=True,
     help="How the files refer to meshes: 'relative' (meshes/<file>, beside the file) or "
-    "'package' (package://NAME/meshes/<file>, for ROS).",
+    "'package' (package://NAME/meshes/<arm>/<file>, for ROS; each arm's meshes in "
+    "meshes/<arm>/, so that both arms fit in one package).",
 )
 @click.option(
     "--package-name",
@@ -96,6 +98,14 @@ class FormatList(click.ParamType):
     metavar="DIR",
     help="Use your own meshes from DIR (<link>.stl and <link>_collision.stl, in metres, in "
     "each body's frame) instead of the ones generated from the paper's dimensions.",
+)
+@click.option(
+    "--up",
+    type=Choice(UP_AXES),
+    default=_DEFAULTS.up,
+    show_default=True,
+    help="Up axis of the URDF and the MJCF: 'y' (frame 0 as the paper and OpenSim have it) or "
+    "'z' (rooted in a frame turned so that +z is up, REP-103). The .osim stays y-up.",
 )
 @click.option("--force", is_flag=True, help="Replace an existing output folder (a previous build).")
 @click.option(
@@ -122,10 +132,11 @@ class FormatList(click.ParamType):
 )
 def command(
     arm: str, config: Path | None, out: Path | None, formats: tuple[str, ...], mesh_uri: str,
-    package_name: str, mesh_dir: Path | None, force: bool, human: Path | None,
+    package_name: str, mesh_dir: Path | None, up: str, force: bool, human: Path | None,
     do_validate: bool, samples: int,
 ) -> None:  # fmt: skip
-    """Write the model of one arm: URDF, xacro, SRDF, OpenSim .osim, meshes and a manifest.
+    """Write the model of one arm: URDF, xacro, SRDF, OpenSim .osim, MuJoCo MJCF, meshes and a
+    manifest.
 
     Lengths are in metres and angles in radians inside the files; the subject file gives
     angles in degrees where a key ends in _deg. The build is atomic (a failed build leaves
@@ -141,18 +152,28 @@ def command(
         return
     if package_name is not None and mesh_uri != "package":
         raise InputError(f"--package-name {package_name}: goes with --mesh-uri package")
-    options = WriteOptions(mesh_uri=mesh_uri, package_name=package_name or _DEFAULTS.package_name)
+    options = WriteOptions(mesh_uri=mesh_uri, package_name=package_name or _DEFAULTS.package_name,
+                           up=up)  # fmt: skip
     result = build(
         arm, subject_path=config, out=out,
         formats=formats, options=options, mesh_dir=mesh_dir, force=force,
     )  # fmt: skip
-    meshes = [f for f in result.files if f.parent.name == options.mesh_dir]
+    mesh_folder = result.out_dir / options.mesh_dir
+    meshes = [f for f in result.files if mesh_folder in f.parents]
+    folders: dict[str, int] = {}  # other folders (the ROS 2 package): one line each
     click.echo(f"built the {arm} arm into {result.out_dir}:")
     for path in result.files:
-        if path not in meshes:
-            click.echo(f"  {path.relative_to(result.out_dir)}")
+        relative = path.relative_to(result.out_dir)
+        if path in meshes:
+            continue
+        if len(relative.parts) > 1:
+            folders[relative.parts[0]] = folders.get(relative.parts[0], 0) + 1
+        else:
+            click.echo(f"  {relative}")
     if meshes:
         click.echo(f"  {options.mesh_dir}/ ({len(meshes)} meshes)")
+    for folder, count in folders.items():
+        click.echo(f"  {folder}/ ({count} files)")
     if do_validate:
         from meii_model.validate import validate_build
         from meii_model_cli.commands.validate import show

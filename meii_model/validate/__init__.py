@@ -7,8 +7,9 @@ sources (reference kinematics, URDF in yourdfpy / Pinocchio / MuJoCo, expanded x
 .osim in OpenSim); the loop closures; OpenSim's assembler with the rails locked; mass
 properties against the paper and their physical validity; the mass matrix and gravity
 force of every engine (and the model); coordinate names, limits,
-defaults and roles; the friction OpenSim applies against the model's (Table 2); and, for a
-left build, the mirror relation to the right arm.
+defaults and roles; the friction OpenSim applies against the model's (Table 2); for a
+left build, the mirror relation to the right arm; and, with an MJCF, the 1 s passive drop in
+MuJoCo against OpenSim's.
 
 Every tolerance and its reason: :mod:`.tolerances` and docs/validation.md.
 """
@@ -28,12 +29,14 @@ from meii_model.validate.checks import (
     assembly,
     closures,
     coordinates,
+    drop,
     dynamics,
     friction,
     hashes,
     inertia,
     load,
     mirror,
+    mjcf,
     poses,
 )
 from meii_model.validate.context import REFERENCE, Context, first_line
@@ -49,7 +52,7 @@ DEFAULT_SAMPLES = 200
 CHECKS = {
     "load": load.run, "poses": poses.run, "closures": closures.run, "assembly": assembly.run,
     "inertia": inertia.run, "dynamics": dynamics.run, "coordinates": coordinates.run,
-    "friction": friction.run, "mirror": mirror.run,
+    "mjcf": mjcf.run, "friction": friction.run, "mirror": mirror.run, "drop": drop.run,
 }  # fmt: skip
 
 

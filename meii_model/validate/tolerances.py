@@ -6,6 +6,8 @@ bound on a *disagreement* between two descriptions of the same robot, never on a
 
 from __future__ import annotations
 
+import math
+
 #: Frame position (m). Every format carries the same chain written with exact round-trip
 #: numbers, so two formats differ only by floating-point round-off (measured below 1e-14 m
 #: with the cart 2 m away). 1e-9 m is the accuracy the paper's 9-digit a7/a8 support; a
@@ -43,6 +45,10 @@ ASSEMBLY_MIN_XC = 0.02
 #: values with the shortest repr that reads back as the same double, so a parsed number that
 #: differs from the paper's in any digit is a wrong file, not round-off.
 MASS_RELATIVE = 0.0
+#: Total mass of a file vs the model's (kg): the stand-in inertials of the massless links
+#: (1e-9 kg each, at most 12 in a URDF) add 1.2e-8 kg; a real error (one body's mass lost or
+#: doubled) is at least the 0.06 kg of a slider.
+TOTAL_MASS = 1e-6
 #: Principal moments I_i + I_j >= I_k within this relative slack (of the trace): the
 #: triangle inequality holds with equality for a planar body; round-off of the eigenvalues
 #: is ~1e-16 relative.
@@ -60,14 +66,13 @@ DYNAMICS_SAMPLES = 20
 #: symmetric about) changes M by 6e-9 (the 60 g sliders) to 2e-4 (wrist base), a COM moved
 #: 1 mm by 5e-6 or more: all far above 1e-12.
 DYNAMICS = 1e-12
-#: Pairs with MuJoCo: its compiler's ``boundmass`` = 1e-9 kg and ``boundinertia`` = 1e-12
-#: kg m^2 (the URDF's <mujoco><compiler>) give the 11 massless bodies (helper, frame and
-#: closure links) a mass the other engines do not have: + 11e-9 kg on the cart and slide
-#: entries of M (max|M| ~13 kg: 8.5e-10 relative, measured) and + 8e-9 kg on the slide's
-#: gravity load (6.2e-10 relative, measured). 1e-8 is that perturbation with a margin of
-#: 12 (the rotation entries add boundmass r^2 with lever arms r < 1 m, less than the cart's
-#: 11e-9 kg). It sees a 0.3 rad rotation of every inertia but the sliders' (6e-9 .. 9e-8),
-#: which the 1e-12 pairs (Pinocchio, OpenSim, reference) catch.
+#: Pairs of files with different stand-in inertials (1e-9 kg, 1e-12 kg m^2 each, docs/urdf.md:
+#: the URDF on its 11 massless links, the MJCF on its 7 moving ones, the .osim none): + 11e-9
+#: kg on the cart and slide entries of M (max|M| ~13 kg: 8.5e-10 relative, measured) and
+#: + 8e-9 kg on the slide's gravity load (6.2e-10 relative, measured). 1e-8 is that
+#: perturbation with a margin of 12 (the rotation entries add m r^2 with lever arms r < 1 m,
+#: less than the cart's 11e-9 kg). The reference is computed with each file's stand-ins, so
+#: every file is also held to DYNAMICS against it.
 DYNAMICS_MUJOCO = 1e-8
 #: max|M - M^T| / max|M|: OpenSim computes every entry (measured 7e-16); Pinocchio's and
 #: MuJoCo's are symmetric by construction.
@@ -75,6 +80,21 @@ DYNAMICS_SYMMETRY = 1e-12
 #: Positive definite beyond round-off: the smallest eigenvalue of M above this fraction of
 #: the largest (eigvalsh's round-off is ~1e-16 of it; measured ratio >= 3.6e-5).
 DYNAMICS_DEFINITE = 1e-12
+#: The passive drop (checks/drop.py): every loop gap of MuJoCo's 1 s drop from neutral (m).
+#: The MJCF's solver settings are chosen to meet it (writers/mjcf.py, measured 4.6e-6 m).
+DROP_GAP = 1e-5
+#: How far past its range an actuated coordinate may go in the drop: the stops hold it within
+#: 1 mm (rails) and 1 deg (elbow, forearm).
+STOP_LENGTH = 1e-3
+STOP_ANGLE = math.radians(1.0)
+#: MuJoCo's drop against OpenSim's, actuated coordinates (rad, m). The files carry the same
+#: masses, stops and friction, but not the same friction law: OpenSim's static friction is
+#: Table 2's smoothed s tanh(v / v0), which lets a loaded joint creep at v ~ v0, while
+#: MuJoCo's frictionloss holds it (docs/mujoco.md). Measured over 1 s: 0.44 deg (the elbow
+#: creeps in OpenSim) and 0.95 mm (the rails); a lost stop or a wrong mass is 10 deg or
+#: 50 mm. The tolerances are about twice the measured.
+DROP_ANGLE = math.radians(1.0)
+DROP_LENGTH = 2e-3
 #: A rotation block's determinant must be +1 within this (a reflection gives -1): the test
 #: that the left arm's frames are right-handed.
 DETERMINANT = 1e-12
@@ -89,7 +109,8 @@ FRICTION_POWER = 1e-12
 
 __all__ = [
     "ASSEMBLY", "ASSEMBLY_MAX_CONDITION", "ASSEMBLY_MIN_XC", "ASSEMBLY_SAMPLES", "CLOSURE",
-    "COORDINATE_VALUES", "DETERMINANT", "DYNAMICS", "DYNAMICS_DEFINITE", "DYNAMICS_MUJOCO",
-    "DYNAMICS_SAMPLES", "DYNAMICS_SYMMETRY", "FRICTION_POWER", "FRICTION_SAMPLES",
-    "MASS_RELATIVE", "POSE_POSITION", "POSE_ROTATION", "TRIANGLE_SLACK",
+    "COORDINATE_VALUES", "DETERMINANT", "DROP_ANGLE", "DROP_GAP", "DROP_LENGTH", "DYNAMICS",
+    "DYNAMICS_DEFINITE", "DYNAMICS_MUJOCO", "DYNAMICS_SAMPLES", "DYNAMICS_SYMMETRY",
+    "FRICTION_POWER", "FRICTION_SAMPLES", "MASS_RELATIVE", "POSE_POSITION", "POSE_ROTATION",
+    "STOP_ANGLE", "STOP_LENGTH", "TOTAL_MASS", "TRIANGLE_SLACK",
 ]  # fmt: skip

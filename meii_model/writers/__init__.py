@@ -22,7 +22,7 @@ from collections.abc import Iterable
 from types import ModuleType
 
 from meii_model.errors import InputError
-from meii_model.writers import osim, ros2, srdf, urdf, xacro
+from meii_model.writers import mjcf, osim, ros2, srdf, urdf, xacro
 from meii_model.writers._format import (
     MESH_URIS,
     WriteOptions,
@@ -34,7 +34,7 @@ from meii_model.writers._format import (
 
 #: Format name (= role in the manifest's ``files``) -> writer module, in canonical order.
 FORMATS: dict[str, ModuleType] = {
-    "urdf": urdf, "xacro": xacro, "srdf": srdf, "osim": osim, "ros2": ros2,
+    "urdf": urdf, "xacro": xacro, "srdf": srdf, "osim": osim, "mjcf": mjcf, "ros2": ros2,
 }  # fmt: skip
 ALL_FORMATS: tuple[str, ...] = tuple(FORMATS)
 #: What a build writes unless --formats says otherwise: every format but the ROS 2 package

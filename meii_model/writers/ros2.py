@@ -19,6 +19,7 @@ package (``writers/ros2_files/``). Like every writer it only translates the mode
 
 from __future__ import annotations
 
+from dataclasses import replace
 from importlib import resources
 from pathlib import Path
 
@@ -112,8 +113,9 @@ def write(
     from meii_model import meshes  # trimesh: imported only when meshes are written
 
     root = Path(out_dir) / package_name(model)
-    package = WriteOptions(mesh_uri="package", package_name=package_name(model),
-                           mesh_dir="meshes")  # fmt: skip
+    # The build's up axis (--up z: REP-103), the package's own mesh URIs and folder.
+    package = replace(options or WriteOptions(), mesh_uri="package",
+                      package_name=package_name(model), mesh_dir="meshes")  # fmt: skip
     written = write_file(root, "package.xml", package_xml(model))
     written += write_file(root, "CMakeLists.txt", cmake_lists(model))
     written += urdf.write(model, root / "urdf", package)
