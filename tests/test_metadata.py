@@ -79,7 +79,7 @@ def _python_blocks(text: str) -> list[str]:
 
 
 def test_the_readme_python_example_runs_and_its_comments_hold(readme):
-    (block,) = _python_blocks(readme)
+    (block,) = [b for b in _python_blocks(readme) if "batch.status" in b]  # the solver's
     scope: dict = {}
     exec(compile(block, "README.md", "exec"), scope)  # noqa: S102 - the README's own example
     batch = scope["batch"]
