@@ -26,7 +26,7 @@ from meii_model.errors import InputError
 from meii_model.model import RobotModel, build_model, check_arm
 from meii_model.subject import load_subject
 from meii_model.writers import (
-    ALL_FORMATS,
+    DEFAULT_FORMATS,
     FORMATS,
     MESH_FORMATS,
     MESH_URIS,
@@ -129,7 +129,9 @@ def _write_formats(
 ) -> list[Path]:  # fmt: skip
     written: list[Path] = []
     for name in formats:
-        written += FORMATS[name].write(model, work, options)
+        writer = FORMATS[name]
+        extra = {"mesh_dir": mesh_dir} if getattr(writer, "TAKES_MESH_DIR", False) else {}
+        written += writer.write(model, work, options, **extra)
     if MESH_FORMATS.intersection(formats):
         from meii_model import meshes  # trimesh: imported only when meshes are written
 
@@ -154,7 +156,7 @@ def build(
     arm: str = "right",
     subject_path: str | Path | None = None,
     out: str | Path | None = None,
-    formats: str | Iterable[str] = ALL_FORMATS,
+    formats: str | Iterable[str] = DEFAULT_FORMATS,
     options: WriteOptions = DEFAULT_OPTIONS,
     mesh_dir: str | Path | None = None,
     force: bool = False,

@@ -10,6 +10,7 @@ from meii_model.errors import InputError
 from meii_model.files import atomic_write, check_output
 from meii_model.meshes import committed_mesh_dir, generate_meshes, stl_bytes
 from meii_model.model import ARMS, build_model
+from meii_model.resources import require_checkout
 from meii_model_cli.commands._common import output_folder
 
 #: The most conflicting file names a refusal lists.
@@ -23,7 +24,8 @@ SHOWN = 5
     type=click.Path(file_okay=False, path_type=Path),
     default=None,
     help="Folder to write into, one subfolder per arm (right/, left/); "
-    "default: the repository's meshes/ (the committed meshes). Lengths in the STL are metres.",
+    "default: the source checkout's meshes/ (the committed meshes); required when meii-model "
+    "is installed (it never writes into its installed package). Lengths in the STL are metres.",
 )
 @click.option(
     "--force",
@@ -37,6 +39,8 @@ def command(out: Path | None, force: bool) -> None:
     Each file is written to a temporary file and renamed into place. In a folder given with
     --out, a file of a mesh's name that holds other bytes (not what this command writes) is
     not replaced without --force; no other file is touched."""
+    if out is None:  # never into an installed package: its meshes/ is a checkout's only
+        require_checkout("meii-model meshes without --out")
     root = output_folder(out, "--out") if out is not None else committed_mesh_dir("right").parent
     plans = {}
     for arm in ARMS:

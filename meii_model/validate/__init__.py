@@ -46,6 +46,7 @@ from meii_model.validate.report import (
     ValidationReport,
 )
 from meii_model.validate.sampling import sample_configurations
+from meii_model.writers.manifest import file_sha256
 
 DEFAULT_SAMPLES = 200
 CHECKS = {
@@ -148,6 +149,7 @@ def validate_build(
         seed=int(seed), configurations=q, checks=tuple(results), timings=dict(ctx.timings),
         json_path=json_out,
         missing_engines={name: entry.install for name, entry in ctx.missing.items()},
+        manifest_sha256=file_sha256(folder.manifest_path),
     )  # fmt: skip
     _write(report, manifest)
     return report
