@@ -130,6 +130,11 @@ def settings_from_mapping(data: dict, source: str = "subject") -> SubjectSetting
             continue
         if table not in SCHEMA:
             allowed = ", ".join(sorted([*SCHEMA, *BODY_SCHEMA]))
+            if not isinstance(content, dict):  # a key written above every table header
+                homes = [t for t, keys in (*SCHEMA.items(), *BODY_SCHEMA.items()) if table in keys]
+                where = f"put it under [{homes[0]}]" if homes else f"tables: {allowed}"
+                raise InputError(f"{source}: key {table} = {content!r} is outside any table; "
+                                 f"{where}")  # fmt: skip
             raise InputError(f"{source}: unknown table [{table}]; allowed: {allowed}")
         if not isinstance(content, dict):
             raise InputError(f"{source}: '{table}' must be a table [{table}]")

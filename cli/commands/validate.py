@@ -36,12 +36,14 @@ def command(build_dir: Path, samples: int, seed: int, json_path: Path | None, pr
     """Check that every file of the build folder DIR describes the same robot.
 
     At N seeded configurations, every Table 7 frame's pose (m, rad) is compared between the
-    reference kinematics, the URDF (yourdfpy, Pinocchio, MuJoCo), the expanded xacro and the
-    .osim (OpenSim); then the loop closures, OpenSim's assembler, the mass properties
-    against the paper, the joint limits, names and defaults, the file hashes and, for a
-    left build, the mirror relation. Prints a table (worst error vs tolerance) and writes
-    validation.json; exit code 0 when everything passes, 1 when anything fails, including
-    an engine (OpenSim, Pinocchio, MuJoCo) that is not installed: its checks did not run.
+    reference kinematics, the URDF (yourdfpy, Pinocchio, MuJoCo), the expanded xacro, the
+    .osim (OpenSim) and the MJCF (MuJoCo); then the loop closures, OpenSim's assembler, the
+    mass properties against the paper, M(q) and g(q) in every engine, the joint limits,
+    names and defaults, the file hashes, for a left build the mirror relation and, with an
+    MJCF, the 1 s passive drop in MuJoCo against OpenSim's simulation of it. Prints a table
+    (worst error vs tolerance) and writes validation.json; exit code 0 when everything
+    passes, 1 when anything fails, including an engine (OpenSim, Pinocchio, MuJoCo) that is
+    not installed: its checks did not run.
 
     Example: meii-model validate build/right --samples 500 --seed 1
     """

@@ -223,8 +223,11 @@ def read_human(
         default = coord.getDefaultValue()
         reference = math.radians(elbow_deg) if role == "elbow" else default
         if not lower - 1e-9 <= reference <= upper + 1e-9:
+            # The elbow's reference is --elbow's, not the file's (which may be the embedded arm,
+            # written to a temporary folder the user never named).
+            given = f"--elbow {elbow_deg:g}" if role == "elbow" else f"--human {path}"
             raise InputError(
-                f"--human {path}: {name} = {math.degrees(reference):.6g} deg at the reference "
+                f"{given}: {name} = {math.degrees(reference):.6g} deg at the reference "
                 f"pose is outside its range {math.degrees(lower):.6g} .. "
                 f"{math.degrees(upper):.6g} deg"
             )

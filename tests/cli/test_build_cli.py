@@ -91,6 +91,9 @@ def test_help_documents_every_option_with_units():
 BAD_SUBJECTS = {
     "unknown key": ("[passive]\ncart_y_m = 0.1\n", ["passive.cart_y_m", "allowed:", "cart_x_m"]),
     "unknown table": ("[wrist]\nalpha_deg = 1\n", ["[wrist]", "neutral, passive"]),
+    "key above the tables": ("cart_x_m = 0.1\n[neutral]\n",
+                             ["cart_x_m = 0.1", "outside any table", "[passive]"]),
+    "unknown key above the tables": ("cart_y_m = 0.1\n", ["cart_y_m", "neutral, passive"]),
     "wrong type": ('[passive]\ncart_x_m = "0.1"\n', ["passive.cart_x_m = '0.1'", "-2 .. 2 m"]),
     "bool": ("[neutral]\nelbow_flexion_deg = true\n",
              ["neutral.elbow_flexion_deg = True", "-91.5 .. 3 deg"]),

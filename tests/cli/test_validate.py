@@ -151,3 +151,15 @@ def test_progress_draws_a_bar_on_a_terminal_only_and_no_progress_none(
     for args in (["--no-progress"], []):
         CliRunner().invoke(cli, ["validate", str(out), *args])
     assert asked == [False, True]
+
+
+def test_help_names_every_file_it_compares_and_the_drop():
+    from meii_model.writers import FORMATS
+
+    text = " ".join(CliRunner().invoke(cli, ["validate", "--help"]).output.split())
+    shown = {"urdf": "URDF", "xacro": "xacro", "osim": ".osim", "mjcf": "MJCF"}
+    for name in FORMATS:
+        if name != "srdf":  # names and groups only: no pose to compare
+            assert shown[name] in text, name
+    for word in ("M(q)", "g(q)", "passive drop", "mirror"):
+        assert word in text, word

@@ -118,3 +118,17 @@ def test_an_input_inside_the_output_folder_is_refused(tmp_path, coupled_embedded
                                       "--force"])  # fmt: skip
     assert result.exit_code == 2 and "inside the output folder" in result.stderr
     assert source.is_file()
+
+
+@pytest.mark.parametrize("human", [False, True])
+def test_an_elbow_outside_the_arms_range_names_elbow_not_a_temporary_file(tmp_path, human):
+    out = tmp_path / "out"
+    source = ["--human", str(_arm(tmp_path))] if human else []
+    before = sorted(p.name for p in tmp_path.iterdir())
+    result = CliRunner().invoke(cli, ["couple", *source, "--elbow", "500", "--out", str(out)])
+    assert result.exit_code == 2, (result.output, result.stderr)
+    lines = result.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("meii-model: error: --elbow 500: "), lines
+    assert "elbow_flex_r = 500 deg" in lines[0] and "0 .. 150 deg" in lines[0]
+    assert ".tmp-" not in lines[0] and "embedded_arm" not in lines[0]
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
