@@ -12,7 +12,6 @@ Builds both arms into a temporary folder, then times:
 
 from __future__ import annotations
 
-import json
 import subprocess
 import sys
 import tempfile
@@ -22,8 +21,9 @@ from pathlib import Path
 import numpy as np
 
 from meii_model.build import build
+from meii_model.build_folder import BuildFolder
 from meii_model.validate import tolerances, validate_build
-from meii_model.validate.context import FORMAT_ROLES, Context
+from meii_model.validate.context import Context
 from meii_model.validate.loading import ENGINES, open_engine, parse_files
 from meii_model.validate.sampling import sample_configurations
 
@@ -44,10 +44,9 @@ def _cli_seconds(folder: Path) -> tuple[float, int]:
 
 def _baseline_per_configuration(folder: Path) -> dict[str, float]:
     """Seconds per configuration when each configuration loads the engine again."""
-    manifest = json.loads((folder / "manifest.json").read_text(encoding="utf-8"))
-    q = sample_configurations(manifest, BASELINE_CONFIGURATIONS, 0)
-    files = {role: e["path"] for role, e in manifest["files"].items() if role in FORMAT_ROLES}
-    ctx = Context(folder, manifest, q, files=files)
+    opened = BuildFolder.open(folder)  # as validate_build opens it
+    q = sample_configurations(opened.manifest, BASELINE_CONFIGURATIONS, 0)
+    ctx = Context(folder, opened.manifest, q, files=opened.format_files)
     parse_files(ctx)
     out = {}
     for spec in ENGINES:
