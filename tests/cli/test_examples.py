@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import importlib.util
+import re
 
+import click
 import pytest
 from click.testing import CliRunner
 
-from meii_model_cli.main import cli
+from meii_model_cli.main import COMMANDS, cli
 from tests.conftest import REPO
 
 EXAMPLES = REPO / "examples"
@@ -47,3 +49,23 @@ def test_readme_solve_example(tmp_path):
     result = run("solve", "--input", EXAMPLES / "poses.csv", "--output", out)
     assert result.exit_code == 0, result.output
     assert "20 ok, 0 not ok" in result.output
+
+
+def _readme_synopsis(command: str) -> set[str]:
+    """The options written in the README's synopsis block of ``command``."""
+    text = (REPO / "README.md").read_text(encoding="utf-8")
+    found = re.search(rf"^### {command}\n\n```\n(.*?)```", text, re.S | re.M)
+    assert found, f"README.md has no synopsis block under '### {command}'"
+    return set(re.findall(r"(?<![\w-])--?[a-z][a-z-]*", found.group(1)))
+
+
+@pytest.mark.parametrize("command", COMMANDS)
+def test_readme_synopsis_lists_every_option_and_no_other(command):
+    written = _readme_synopsis(command)
+    known = set()
+    for param in cli.get_command(click.Context(cli), command).params:
+        if isinstance(param, click.Option) and "--help" not in param.opts:
+            names = {*param.opts, *param.secondary_opts}
+            assert names & written, (command, sorted(names))
+            known |= names
+    assert written <= known, (command, sorted(written - known))
