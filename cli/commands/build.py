@@ -107,7 +107,8 @@ class FormatList(click.ParamType):
     default=None,
     metavar="MODEL.osim",
     help="Fit the exo to this OpenSim human model and write the coupled model instead: the "
-    "same as meii-model couple --human MODEL.osim --side ARM (docs/coupling.md).",
+    "same as meii-model couple --human MODEL.osim --side ARM (docs/coupling.md); only --arm, "
+    "--config, --out and --force go with it.",
 )
 @click.option(
     "--validate",
@@ -140,6 +141,8 @@ def command(
     if human is not None:
         from meii_model.coupling.couple import couple, summary
 
+        _refuse_options_couple_ignores()
+
         for line in summary(couple(human, arm, config=config, out=out, force=force)):
             click.echo(line)
         return
@@ -164,3 +167,19 @@ def command(
         from meii_model_cli.commands.validate import show
 
         show(validate_build(result.out_dir, samples, seed=0, progress=True), result.out_dir)
+
+
+#: build's options that a coupling (--human) does not take: its exo/ is a default build.
+_NOT_WITH_HUMAN = ("formats", "mesh_uri", "package_name", "mesh_dir", "up", "do_validate",
+                   "samples")  # fmt: skip
+
+
+def _refuse_options_couple_ignores() -> None:
+    """One line naming the first option given with --human that the coupling would ignore."""
+    ctx = click.get_current_context()
+    for param in ctx.command.params:
+        if param.name in _NOT_WITH_HUMAN and \
+                ctx.get_parameter_source(param.name) is not click.core.ParameterSource.DEFAULT:
+            raise InputError(f"{param.opts[0]}: does not go with --human (the coupling's exo/ has "
+                             "every format, default options; validate it with meii-model "
+                             "validate OUT/exo)")  # fmt: skip

@@ -60,3 +60,18 @@ def test_the_left_coupled_picture_is_the_right_one_mirrored(tmp_path, coupled_em
         pictures[side] = np.asarray(Image.open(path).convert("L")).astype(int)
     mirrored = pictures["right"][:, ::-1]
     assert np.mean(np.abs(mirrored - pictures["left"]) > 40) < 0.01
+
+
+@pytest.mark.parametrize("given", [["--formats", "urdf"], ["--mesh-uri", "package"],
+                                   ["--package-name", "exo"], ["--mesh-dir", "meshes"],
+                                   ["--up", "z"], ["--validate"], ["--samples", "5"]])  # fmt: skip
+def test_build_with_a_human_refuses_the_options_a_coupling_ignores(tmp_path, given):
+    out = tmp_path / "coupled"
+    result = CliRunner().invoke(cli, ["build", "--human", str(tmp_path / "arm.osim"), *given,
+                                      "--out", str(out)])  # fmt: skip
+    assert result.exit_code == 2, result.output
+    lines = result.stderr.splitlines()
+    assert lines == [f"meii-model: error: {given[0]}: does not go with --human (the coupling's "
+                     "exo/ has every format, default options; validate it with meii-model "
+                     "validate OUT/exo)"]  # fmt: skip
+    assert list(tmp_path.iterdir()) == []
