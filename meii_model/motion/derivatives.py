@@ -6,6 +6,9 @@ consecutive samples (centred where it can be, shifted at both ends so that every
 Times need not be equally spaced (each window is fitted in its own times), so this is the
 Savitzky-Golay filter of degree 2 generalised to any sampling. A quadratic is reproduced
 exactly (velocity and acceleration), a linear signal's acceleration is 0.
+
+:func:`window_samples` turns a window given in seconds (``meii-model dynamics --window``)
+into that odd number of samples, by the recording's median sampling step.
 """
 
 from __future__ import annotations
@@ -51,4 +54,26 @@ def differentiate(time, values, window: int = DEFAULT_WINDOW) -> tuple[np.ndarra
     return velocity, acceleration
 
 
-__all__ = ["DEFAULT_WINDOW", "differentiate"]
+#: A window in seconds (``meii-model dynamics --window``): 0.05 s is 50 samples at the
+#: robot's 1 kHz and short against the closed-loop bandwidths of Table 3 (2.8-13.3 Hz).
+DEFAULT_WINDOW_SECONDS = 0.05
+
+
+def window_samples(time, seconds: float = DEFAULT_WINDOW_SECONDS) -> int:
+    """The odd number of samples (at least 3) spanning ``seconds`` at the median step of
+    ``time`` (s): ``seconds / dt`` rounded to the nearest integer, made odd by one more."""
+    from meii_model.errors import InputError
+
+    t = np.asarray(time, dtype=float)
+    if not (np.isfinite(seconds) and seconds > 0):
+        raise InputError(f"--window {seconds!r}: must be a positive number of seconds")
+    steps = np.diff(t)
+    if t.size < 3 or not np.all(steps > 0):
+        raise InputError(f"time: {t.size} samples, strictly increasing and at least 3, are "
+                         "needed to differentiate")  # fmt: skip
+    samples = int(round(seconds / float(np.median(steps))))
+    samples += 1 - samples % 2
+    return max(samples, 3)
+
+
+__all__ = ["DEFAULT_WINDOW", "DEFAULT_WINDOW_SECONDS", "differentiate", "window_samples"]
