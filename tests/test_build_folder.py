@@ -11,7 +11,7 @@ import pytest
 from meii_model.build_folder import BuildFolder
 from meii_model.errors import InputError
 from meii_model.model import build_model
-from meii_model.writers import FORMATS
+from meii_model.writers import DEFAULT_FORMATS, FORMATS
 
 
 @pytest.mark.parametrize("arm", ["right", "left"])
@@ -23,10 +23,10 @@ def test_a_build_folder_gives_its_arm_model_coordinates_and_files(default_builds
     expected = build_model(arm)
     assert folder.coordinates == expected.coordinates  # every field, through the JSON
     np.testing.assert_array_equal(folder.model.default_q, expected.default_q)
-    for role, module in FORMATS.items():
-        assert folder.file(role) == result.out_dir / module.FILENAME
+    for role in DEFAULT_FORMATS:  # the ROS 2 package is written on request only
+        assert folder.file(role) == result.out_dir / FORMATS[role].FILENAME
         assert folder.file(role).is_file()
-    assert set(folder.format_files) == set(FORMATS)
+    assert set(folder.format_files) == set(DEFAULT_FORMATS)
     assert folder.mesh_dir == result.out_dir / "meshes"
     assert sorted(folder.meshes.values()) == sorted(p for p in result.files
                                                     if p.parent.name == "meshes")  # fmt: skip

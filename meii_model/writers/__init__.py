@@ -2,8 +2,10 @@
 
 Every format writer module has the same interface::
 
-    FILENAME: str                       # the file it writes into the build folder
+    FILENAME: str | None                # the file it writes into the build folder (None:
+                                        # a folder of its own, the ROS 2 package)
     USES_MESHES: bool                   # whether its file refers to meshes/
+    IN_DEFAULT_BUILD: bool = True       # written when --formats is not given
     write(model: RobotModel, out_dir: Path, options: WriteOptions) -> list[Path]
 
 and builds its XML with lxml, formatting numbers with :func:`fmt` and writing with
@@ -20,7 +22,7 @@ from collections.abc import Iterable
 from types import ModuleType
 
 from meii_model.errors import InputError
-from meii_model.writers import mjcf, osim, srdf, urdf, xacro
+from meii_model.writers import mjcf, osim, ros2, srdf, urdf, xacro
 from meii_model.writers._format import (
     MESH_URIS,
     WriteOptions,
@@ -32,13 +34,20 @@ from meii_model.writers._format import (
 
 #: Format name (= role in the manifest's ``files``) -> writer module, in canonical order.
 FORMATS: dict[str, ModuleType] = {
-    "urdf": urdf, "xacro": xacro, "srdf": srdf, "osim": osim, "mjcf": mjcf,
+    "urdf": urdf, "xacro": xacro, "srdf": srdf, "osim": osim, "mjcf": mjcf, "ros2": ros2,
 }  # fmt: skip
 ALL_FORMATS: tuple[str, ...] = tuple(FORMATS)
+#: What a build writes unless --formats says otherwise: every format but the ROS 2 package
+#: (its own folder with a second copy of the URDF, SRDF and meshes; docs/ros.md).
+DEFAULT_FORMATS: tuple[str, ...] = tuple(
+    name for name, module in FORMATS.items() if getattr(module, "IN_DEFAULT_BUILD", True)
+)
 #: Formats whose files refer to meshes: the build writes ``meshes/`` when one is requested.
 MESH_FORMATS: frozenset[str] = frozenset(name for name, m in FORMATS.items() if m.USES_MESHES)
 #: File name -> role, from the writers' own ``FILENAME``.
-FORMAT_FILES: dict[str, str] = {module.FILENAME: name for name, module in FORMATS.items()}
+FORMAT_FILES: dict[str, str] = {
+    module.FILENAME: name for name, module in FORMATS.items() if module.FILENAME is not None
+}
 
 
 def parse_formats(formats: str | Iterable[str]) -> tuple[str, ...]:
@@ -56,6 +65,6 @@ def parse_formats(formats: str | Iterable[str]) -> tuple[str, ...]:
 
 
 __all__ = [
-    "ALL_FORMATS", "FORMATS", "FORMAT_FILES", "MESH_FORMATS", "MESH_URIS", "WriteOptions",
-    "fmt", "fmt_vec", "parse_formats", "write_file", "xml_bytes",
+    "ALL_FORMATS", "DEFAULT_FORMATS", "FORMATS", "FORMAT_FILES", "MESH_FORMATS", "MESH_URIS",
+    "WriteOptions", "fmt", "fmt_vec", "parse_formats", "write_file", "xml_bytes",
 ]  # fmt: skip

@@ -336,9 +336,12 @@ def template_bytes() -> bytes:
 
 
 def update_template() -> Path:
-    """Regenerate the committed template (``python -m meii_model.writers.xacro``)."""
+    """Regenerate the committed template (``python -m meii_model.writers.xacro``), in a
+    source checkout only: an installed package is never written."""
     from meii_model.files import atomic_write
+    from meii_model.resources import require_checkout
 
+    require_checkout("regenerating templates/")
     TEMPLATE.parent.mkdir(parents=True, exist_ok=True)
     atomic_write(TEMPLATE, template_bytes(), "template")
     return TEMPLATE

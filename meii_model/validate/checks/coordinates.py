@@ -126,8 +126,9 @@ def check_manifest(ctx: Context, model: RobotModel) -> Findings:
         ground = label == "0"
         frame0 = WriteOptions(up=str(manifest.get("up", "y"))).frame0_link()
         for key in ("urdf_link", "mjcf_body"):
-            found.expect(f"frame {label}", key, entry.get(key), frame0 if ground else body)
-        found.expect(f"frame {label}", "osim_body", entry.get("osim_body"),
+            found.expect(f"frame {frame_key(label)}", key, entry.get(key),
+                         frame0 if ground else body)  # fmt: skip
+        found.expect(f"frame {frame_key(label)}", "osim_body", entry.get("osim_body"),
                      "ground" if ground else body)  # fmt: skip
     closures = {c.get("name"): c for c in manifest.get("closures", [])}
     for closure in model.closures:
