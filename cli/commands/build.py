@@ -195,6 +195,6 @@ def _refuse_options_couple_ignores() -> None:
     for param in ctx.command.params:
         if param.name in _NOT_WITH_HUMAN and \
                 ctx.get_parameter_source(param.name) is not click.core.ParameterSource.DEFAULT:
-            raise InputError(f"{param.opts[0]}: does not go with --human (the coupling's exo/ has "
-                             "every format, default options; validate it with meii-model "
-                             "validate OUT/exo)")  # fmt: skip
+            raise InputError(f"{param.opts[0]}: does not go with --human (the coupling's exo/ is a "
+                             "build of the default formats and options; validate it with "
+                             "meii-model validate OUT/exo)")  # fmt: skip

@@ -157,9 +157,9 @@ def test_help_names_every_file_it_compares_and_the_drop():
     from meii_model.writers import FORMATS
 
     text = " ".join(CliRunner().invoke(cli, ["validate", "--help"]).output.split())
+    # the formats whose poses validate compares (the SRDF: names only; ros2: not validated)
     shown = {"urdf": "URDF", "xacro": "xacro", "osim": ".osim", "mjcf": "MJCF"}
-    for name in FORMATS:
-        if name != "srdf":  # names and groups only: no pose to compare
-            assert shown[name] in text, name
+    for name, word in shown.items():
+        assert name in FORMATS and word in text, name
     for word in ("M(q)", "g(q)", "passive drop", "mirror"):
         assert word in text, word

@@ -72,6 +72,6 @@ def test_build_with_a_human_refuses_the_options_a_coupling_ignores(tmp_path, giv
     assert result.exit_code == 2, result.output
     lines = result.stderr.splitlines()
     assert lines == [f"meii-model: error: {given[0]}: does not go with --human (the coupling's "
-                     "exo/ has every format, default options; validate it with meii-model "
-                     "validate OUT/exo)"]  # fmt: skip
+                     "exo/ is a build of the default formats and options; validate it with "
+                     "meii-model validate OUT/exo)"]  # fmt: skip
     assert list(tmp_path.iterdir()) == []
