@@ -94,13 +94,15 @@ def test_the_streamed_states_file_is_the_one_written_in_memory(tmp_path):
     import numpy as np
 
     from meii_model.motion import read_recording, solve_motion
+    from meii_model.motion.derivatives import DEFAULT_WINDOW_SECONDS, window_samples
     from meii_model.motion.solve import GIVEN
     from meii_model.motion.states import motion_speeds, write_states
 
     info = model_info(build_model("right"))
     motion = solve_motion(read_recording(TRIAL), info)
     time, q = motion.recording.time, motion.q
-    whole = motion_speeds(time, q, GIVEN[motion.recording.source], info)
+    window = window_samples(time, DEFAULT_WINDOW_SECONDS)  # the window dynamics uses too
+    whole = motion_speeds(time, q, GIVEN[motion.recording.source], info, window=window)
     write_states(tmp_path / "memory.sto", time, q, whole, info)
     convert(TRIAL, info, tmp_path / "s.mot", states_path=tmp_path / "s.sto")
 
@@ -110,3 +112,26 @@ def test_the_streamed_states_file_is_the_one_written_in_memory(tmp_path):
 
     assert np.all(motion.ok)
     assert body(tmp_path / "s.sto") == body(tmp_path / "memory.sto")
+
+
+@pytest.mark.parametrize("seconds", [0.02, 0.2])
+def test_the_window_is_in_seconds_as_for_the_dynamics(tmp_path, seconds):
+    import numpy as np
+
+    from meii_model.motion import read_recording, solve_motion
+    from meii_model.motion.derivatives import window_samples
+    from meii_model.motion.solve import GIVEN
+    from meii_model.motion.states import motion_speeds
+
+    info = model_info(build_model("right"))
+    motion = solve_motion(read_recording(TRIAL), info)
+    time = motion.recording.time
+    expected = motion_speeds(time, motion.q, GIVEN[motion.recording.source], info,
+                             window=window_samples(time, seconds))  # fmt: skip
+    convert(TRIAL, info, tmp_path / "s.mot", states_path=tmp_path / "s.sto", window=seconds)
+    text = (tmp_path / "s.sto").read_text()
+    table = np.loadtxt(text[text.index("endheader") :].splitlines()[2:])
+    assert np.allclose(table[:, 19:37], expected, rtol=1e-12, atol=1e-12)
+    other = convert(TRIAL, info, tmp_path / "o.mot", states_path=tmp_path / "o.sto")
+    assert other.frames == len(time)
+    assert (tmp_path / "o.sto").read_text() != text  # the window reaches the speeds

@@ -57,8 +57,11 @@ class _ProgressBars:
               dir_okay=False, path_type=Path),
               help="Also write an OpenSim states file (every coordinate's value and speed) "
                    "and, beside the .mot, an AnalyzeTool setup (BodyKinematics) for it.")
+@click.option("--window", type=float, default=None, metavar="SECONDS",
+              help="Savitzky-Golay window of the differentiator that gives --states its "
+                   "speeds, in s (default 0.05, as for meii-model dynamics --window).")
 def command(input_csv: Path, model_dir: Path, output: Path | None, source: str | None,
-            skip_bad: bool, states: Path | None) -> None:  # fmt: skip
+            skip_bad: bool, states: Path | None, window: float) -> None:  # fmt: skip
     """Convert a recorded session into an OpenSim motion file of the model's coordinates.
 
     INPUT.csv has a time column (s) and the joints the robot measures or the anatomical
@@ -67,6 +70,7 @@ def command(input_csv: Path, model_dir: Path, output: Path | None, source: str |
     model's settings, the wrist solved for every frame.
     """
     from meii_model.motion import convert
+    from meii_model.motion.derivatives import DEFAULT_WINDOW_SECONDS
 
     if output is None:
         if str(input_csv) == "-":
@@ -75,7 +79,8 @@ def command(input_csv: Path, model_dir: Path, output: Path | None, source: str |
     bars = _ProgressBars() if sys.stderr.isatty() else None
     try:
         result = convert(input_csv, model_dir, output, source=source, skip_bad=skip_bad,
-                         progress=bars, states_path=states)  # fmt: skip
+                         progress=bars, states_path=states,
+                         window=DEFAULT_WINDOW_SECONDS if window is None else window)  # fmt: skip
     finally:
         if bars is not None:
             bars.close()

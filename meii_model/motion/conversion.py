@@ -12,7 +12,7 @@ import numpy as np
 from meii_model import __version__, csv_input
 from meii_model.errors import InputError
 from meii_model.files import temp_prefix
-from meii_model.motion.derivatives import MIN_SAMPLES
+from meii_model.motion.derivatives import DEFAULT_WINDOW_SECONDS, MIN_SAMPLES, window_samples
 from meii_model.motion.model_info import ModelInfo, load_model_info
 from meii_model.motion.mot_format import Progress, write_mot_blocks
 from meii_model.motion.recording import read_recording_blocks
@@ -124,6 +124,7 @@ def convert(
     csv_path: str | Path, model: str | Path | ModelInfo, out_path: str | Path,
     source: str | None = None, skip_bad: bool = False, params: Params = DEFAULT,
     progress: Progress | None = None, states_path: str | Path | None = None,
+    window: float = DEFAULT_WINDOW_SECONDS,
 ) -> Conversion:  # fmt: skip
     """Convert a recording CSV into an OpenSim .mot file for the model of a build folder.
 
@@ -200,7 +201,7 @@ def convert(
                                 progress, OUTPUT_OPTION, inputs=inputs)  # fmt: skip
         if states_path is not None:  # streamed too: the speeds of a frame need its window
             _write_states(store_path, tally.frames, width, recording.source, info, params,
-                          metadata, model, path, Path(states_path))  # fmt: skip
+                          metadata, model, path, Path(states_path), window)  # fmt: skip
     finally:
         Path(store_path).unlink(missing_ok=True)
     return Conversion(path, tally.frames, tally.rows, tally.bad, tuple(tally.first_bad), info,
@@ -208,9 +209,10 @@ def convert(
 
 
 def _write_states(store_path, frames, width, source, info, params, metadata, model, path,
-                  states_path) -> None:  # fmt: skip
+                  states_path, window: float) -> None:  # fmt: skip
     """Values and speeds (an OpenSim states file), and an AnalyzeTool setup beside the .mot,
-    from the frames in the temporary binary file, block by block."""
+    from the frames in the temporary binary file, block by block; the differentiator's window
+    is ``window`` seconds, as in ``meii-model dynamics``."""
     from meii_model.motion.analysis_setup import write_analysis_files
     from meii_model.motion.solve import GIVEN
     from meii_model.motion.states import speed_blocks, write_states_blocks
@@ -220,8 +222,12 @@ def _write_states(store_path, frames, width, source, info, params, metadata, mod
             fh.seek(start * width * 8)
             return np.fromfile(fh, dtype=float, count=(stop - start) * width).reshape(-1, width)
 
+    times = np.memmap(store_path, dtype=float, mode="r", shape=(frames, width))[:, 0].copy()
+    samples = window_samples(times, window)
+
     def blocks():
-        yield from speed_blocks(frames_from, frames, GIVEN[source], info, params, ROWS_PER_WRITE)
+        yield from speed_blocks(frames_from, frames, GIVEN[source], info, params, ROWS_PER_WRITE,
+                                samples)  # fmt: skip
 
     lowest = highest = None
     try:
