@@ -10,12 +10,13 @@ OpenSim load check).
 
 from __future__ import annotations
 
-import platform
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+from benchmarks._timing import print_machine
 
 REPO = Path(__file__).resolve().parents[1]
 MODEL = REPO / ".cache" / "human-models" / "Model_Pose2Sim_muscles_flex.osim"
@@ -29,10 +30,9 @@ def _fresh(args: list[str]) -> tuple[float, int]:
 
 
 def run() -> list[tuple[str, bool]]:
+    print_machine()
     if not MODEL.is_file():
         raise FileNotFoundError(f"{MODEL}: run `make human-models`")
-    print(f"machine: {platform.processor() or platform.machine()}, {platform.python_version()}"
-          " (shared, loaded by other jobs: figures are inflated)")
     baseline, _ = _fresh([sys.executable, "-c",
                           "import opensim as o; o.Logger.removeFileSink(); "
                           "o.Logger.setLevelString('off'); "

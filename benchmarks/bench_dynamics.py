@@ -19,12 +19,9 @@ viscous part).
 
 from __future__ import annotations
 
-import os
-import platform
-
 import numpy as np
 
-from benchmarks._timing import best_of
+from benchmarks._timing import best_of, print_machine
 from meii_model.dynamics import Dynamics
 from meii_model.kinematics.serial import COORDINATE_NAMES
 from meii_model.model import build_model
@@ -61,11 +58,13 @@ def opensim_baseline(model, dyn: Dynamics, u, du, ddu):
     import time
     from pathlib import Path
 
-    from meii_model.engines.opensim_engine import captured_log, opensim_module
+    from meii_model.engines.opensim_engine import opensim_module
+    from meii_model.meshes import write_meshes
     from meii_model.writers import osim as osim_writer
 
     osim = opensim_module()
-    with tempfile.TemporaryDirectory() as tmp, captured_log():  # no mesh files: quiet
+    with tempfile.TemporaryDirectory() as tmp:
+        write_meshes(model, Path(tmp) / "meshes")  # the file's meshes beside it, as a build
         (path,) = osim_writer.write(model, Path(tmp))
         omodel = osim.Model(str(path))
         state = omodel.initSystem()
@@ -113,18 +112,8 @@ def opensim_baseline(model, dyn: Dynamics, u, du, ddu):
     return seconds, mass, tau
 
 
-def _cpu_name() -> str:
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8") as info:
-            for line in info:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
-
-
 def run() -> list[tuple[str, bool]]:
+    print_machine()
     model = build_model("right")
     dyn = Dynamics(model)
     frictionless = Dynamics(model, friction=False)
@@ -144,9 +133,6 @@ def run() -> list[tuple[str, bool]]:
     rate = N_FRAMES / seconds
     base_rate = N_BASELINE / base_seconds
     speedup = rate / base_rate
-    cpu = _cpu_name()
-    print(f"machine: {platform.system()} {cpu}, {os.cpu_count()} cores (shared: figures "
-          "inflated by other load, the baseline measured in the same run)")
     print(f"trajectory: {N_FRAMES:,} frames; best of 3")
     print(f"  meii-model: forward kinematics + M, C u', G, friction, inverse   "
           f"{rate:>12,.0f} frames/s ({seconds:.3f} s)")

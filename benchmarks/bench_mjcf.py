@@ -13,14 +13,13 @@ leaves room for other subjects' settings and poses.
 
 from __future__ import annotations
 
-import platform
 import tempfile
 from pathlib import Path
 
 import numpy as np
 from lxml import etree
 
-from benchmarks._timing import best_of
+from benchmarks._timing import best_of, print_machine
 from meii_model.engines import mjcf_engine
 from meii_model.meshes import committed_mesh_dir
 from meii_model.model import build_model
@@ -66,8 +65,7 @@ def _measure(model, folder: Path, data: bytes):
 
 
 def run():
-    print(f"machine: {platform.machine()} {platform.processor() or ''}, Python "
-          f"{platform.python_version()} (shared, loaded: wall times are relative)")  # fmt: skip
+    print_machine()
     from meii_model.subject import load_subject
 
     cases = {"right": build_model("right"), "left": build_model("left"),

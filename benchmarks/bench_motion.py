@@ -3,7 +3,7 @@
 Targets: the encoder CSV converts end to end (read, solve, write the .mot)
 in under 3 s on a 2-core machine, and in no more than 3x the time of the batch solve alone.
 Printed side by side with baselines: numpy's default readers and writers for the text I/O.
-Every figure is the best of ``REPEATS`` runs (the machine is shared).
+Every figure is the best of ``REPEATS`` runs.
 
 Run: ``python -m benchmarks motion``.
 """
@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks._timing import best_of
+from benchmarks._timing import best_of, print_machine
 from meii_model import motion
 from meii_model.kinematics.rps import FORWARD, solve_rps
 from meii_model.kinematics.serial_map import serial_from_rps
@@ -59,6 +59,7 @@ def _build(folder: Path) -> Path:
 
 
 def run() -> list[tuple[str, bool]]:
+    print_machine()
     s = session()
     with tempfile.TemporaryDirectory(prefix="bench_motion_") as tmp:
         tmp = Path(tmp)

@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks._timing import fd_output, print_machine
 from meii_model import physics
 from meii_model.build import build
 from meii_model.engines import opensim_analysis
@@ -78,28 +79,49 @@ def drops(paths, targets) -> None:
         targets.append((f"{arm}: drop within +-1 mm / +-1 deg", ok))
 
 
+CPODES_WARNING = "[CPODES WARNING]"
+
+
+def _simulate_quietly(*args, **kwargs):
+    """(``simulate(...)`` or the RuntimeError it raised, what was printed in one line).
+
+    CPodes writes its warning blocks to the C streams, past OpenSim's logger: they are
+    captured at file descriptors 1 and 2 and counted, not shown."""
+    with fd_output() as out:
+        try:
+            result = simulate(*args, **kwargs)
+        except RuntimeError as exc:
+            result = exc
+    warnings = out.count(CPODES_WARNING)
+    if warnings:
+        return result, f"CPodes printed {warnings} warning{'' if warnings == 1 else 's'}"
+    return result, f"printed {out.text.strip()[:80]!r}" if out.text.strip() else ""
+
+
 def cpodes_impact(path) -> None:
     """CPodes on the frictionless drop, where a rail hits its stop at about 0.5 m/s."""
-    try:
-        sim = simulate(path, 1.0, 1e-8, disabled=FRICTION, integrator="CPodes")
-        print(f"CPodes 1e-8, friction off: gap {sim.loop_gap.max():.1e} m, {sim.wall:.2f} s")
-    except RuntimeError as exc:
-        print(f"CPodes 1e-8, friction off: failed ({' '.join(str(exc).split())[-90:]})")
+    sim, note = _simulate_quietly(path, 1.0, 1e-8, disabled=FRICTION, integrator="CPodes")
+    note = f"; {note}" if note else ""
+    if isinstance(sim, RuntimeError):
+        print(f"CPodes 1e-8, friction off: failed ({' '.join(str(sim).split())[-90:]}){note}")
+    else:
+        print(f"CPodes 1e-8, friction off: gap {sim.loop_gap.max():.1e} m, {sim.wall:.2f} s"
+              f"{note}")
 
 
 def integrator(path, targets) -> None:
     print("integrator, accuracy -> loop gap over a 1 s drop, wall per simulated second")
     for method in ("RungeKuttaMerson", "CPodes"):
         for accuracy in ACCURACIES:
-            try:
-                sim = simulate(path, 1.0, accuracy, integrator=method)
-            except RuntimeError as exc:
-                print(f"  {method:16s} {accuracy:.0e}: failed ({str(exc).splitlines()[-1]})")
+            sim, note = _simulate_quietly(path, 1.0, accuracy, integrator=method)
+            note = f"; {note}" if note else ""
+            if isinstance(sim, RuntimeError):
+                print(f"  {method:16s} {accuracy:.0e}: failed ({str(sim).splitlines()[-1]}){note}")
                 continue
             top = sim.coordinate("rail1_translation").max()
             print(f"  {method:16s} {accuracy:.0e}: gap {sim.loop_gap.max():.2e} m, "
                   f"{sim.wall:.2f} s wall, rail 1 max {top:.6f} m, "
-                  f"energy lost {sim.energy[0] - sim.energy[-1]:.6f} J")  # fmt: skip
+                  f"energy lost {sim.energy[0] - sim.energy[-1]:.6f} J{note}")  # fmt: skip
             if (method, accuracy) == (RECOMMENDED_INTEGRATOR, RECOMMENDED_ACCURACY):
                 targets.append(("recommended settings keep the loops within 1e-6 m",
                                 sim.loop_gap.max() < LOOP_TOLERANCE))  # fmt: skip
@@ -325,12 +347,12 @@ def probe(path: Path, folder: Path) -> None:
 
 
 def run():
+    print_machine()
     targets: list[tuple[str, bool]] = []
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         paths = {arm: build(arm, out=folder / arm, formats="osim").out_dir / "meii_exo.osim"
                  for arm in ("right", "left")}  # fmt: skip
-        print("machine: shared 2-core box, other developers' tests running (figures inflated)")
         drops(paths, targets)
         integrator(paths["right"], targets)
         cpodes_impact(paths["right"])

@@ -13,7 +13,7 @@ import os
 
 import numpy as np
 
-from benchmarks._timing import best_of
+from benchmarks._timing import best_of, print_machine
 from meii_model.kinematics import rps
 from meii_model.kinematics.rps import FORWARD, INVERSE, Status, solve_rps
 from meii_model.params import DEFAULT
@@ -69,6 +69,7 @@ def _one_chunk(solve):
 
 
 def run() -> list[tuple[str, bool]]:
+    print_machine()
     poses = trajectory()
     cores = os.cpu_count() or 1
     t_inv, inv = best_of(lambda: solve_rps(poses))

@@ -4,10 +4,10 @@ itself (a child process: its whole peak resident set, interpreter and libraries 
 
 Targets: 5,000,000 rows in at most 500 MB peak, at 200,000 rows/s or more. Baselines measured
 in the same run: the batch solve of the same poses in memory (no text at all) and a plain
-copy of the input file (``cp``: the disk's floor). The machine is named in the output; it is
-shared, so wall-clock figures are inflated by the others' load: each command's rate per
-CPU-second (user + sys) is printed beside its wall rate (the target is judged on wall time,
-on a quiet machine).
+copy of the input file (``cp``: the disk's floor). The machine is described in the output, with
+its load average at the start: each command's rate per CPU-second (user + sys) is printed
+beside its wall rate, which other load on the machine slows (the target is judged on wall
+time).
 
 Run: ``python -m benchmarks streaming``.
 """
@@ -15,7 +15,6 @@ Run: ``python -m benchmarks streaming``.
 from __future__ import annotations
 
 import os
-import platform
 import re
 import shutil
 import subprocess
@@ -26,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks._timing import print_machine
 from meii_model import motion
 from meii_model.kinematics.rps import solve_rps
 
@@ -33,18 +33,6 @@ ROWS = int(os.environ.get("MEII_BENCH_STREAM_ROWS", 5_000_000))
 TARGET_MB = 500.0
 TARGET_RATE = 200_000.0
 TIME = "/usr/bin/time"
-
-
-def _machine() -> str:
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return f"{cpu}, {os.cpu_count()} cores, load {os.getloadavg()[0]:.1f}"
 
 
 def _poses(rows: int) -> list[np.ndarray]:
@@ -95,10 +83,11 @@ def _model(folder: Path) -> Path:
 
 
 def run():
+    print_machine()
     if not Path(TIME).exists():
         print(f"{TIME} is not installed: no figures")
         return [("/usr/bin/time available", False)]
-    print(f"machine: {_machine()}; {ROWS:,} rows")
+    print(f"{ROWS:,} rows")
     targets = []
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)

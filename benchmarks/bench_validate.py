@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks._timing import print_machine
 from meii_model.build import build
 from meii_model.build_folder import BuildFolder
 from meii_model.validate import tolerances, validate_build
@@ -62,6 +63,7 @@ def _steps(report, prefix: str) -> dict[str, float]:
 
 
 def run() -> list[tuple[str, bool]]:
+    print_machine()
     targets = []
     with tempfile.TemporaryDirectory() as tmp:
         folders = {arm: build(arm, out=Path(tmp) / arm).out_dir for arm in ("right", "left")}
