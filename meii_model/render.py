@@ -24,7 +24,7 @@ from matplotlib.figure import Figure
 from mpl_toolkits.mplot3d import proj3d
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-from meii_model.errors import InputError
+from meii_model.errors import InputError, SolverError
 from meii_model.files import atomic_write
 from meii_model.kinematics.rps import solve_rps
 from meii_model.kinematics.serial import COORDINATE_INDEX
@@ -75,49 +75,53 @@ BODY_COLOURS: dict[str, tuple[float, float, float]] = {
 OTHER_COLOUR = (0.6, 0.6, 0.6)
 
 
-def pose_coordinates(model, pose: Mapping[str, float]) -> np.ndarray:
+def pose_coordinates(model, pose: Mapping[str, float], option: str = "--pose") -> np.ndarray:
     """q (18,) of ``pose`` (keys of :data:`POSE_KEYS`; missing keys: the model's neutral pose).
 
     Raises InputError for an unknown key or an elbow/forearm angle outside its range, and
-    SolverError (from ``solve_rps``) when the wrist cannot reach (alpha, beta, xc)."""
+    SolverError (from ``solve_rps``) when the wrist cannot reach (alpha, beta, xc); each
+    message starts with ``option``, the name the user gave the pose by."""
     unknown = [key for key in pose if key not in POSE_KEYS]
     if unknown:
-        raise InputError(f"pose key {unknown[0]!r}: allowed keys are {', '.join(POSE_KEYS)}")
+        raise InputError(f"{option} key {unknown[0]!r}: allowed keys are {', '.join(POSE_KEYS)}")
     for key, value in pose.items():
         if not math.isfinite(float(value)):
-            raise InputError(f"pose {key}={value}: not a finite number")
+            raise InputError(f"{option} {key}={value}: not a finite number")
     q = model.default_q.copy()
     for key, name in (("elbow", "elbow_flexion"), ("forearm", "forearm_pronation")):
         if key in pose:
-            q[COORDINATE_INDEX[name]] = _checked_angle(model, key, name, float(pose[key]))
+            q[COORDINATE_INDEX[name]] = _checked_angle(model, key, name, float(pose[key]), option)
     subject = model.subject
     alpha = math.radians(pose["alpha"]) if "alpha" in pose else subject.wrist_flexion
     beta = math.radians(pose["beta"]) if "beta" in pose else subject.wrist_deviation
     xc = float(pose["xc"]) if "xc" in pose else neutral_xc(subject, model.params)
-    solution = solve_rps(np.array([alpha, beta, xc]), params=model.params)
+    try:
+        solution = solve_rps(np.array([alpha, beta, xc]), params=model.params)
+    except SolverError as exc:
+        raise SolverError(f"{option}: {exc}") from None
     q[8:17] = serial_from_rps(solution.q, model.params)[0]
     return q
 
 
-def _checked_angle(model, key: str, coordinate: str, degrees: float) -> float:
+def _checked_angle(model, key: str, coordinate: str, degrees: float, option: str) -> float:
     spec = model.coordinate(coordinate)
     value = math.radians(degrees)
     if not spec.lower - 1e-12 <= value <= spec.upper + 1e-12:
         raise InputError(
-            f"pose {key}={degrees:g} deg: outside {math.degrees(spec.lower):g} .. "
+            f"{option} {key}={degrees:g}: outside {math.degrees(spec.lower):g} .. "
             f"{math.degrees(spec.upper):g} deg"
         )
     return value
 
 
-def _check_size(size) -> tuple[int, int]:
+def _check_size(size, option: str = "--size") -> tuple[int, int]:
     try:
         width, height = (int(v) for v in size)
     except (TypeError, ValueError):
-        raise InputError(f"size {size!r}: expected two whole numbers of pixels") from None
+        raise InputError(f"{option} {size!r}: expected two whole numbers of pixels") from None
     lo, hi = SIZE_LIMITS
     if not (lo <= width <= hi and lo <= height <= hi):
-        raise InputError(f"size {width}x{height}: each side must be {lo} .. {hi} pixels")
+        raise InputError(f"{option} {width}x{height}: each side must be {lo} .. {hi} pixels")
     return width, height
 
 

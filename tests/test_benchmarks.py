@@ -5,7 +5,6 @@ from __future__ import annotations
 import importlib
 
 import numpy as np
-
 import pytest
 
 from benchmarks.__main__ import discover

@@ -102,7 +102,7 @@ def test_committed_meshes_draw_like_the_generated_ones(models, tmp_path):
 
 
 def test_unreachable_wrist_pose_is_a_solver_error(models, tmp_path):
-    with pytest.raises(SolverError, match="alpha=80 deg"):
+    with pytest.raises(SolverError, match="^--pose: cannot solve the wrist for alpha=80 deg"):
         render_pose(models["right"], {"alpha": 80.0}, tmp_path / "x.png")
     assert not (tmp_path / "x.png").exists()
 
@@ -110,10 +110,10 @@ def test_unreachable_wrist_pose_is_a_solver_error(models, tmp_path):
 @pytest.mark.parametrize(
     "pose, message",
     [
-        ({"elbow": 40.0}, r"elbow=40 deg: outside -91.5 \.\. 3 deg"),
-        ({"forearm": -120.0}, r"forearm=-120 deg: outside -99 \.\. 108 deg"),
-        ({"wrist": 1.0}, "pose key 'wrist': allowed keys are elbow, forearm, alpha, beta, xc"),
-        ({"xc": math.nan}, "not a finite number"),
+        ({"elbow": 40.0}, r"^--pose elbow=40: outside -91.5 \.\. 3 deg$"),
+        ({"forearm": -120.0}, r"^--pose forearm=-120: outside -99 \.\. 108 deg$"),
+        ({"wrist": 1.0}, "^--pose key 'wrist': allowed keys are elbow, forearm, alpha, beta, xc$"),
+        ({"xc": math.nan}, "^--pose xc=nan: not a finite number$"),
     ],
 )
 def test_bad_pose_is_an_input_error(models, tmp_path, pose, message):
@@ -123,7 +123,7 @@ def test_bad_pose_is_an_input_error(models, tmp_path, pose, message):
 
 @pytest.mark.parametrize("size", [(10, 600), (800, 9000), ("a", 3), (800,)])
 def test_bad_size_is_an_input_error(models, tmp_path, size):
-    with pytest.raises(InputError, match="size"):
+    with pytest.raises(InputError, match="^--size "):
         render_pose(models["right"], POSE, tmp_path / "x.png", size=size)
 
 
@@ -229,3 +229,28 @@ def test_render_command_rejects_bad_options(tmp_path, args, message):
 def test_render_command_rejects_a_missing_folder(tmp_path):
     result = _invoke([str(tmp_path / "nowhere"), "-o", str(tmp_path / "x.png")])
     assert isinstance(result.exception, InputError) and "not found" in str(result.exception)
+
+
+def test_the_commands_messages_name_the_option_given(tmp_path, models, default_builds):
+    """render and dynamics share the pose checks: one line that starts with the option."""
+    from meii_model.render import SIZE_LIMITS
+    from meii_model_cli.main import cli
+
+    folder = default_builds["right"].out_dir
+
+    elbow = models["right"].coordinate("elbow_flexion")
+    span = f"{math.degrees(elbow.lower):g} .. {math.degrees(elbow.upper):g} deg"
+    out = tmp_path / "x.png"
+    cases = [
+        (["render", str(folder), "--pose", "elbow=-400", "-o", str(out)],
+         f"--pose elbow=-400: outside {span}"),
+        (["render", str(folder), "--size", "0x0", "-o", str(out)],
+         f"--size 0x0: each side must be {SIZE_LIMITS[0]} .. {SIZE_LIMITS[1]} pixels"),
+        (["dynamics", "--model", str(folder), "--pose", "elbow=-400"],
+         f"--pose elbow=-400: outside {span}"),
+    ]  # fmt: skip
+    for args, message in cases:
+        result = CliRunner().invoke(cli, args)
+        assert result.exit_code == 2, result.output
+        assert result.stderr == f"meii-model: error: {message}\n", args
+    assert not out.exists()
