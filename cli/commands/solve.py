@@ -59,7 +59,8 @@ def _solve_csv(input_path, output_path):
     if output_path is None:
         raise InputError("--input needs --output FILE")
     done = solve_file(input_path, output_path)  # checks --output before any work
-    click.echo(f"solved {done.rows} poses into {output_path}: {done.rows - done.not_ok} ok, "
+    poses = "pose" if done.rows == 1 else "poses"
+    click.echo(f"solved {done.rows} {poses} into {output_path}: {done.rows - done.not_ok} ok, "
                f"{done.not_ok} not ok (see the status column); worst residual "
                f"{done.worst_residual:.3g} m", err=str(output_path) == "-")  # fmt: skip
 

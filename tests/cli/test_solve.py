@@ -85,7 +85,7 @@ def test_csv_round_trip_inverse_then_forward(tmp_path):
     out = tmp_path / "solved.csv"
     result = run("solve", "--input", str(src), "--output", str(out))
     assert result.exit_code == 0, result.output
-    assert "2 ok, 1 not ok" in result.output
+    assert result.output.startswith(f"solved 3 poses into {out}: 2 ok, 1 not ok")
     with out.open() as fh:
         table = list(csv.DictReader(fh))
     assert list(table[0])[:4] == ["time", "theta1_rad", "theta2_rad", "theta3_rad"]
@@ -158,3 +158,11 @@ def test_csv_output_that_cannot_be_written_is_one_line_exit_2(tmp_path):
         assert result.exit_code == 2, result.output
         assert len(result.output.strip().splitlines()) == 1 and message in result.output
     assert sorted(p.name for p in tmp_path.iterdir()) == ["p.csv"]  # no temporary file
+
+
+def test_csv_of_one_pose_says_pose(tmp_path):
+    src, out = tmp_path / "one.csv", tmp_path / "one_solved.csv"
+    _write_csv(src, ["alpha_deg", "beta_deg", "xc_m"], [[0.0, 0.0, 0.1]])
+    result = run("solve", "--input", str(src), "--output", str(out))
+    assert result.exit_code == 0, result.output
+    assert result.output.startswith(f"solved 1 pose into {out}: 1 ok, 0 not ok"), result.output
