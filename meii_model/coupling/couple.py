@@ -336,6 +336,7 @@ def _write(work: Path, human_path, side, base, size, options, elbow_deg, counter
     if human_path is None:
         source.unlink()
     data = report(human, model, exo, values, frame0, fitted, coupled, options)
+    data["human"]["built_in"] = human_path is None  # the embedded arm (arm.py), no --human
     data["load_check"] = check_loads(work / COUPLED_NAME)
     pair = Pair(exo, human, frame0, cuffs,
                 {role: m["sign"] for role, m in data["mapping"].items()})  # fmt: skip
@@ -376,8 +377,10 @@ def check_loads(path: Path) -> dict:
 def summary(result: CoupleResult) -> list[str]:
     """The printed summary: one line per joint pair, the grip, the cuffs."""
     r = result.report
+    # The embedded arm uses the Rajagopal family's names, but it is no model of that family.
+    kind = "the built-in arm" if r["human"].get("built_in") else r["human"]["family"]
     lines = [f"coupled the {r['human']['side']} arm of {r['human']['model']} "
-             f"({r['human']['family']}) into {result.out_dir}:"]  # fmt: skip
+             f"({kind}) into {result.out_dir}:"]  # fmt: skip
     fitted = r["fitted"]
     lines.append("  fitted: " + ", ".join(
         f"{k} {v:.4g} {fitted['units'][k]}" for k, v in fitted["values"].items()))  # fmt: skip

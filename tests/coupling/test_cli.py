@@ -75,3 +75,22 @@ def test_build_with_a_human_refuses_the_options_a_coupling_ignores(tmp_path, giv
                      "exo/ is a build of the default formats and options; validate it with "
                      "meii-model validate OUT/exo)"]  # fmt: skip
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_summary_names_the_built_in_arm_as_such(coupled_embedded):
+    from meii_model.coupling.couple import summary
+
+    for side, result in coupled_embedded.items():
+        first = summary(result)[0]
+        assert first == (f"coupled the {side} arm of meii_embedded_arm_{side} (the built-in arm)"
+                         f" into {result.out_dir}:")  # fmt: skip
+        assert json.loads((result.out_dir / "coupling.json").read_text())["human"]["built_in"]
+
+
+def test_the_summary_names_a_human_models_family(coupled_pose2sim):
+    from meii_model.coupling.couple import summary
+
+    for result in coupled_pose2sim.values():
+        first = summary(result)[0]
+        assert f"({result.report['human']['family']}) into " in first
+        assert "built-in" not in first and result.report["human"]["built_in"] is False
