@@ -91,5 +91,8 @@ def _as_text(result: dict) -> str:
 
 def _line(name: str, value: float, unit: str) -> str:
     """One value in its SI unit; an angle also in degrees."""
-    text = f"  {name:<7} {value:+.9f} {unit}"
-    return text + f"  ({math.degrees(value):+.6f} deg)" if unit == "rad" else text
+    from meii_model.number_text import format_number
+
+    text = f"  {name:<7} {format_number(value, '+.9f')} {unit}"
+    degrees = format_number(math.degrees(value), "+.6f")
+    return text + f"  ({degrees} deg)" if unit == "rad" else text

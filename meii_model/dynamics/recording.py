@@ -36,6 +36,7 @@ from meii_model.motion.model_info import model_info
 from meii_model.motion.mot_format import write_mot
 from meii_model.motion.recording import ANATOMICAL, read_recording
 from meii_model.motion.solve import Motion, solve_motion
+from meii_model.number_text import format_number
 
 OUTPUT_OPTION = "-o"
 ACTUATED_INDEX = [COORDINATE_INDEX[name] for name in ACTUATED_COORDINATES]
@@ -160,21 +161,22 @@ def format_pose_report(report: dict) -> str:
         lines.append(f"{label} coordinates:")
         for k, name in enumerate(names):
             value = pose[name]
-            shown = (f"{math.degrees(value):.4f} deg" if units[name] == "rad"
-                     else f"{value:.6f} m")  # fmt: skip
+            shown = (f"{format_number(math.degrees(value), '.4f')} deg" if units[name] == "rad"
+                     else f"{format_number(value, '.6f')} m")  # fmt: skip
             force_unit = "N m" if units[name] == "rad" else "N"
             inertia_unit = "kg m^2" if units[name] == "rad" else "kg"
-            lines.append(f"  {name:<20} {shown:>16}   G = {part['gravity'][k]:+.6f} {force_unit}"
+            gravity = format_number(part["gravity"][k], "+.6f")
+            lines.append(f"  {name:<20} {shown:>16}   G = {gravity} {force_unit}"
                          f"   effective inertia = {part['effective_inertia'][k]:.6g} "
                          f"{inertia_unit}")  # fmt: skip
         lines.append("  M (SI) =")
         for row in part["mass_matrix"]:
-            lines.append("    " + " ".join(f"{v:+.6e}" for v in row))
+            lines.append("    " + " ".join(format_number(v, "+.6e") for v in row))
     currents = report["actuated"]["motor_currents"]
     lines.append("")
+    pairs = zip(ACTUATED_COORDINATES, currents, strict=True)
     lines.append("gravity compensation motor currents (A): "
-                 + ", ".join(f"{n} {c:+.4f}" for n, c in zip(ACTUATED_COORDINATES, currents,
-                                                              strict=True)))  # fmt: skip
+                 + ", ".join(f"{n} {format_number(c, '+.4f')}" for n, c in pairs))
     return "\n".join(lines)
 
 

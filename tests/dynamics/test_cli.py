@@ -127,3 +127,14 @@ def test_bad_input_is_one_line(build_dir, tmp_path):
     copy.write_bytes(TRIAL.read_bytes())
     _one_line(run("dynamics", copy, "--model", build_dir, "-o", copy), "-o")
     assert copy.read_bytes() == TRIAL.read_bytes()  # the input is never replaced
+
+
+def test_a_pose_value_that_rounds_to_zero_prints_without_a_minus_sign(build_dir):
+    """beta = 0 comes back from the wrist solve as a round-off (-1e-17 rad or so)."""
+    import re
+
+    result = run("dynamics", "--pose", "elbow=-45,forearm=30,alpha=10,beta=0,xc=0.095",
+                 "--model", build_dir)  # fmt: skip
+    assert result.exit_code == 0, result.output
+    assert re.search(r"^  beta +0\.0000 deg ", result.output, re.MULTILINE), result.output
+    assert not re.search(r"-0\.0+(?![0-9])(?:e[+-]\d+)?\b", result.output), result.output
