@@ -34,6 +34,12 @@ def _solution(rng, n: int, edges: bool) -> tuple[pose_csv.PoseTable, RPSSolution
             RPSSolution(q, iterations, residual, status))  # fmt: skip
 
 
+def _edge_values():
+    """The edges put +-inf into q, which no solve gives (an unreachable pose is NaN): the
+    serial map's cos(inf) and sin(inf) are NaN, with numpy's "invalid value" warning."""
+    return np.errstate(invalid="ignore")
+
+
 @pytest.mark.parametrize("edges", [False, True])
 @pytest.mark.parametrize("timed", [False, True])
 def test_fast_text_is_the_careful_text(edges, timed):
@@ -41,15 +47,17 @@ def test_fast_text_is_the_careful_text(edges, timed):
     table, sol = _solution(rng, 3000, edges)
     if not timed:
         table = pose_csv.PoseTable(table.given, table.values, None)
-    fast = pose_csv._text(table, sol)
-    assert fast == pose_csv._text_repr(table, sol)
+    with _edge_values():
+        fast, careful = pose_csv._text(table, sol), pose_csv._text_repr(table, sol)
+    assert fast == careful
     assert fast.count(b"\n") == len(sol)
 
 
 def test_one_row_and_large_iteration_counts():
     rng = np.random.default_rng(1)
     table, sol = _solution(rng, 1, True)
-    assert pose_csv._text(table, sol) == pose_csv._text_repr(table, sol)
+    with _edge_values():
+        assert pose_csv._text(table, sol) == pose_csv._text_repr(table, sol)
     table, sol = _solution(rng, 50, False)
     many = RPSSolution(sol.q, sol.iterations + pose_csv._MAX_ITERATIONS, sol.residual,
                        sol.status)  # fmt: skip
