@@ -7,8 +7,10 @@ actuated coordinates pass their stops, and the wall time per simulated second (b
 beside the baseline of the same drop at MuJoCo's defaults (timestep 2 ms, solref 0.02,
 solimp 0.9 0.95: what a hand-made MJCF gets), measured in the same run. Target: the chosen
 settings (``SIMULATION``) keep the gap <= ``tolerances.DROP_GAP`` / :data:`MARGIN` on both
-arms and the example subject, and no cheaper candidate (a longer step) does: the margin
-leaves room for other subjects' settings and poses.
+arms, the example subject and extreme passive settings (shoulder abduction +-86 deg; the
+cart turned 90 deg with the slide, counterweight and handle at their tops), with the stops
+held within 1 mm / 1 deg, and no candidate that meets it everywhere runs faster (wall time
+within 15%, for the noise of a shared machine).
 """
 
 from __future__ import annotations
@@ -30,11 +32,16 @@ from meii_model.writers import mjcf
 #: The chosen settings must keep the gap this many times below the bound.
 MARGIN = 1.5
 EXAMPLE_SUBJECT = Path(__file__).resolve().parents[1] / "examples" / "subject.toml"
+#: Wall time allowance when comparing the chosen settings with the fastest that meet the bound.
+NOISE = 1.15
+_STEPS = {"Euler": (0.0005, 0.0006, 0.00075, 0.001, 0.0015), "implicitfast": (0.0005, 0.001),
+          "RK4": (0.0015, 0.002, 0.0025, 0.003)}
 CANDIDATES = [
     mjcf.Simulation(timestep=step, integrator=integrator)
-    for integrator in ("Euler", "implicitfast")
-    for step in (0.0005, 0.001, 0.0015, 0.002, 0.0025, 0.003)
-]
+    for integrator, steps in _STEPS.items() for step in steps
+] + [mjcf.Simulation(timestep=0.002, integrator="RK4", solimp=(0.99, 0.9999, 0.0001))]
+if mjcf.SIMULATION not in CANDIDATES:
+    CANDIDATES.append(mjcf.SIMULATION)
 
 
 def _defaults(data: bytes) -> bytes:
@@ -54,15 +61,29 @@ def _drop(path: Path):
 
 
 def _measure(model, folder: Path, data: bytes):
+    """(worst gap (m), worst overshoot past a stop / its slack (1 = the bound), the
+    overshoot as text (mm or deg), wall time per simulated second)."""
     path = folder / mjcf.FILENAME
     path.write_bytes(data)
     wall, drop = _drop(path)
-    over = 0.0
+    ratio, text = 0.0, "none"
     for c in model.coordinates:
         if c.role == "actuated":
             values = drop.q[:, c.q - 1]
-            over = max(over, c.lower - values.min(), values.max() - c.upper)
-    return float(np.max(drop.gap)), over, wall
+            over = max(c.lower - values.min(), values.max() - c.upper)
+            angle = c.kind == "revolute"
+            slack = tolerances.STOP_ANGLE if angle else tolerances.STOP_LENGTH
+            if over / slack > ratio:
+                ratio = over / slack
+                text = (f"{np.degrees(over):.2f} deg" if angle else f"{over * 1e3:.2f} mm") + \
+                    f" ({c.name})"
+    return float(np.max(drop.gap)), ratio, text, wall
+
+
+def _extreme(subject, **values):
+    import dataclasses
+
+    return dataclasses.replace(subject, **values)
 
 
 def run():
@@ -70,9 +91,21 @@ def run():
           f"{platform.python_version()} (shared, loaded: wall times are relative)")  # fmt: skip
     from meii_model.subject import load_subject
 
-    cases = {"right": build_model("right"), "left": build_model("left"),
-             "right, examples/subject.toml": build_model("right", load_subject(EXAMPLE_SUBJECT))}
+    example = load_subject(EXAMPLE_SUBJECT)
+    cases = {
+        "right": build_model("right"), "left": build_model("left"),
+        "right, examples/subject.toml": build_model("right", example),
+        "left, examples/subject.toml": build_model("left", example),
+        "right, abduction +86 deg": build_model("right", _extreme(example,
+                                                                  shoulder_abduction=1.5)),
+        "right, abduction -86 deg": build_model("right", _extreme(example,
+                                                                  shoulder_abduction=-1.5)),
+        "right, cart 90 deg, tops": build_model("right", _extreme(
+            example, cart_rotation=1.57, shoulder_abduction=1.0, slide_height=0.6,
+            counterweight=0.15, handle_position=0.05)),
+    }  # fmt: skip
     meeting: dict[str, list] = {arm: [] for arm in cases}
+    walls: dict = {}
     chosen = {}
     with tempfile.TemporaryDirectory() as tmp:
         for k, (arm, model) in enumerate(cases.items()):
@@ -80,31 +113,38 @@ def run():
             (folder / "meshes").parent.mkdir(parents=True)
             (folder / "meshes").symlink_to(committed_mesh_dir(model.arm))
             base = mjcf.to_bytes(model)
-            gap, over, wall = _measure(model, folder, _defaults(base))
+            gap, ratio, text, wall = _measure(model, folder, _defaults(base))
             print(f"{arm}: baseline (MuJoCo defaults, 2 ms): gap {gap:.2e} m, past a stop "
-                  f"{over:.2e}, {wall * 1e3:.1f} ms per simulated s")  # fmt: skip
-            for sim in CANDIDATES:
-                gap, over, wall = _measure(model, folder, mjcf.to_bytes(model, sim=sim))
-                ok = gap <= tolerances.DROP_GAP / MARGIN
-                print(f"{arm}: {sim.integrator:12s} {sim.timestep * 1e3:4.1f} ms: gap {gap:.2e} m,"
-                      f" past a stop {over:.2e}, {wall * 1e3:6.1f} ms per simulated s"
-                      f"{'' if ok else '  (gap over the bound / margin)'}")  # fmt: skip
+                  f"{text}, {wall * 1e3:.1f} ms per simulated s")  # fmt: skip
+            for k, sim in enumerate(CANDIDATES):
+                gap, ratio, text, wall = _measure(model, folder, mjcf.to_bytes(model, sim=sim))
+                ok = gap <= tolerances.DROP_GAP / MARGIN and ratio <= 1.0
+                label = f"{sim.integrator} {sim.timestep * 1e3:g} ms, solimp {sim.solimp[0]:g}"
+                print(f"{arm}: {label:30s}: gap {gap:.2e} m, past a stop {text}, "
+                      f"{wall * 1e3:6.1f} ms per simulated s"
+                      f"{'' if ok else '  (over the bound / margin)'}")  # fmt: skip
                 if ok:
-                    meeting[arm].append(sim)
+                    meeting[arm].append(k)
+                walls.setdefault(k, []).append(wall)
                 if sim == mjcf.SIMULATION:
-                    chosen[arm] = gap
-    both = [s for s in CANDIDATES if all(s in m for m in meeting.values())]
-    longest = max(s.timestep for s in both) if both else 0.0
-    print(f"chosen: {mjcf.SIMULATION.integrator}, {mjcf.SIMULATION.timestep * 1e3:g} ms; the "
-          f"longest step meeting bound / {MARGIN:g} everywhere: {longest * 1e3:g} ms")  # fmt: skip
+                    chosen[arm] = ok
+    everywhere = [k for k in range(len(CANDIDATES)) if all(k in m for m in meeting.values())]
+    cost = {k: float(np.mean(walls[k])) for k in everywhere}
+    fastest = min(cost, key=cost.get) if cost else None
+    mine = CANDIDATES.index(mjcf.SIMULATION)
+    if fastest is not None:
+        best = CANDIDATES[fastest]
+        print(f"chosen: {mjcf.SIMULATION.integrator}, {mjcf.SIMULATION.timestep * 1e3:g} ms "
+              f"({np.mean(walls[mine]) * 1e3:.1f} ms per simulated s); the fastest meeting the "
+              f"bounds everywhere: {best.integrator}, {best.timestep * 1e3:g} ms "
+              f"({cost[fastest] * 1e3:.1f} ms)")  # fmt: skip
     return [
-        (f"the chosen settings keep the loop gap <= {tolerances.DROP_GAP:g} m / {MARGIN:g} on "
-         "both arms and the example subject",
-         all(g <= tolerances.DROP_GAP / MARGIN for g in chosen.values())
-         and len(chosen) == len(cases)),
-        ("no candidate with a longer step meets it (the chosen is the cheapest)",
-         longest <= mjcf.SIMULATION.timestep + 1e-12),
+        (f"the chosen settings keep the loop gap <= {tolerances.DROP_GAP:g} m / {MARGIN:g} and "
+         "the stops within 1 mm / 1 deg on both arms, the example subject and the extremes",
+         all(chosen.values()) and len(chosen) == len(cases)),
+        (f"no candidate that meets them runs faster (wall within {NOISE:g}x)",
+         mine in cost and cost[mine] <= NOISE * min(cost.values())),
     ]  # fmt: skip
 
 
-__all__ = ["CANDIDATES", "MARGIN", "run"]
+__all__ = ["CANDIDATES", "MARGIN", "NOISE", "run"]

@@ -81,7 +81,7 @@ DYNAMICS_SYMMETRY = 1e-12
 #: the largest (eigvalsh's round-off is ~1e-16 of it; measured ratio >= 3.6e-5).
 DYNAMICS_DEFINITE = 1e-12
 #: The passive drop (checks/drop.py): every loop gap of MuJoCo's 1 s drop from neutral (m).
-#: The MJCF's solver settings are chosen to meet it (writers/mjcf.py, measured 4.6e-6 m).
+#: The MJCF's solver settings are chosen to meet it (writers/mjcf.py, measured 3.4e-6 m at worst).
 DROP_GAP = 1e-5
 #: How far past its range an actuated coordinate may go in the drop: the stops hold it within
 #: 1 mm (rails) and 1 deg (elbow, forearm).

@@ -68,17 +68,20 @@ VISUAL, COLLISION = "visual", "collision"
 class Simulation:
     """Solver options and timestep, chosen by measurement (benchmarks/bench_mjcf.py,
     docs/mujoco.md): the cheapest settings whose 1 s passive drop from neutral keeps every
-    loop gap within 1e-5 m / 1.5 on both arms (measured 4.6e-6 m at 1.5 ms).
+    loop gap within 1e-5 m / 1.5 on both arms, for the default subject, examples/subject.toml
+    and extreme passive settings (measured 3.4e-6 m at worst, RK4 at 2 ms).
 
-    ``timestep`` (s) and ``integrator``; the closures and the locks are soft constraints
-    whose time constant MuJoCo bounds below by two timesteps (``refsafe``): they get that
-    bound, the stiffest the step allows, so the gap shrinks with the step; ``solimp`` of the
-    same (impedance 0.99 .. 0.9999 over 0.1 mm); ``iterations`` of the Newton solver.
+    ``timestep`` (s) and ``integrator``: the gap is a discretisation error, largest when the
+    elbow lands on its stop, and RK4 at 2 ms holds it as low as Euler at 0.5 ms (3.4e-6 m on
+    examples/subject.toml) for 60% of its wall time; the closures and the locks are soft constraints whose time constant MuJoCo
+    bounds below by two timesteps (``refsafe``): they get that bound, the stiffest the step
+    allows; ``solimp`` impedance 0.9999 (at 0.99 a loaded loop rests open by 1.6e-6 m and the
+    worst gap is 3.5x larger); ``iterations`` of the Newton solver.
     """
 
-    timestep: float = 0.0015
-    integrator: str = "Euler"
-    solimp: tuple[float, float, float] = (0.99, 0.9999, 0.0001)
+    timestep: float = 0.002
+    integrator: str = "RK4"
+    solimp: tuple[float, float, float] = (0.9999, 0.9999, 0.0001)
     iterations: int = 50
     #: Joint limits (the stops): MuJoCo's default time constant is 0.02 s; 0.005 s keeps a
     #: fall onto a stop within 1 mm / 1 deg of it.

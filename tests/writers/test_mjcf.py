@@ -24,7 +24,7 @@ from meii_model.validate import tolerances
 from meii_model.writers import WriteOptions, mjcf, srdf
 from meii_model.writers._format import Z_UP_ROTATION
 from meii_model.writers.osim import GRAVITY
-from tests.conftest import configurations
+from tests.conftest import REPO, configurations
 
 MODELS = {arm: build_model(arm) for arm in ARMS}
 CASES = [(arm, up) for arm in ARMS for up in ("y", "z")]
@@ -267,3 +267,38 @@ def test_quaternion_round_trips_every_rotation_of_the_chain():
         matrix = np.zeros(9)
         mujoco.mju_quat2Mat(matrix, quat)
         assert np.max(np.abs(matrix.reshape(3, 3) - rot)) < 1e-15, joint.name
+
+
+EXAMPLE_SUBJECT = REPO / "examples" / "subject.toml"
+
+
+@pytest.fixture(scope="module")
+def example_engines(tmp_path_factory) -> dict:
+    """arm -> the MJCF of examples/subject.toml (elbow at -45 deg, shoulder abducted 30 deg),
+    loaded once, without meshes (the drop needs none: the inertials are explicit)."""
+    from meii_model.subject import load_subject
+
+    subject = load_subject(EXAMPLE_SUBJECT)
+    out = {}
+    for arm in ARMS:
+        path = tmp_path_factory.mktemp(f"mjcf_example_{arm}") / mjcf.FILENAME
+        model = build_model(arm, subject)
+        path.write_bytes(mjcf.to_bytes(model))
+        out[arm] = (model, mjcf_engine.load(path, meshes=False))
+    return out
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_the_example_subjects_drop_keeps_the_loops_closed_and_the_stops(example_engines, arm):
+    """The elbow falls from -45 deg onto its +3 deg stop: the hardest landing of the drop,
+    where the loop gap peaks (docs/mujoco.md)."""
+    model, engine = example_engines[arm]
+    drop = engine.drop(1.0)
+    assert np.max(drop.gap) <= tolerances.DROP_GAP
+    elbow = drop.q[:, COORDINATE_NAMES.index("elbow_flexion")]
+    assert np.max(elbow) > model.coordinate("elbow_flexion").upper - 0.01  # it lands on the stop
+    for c in model.coordinates:
+        if c.role == ACTUATED:
+            values = drop.q[:, c.q - 1]
+            slack = tolerances.STOP_ANGLE if c.kind == "revolute" else tolerances.STOP_LENGTH
+            assert c.lower - slack <= values.min() and values.max() <= c.upper + slack, c.name
