@@ -73,10 +73,11 @@ class Simulation:
 
     ``timestep`` (s) and ``integrator``: the gap is a discretisation error, largest when the
     elbow lands on its stop, and RK4 at 2 ms holds it as low as Euler at 0.5 ms (3.4e-6 m on
-    examples/subject.toml) for 60% of its wall time; the closures and the locks are soft constraints whose time constant MuJoCo
-    bounds below by two timesteps (``refsafe``): they get that bound, the stiffest the step
-    allows; ``solimp`` impedance 0.9999 (at 0.99 a loaded loop rests open by 1.6e-6 m and the
-    worst gap is 3.5x larger); ``iterations`` of the Newton solver.
+    examples/subject.toml) for 60% of its wall time; the closures and the locks are soft
+    constraints whose time constant MuJoCo bounds below by two timesteps (``refsafe``): they
+    get that bound, the stiffest the step allows; ``solimp`` impedance 0.9999 (at 0.99 a
+    loaded loop rests open by 1.6e-6 m and the worst gap is 3.5x larger); ``iterations`` of
+    the Newton solver.
     """
 
     timestep: float = 0.002
