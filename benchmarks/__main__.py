@@ -3,7 +3,8 @@
 Usage (from the repo root): ``python -m benchmarks [NAME ...]``; a NAME keeps only the modules
 whose name contains it. A ``run()`` may return its targets as ``[(description, met), ...]``;
 they are listed at the end. Exits 1 if any benchmark raised or missed a target, after running
-the others.
+the others. Each benchmark prints the machine first (``_timing.print_machine``: the load
+average at its own start).
 """
 
 from __future__ import annotations
@@ -15,7 +16,6 @@ import time
 import traceback
 
 import benchmarks
-from benchmarks._timing import machine
 
 
 def discover() -> list[str]:
@@ -33,7 +33,6 @@ def main(argv: list[str] | None = None) -> int:
     if not names:
         print("no benchmarks found (benchmarks/bench_*.py)")
         return 0
-    print(f"machine: {machine()}", flush=True)
     failed: list[str] = []
     targets: list[tuple[str, str, bool]] = []  # (benchmark, target, met)
     for name in names:
