@@ -24,6 +24,7 @@ leading axis::
     tau = dyn.inverse(u, du, ddu)       # (N, 5): N m for q6, q8; N for the rails
     ddu = dyn.forward(u, du, tau)
     hold = dyn.gravity_compensation(u)
+    loads = dyn.constraint_forces(u, du, ddu)  # loop forces, locked joints' loads
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ from meii_model.dynamics.closed_chain import (
     UNITS,
     ChainState,
     ClosedChainDynamics,
+    LoopForces,
     Terms,
 )
 from meii_model.dynamics.wrist import WristRates, wrist_rates
@@ -44,5 +46,6 @@ Dynamics = ClosedChainDynamics
 
 __all__ = [
     "ACTUATED_COORDINATES", "ANATOMICAL_COORDINATES", "COORDINATE_SETS", "UNITS",
-    "ChainState", "ClosedChainDynamics", "Dynamics", "Terms", "WristRates", "wrist_rates",
+    "ChainState", "ClosedChainDynamics", "Dynamics", "LoopForces", "Terms", "WristRates",
+    "wrist_rates",
 ]  # fmt: skip

@@ -31,10 +31,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from meii_model.dynamics.wrist import cross, wrist_rates
+from meii_model.dynamics.wrist import cross, dot, wrist_rates
 from meii_model.errors import InputError
 from meii_model.kinematics.rps import FORWARD, INVERSE, Status, solve_rps
-from meii_model.kinematics.serial import COORDINATE_INDEX, FIXED, PRISMATIC, REVOLUTE
+from meii_model.kinematics.serial import (
+    COORDINATE_INDEX,
+    COORDINATE_NAMES,
+    FIXED,
+    PRISMATIC,
+    REVOLUTE,
+)
 from meii_model.kinematics.serial_map import serial_from_rps
 from meii_model.model import ACTUATED, PASSIVE, FrictionSpec, RobotModel
 from meii_model.writers.osim import GRAVITY
@@ -57,6 +63,8 @@ CHUNK = 8192
 PARALLEL_MIN = 16_384
 WRIST_SLICE = slice(8, 17)  # q9-q17
 ELBOW, FOREARM = COORDINATE_INDEX["elbow_flexion"], COORDINATE_INDEX["forearm_pronation"]
+#: The dependent coordinates q9-q11, q15-q17: no force is applied on them.
+DEPENDENT = [8, 9, 10, 14, 15, 16]
 
 
 @dataclass(frozen=True, eq=False)
@@ -72,6 +80,27 @@ class Terms:
     bias: np.ndarray
     gravity: np.ndarray
     friction: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class LoopForces:
+    """The loads the loops and the locks carry at N states, leading N axis, frame 0, SI.
+
+    ``closure`` (N, 2, 3) N: per ``closure_names`` (the model's closures, rail 2 and rail 3
+    tip with their ring points), the force that the ring (``body_2``) exerts on the rail
+    tip (``body_1``); the ring takes its opposite. ``passive`` (N, 7): the generalized
+    forces that hold the locked coordinates ``passive_names`` (q1-q5, q7, q18; N m or N),
+    the sign of an actuator that would hold them. ``open_tree`` (N, 18): the open tree's
+    inverse dynamics at the chain's q, q_dot, q_ddot (what InverseDynamicsTool reports);
+    ``closure_generalized`` (N, 18) = Phi_q^T lambda, the loops' share of it.
+    """
+
+    closure: np.ndarray
+    passive: np.ndarray
+    open_tree: np.ndarray
+    closure_generalized: np.ndarray
+    closure_names: tuple[str, ...]
+    passive_names: tuple[str, ...]
 
 
 @dataclass(frozen=True, eq=False)
@@ -185,12 +214,30 @@ class ClosedChainDynamics:
             motion = joint_motion(joint.kind, joint.axis, value)[0]
             static_parent[joint.child] = (base, origin @ motion)
         self._static_parent = static_parent
+        parent_of = {joint.child: joint.parent for joint in self.model.joints}
+
+        def ancestry(link):
+            chain = {link}
+            while link in parent_of:
+                link = parent_of[link]
+                chain.add(link)
+            return chain
+
+        self._ancestry = {name: ancestry(name) for name in
+                          {b.name for b in self.model.bodies} | set(parent_of)}  # fmt: skip
         del poses
         merged: dict[str, list] = {}
+        # Every body with mass, unmerged and with those fixed to the world, for the loads
+        # the locks and loops carry (constraint_forces_at).
+        self._parts: list[tuple[str, str, float, np.ndarray, np.ndarray]] = []
         for body in self.model.bodies:
             if body.inertial is None or body.inertial.mass == 0.0:
                 continue
             base, transform = static_parent.get(body.name, (body.name, np.eye(4)))
+            self._parts.append((body.name, base, float(body.inertial.mass),
+                                transform[:3, :3] @ body.inertial.com + transform[:3, 3],
+                                transform[:3, :3] @ body.inertial.inertia
+                                @ transform[:3, :3].T))  # fmt: skip
             if base == "world":
                 continue  # fixed to the world: no motion, constant potential energy
             inertial = body.inertial
@@ -334,6 +381,97 @@ class ClosedChainDynamics:
         friction = self._friction_chunk(rows, du[sl], wr, n)
         return mass, bias, grav, friction
 
+    # ----------------------------------------------------------------------------------
+    # The loads the loops and the locks carry.
+
+    def _frame(self, links, link: str, n: int):
+        """World rotation (3, 3, N) and origin (3, N) of ``link`` (folded links included)."""
+        base, transform = self._static_parent.get(link, (link, np.eye(4)))
+        lk = links[base]
+        rot = np.broadcast_to(_matmul_const(lk.R, transform[:3, :3]), (3, 3, n))
+        origin = np.broadcast_to(lk.o + _apply(lk.R, transform[:3, 3]), (3, n))
+        return rot, origin
+
+    def _wrenches(self, links, ddu, n):
+        """Per body: name, COM c (3, N), and the force m (a_c - g) and moment about the COM
+        I alpha + w x I w (3, N) that its motion and weight take, in frame 0."""
+        out = []
+        g = self.gravity_vector[:, None]
+        for name, base, m, com, inertia in self._parts:
+            lk = links[base]
+            rot = np.broadcast_to(lk.R, (3, 3, n))
+            rc = _apply(rot, com)
+            c = np.broadcast_to(lk.o, (3, n)) + rc
+            if lk.w is None:  # fixed to the world
+                out.append((name, c, np.broadcast_to(-m * g, (3, n)), np.zeros((3, n))))
+                continue
+            jc = lk.Jv + cross(lk.Jw, rc[:, None])
+            ac = (lk.a0 + cross(lk.al0, rc) + cross(lk.w, cross(lk.w, rc))
+                  + np.einsum("apn,pn->an", jc, ddu))  # fmt: skip
+            alpha = lk.al0 + np.einsum("apn,pn->an", lk.Jw, ddu)
+            w_b = np.einsum("kan,kn->an", rot, np.broadcast_to(lk.w, (3, n)))
+            al_b = np.einsum("kan,kn->an", rot, np.broadcast_to(alpha, (3, n)))
+            moment = _apply(rot, inertia @ al_b + cross(w_b, inertia @ w_b))
+            out.append((name, c, m * (ac - g), moment))
+        return out
+
+    def constraint_forces_at(self, state: ChainState, du, ddu) -> LoopForces:
+        """:class:`LoopForces` at positions ``state``, actuated rates ``du`` and
+        accelerations ``ddu`` (N, 5) (docs/dynamics.md, "Constraint (loop) forces").
+
+        The open tree's inverse dynamics (Newton-Euler, every body with mass) at the
+        consistent q, q_dot = T u_dot, q_ddot = T u_ddot + T_dot u_dot gives tau_open (18);
+        it equals the forces applied on the joints plus Phi_q^T lambda, Phi = p_1 - p_2 the
+        two closures' point gaps (frame 0). The six dependent rows (q9-q11, q15-q17) carry
+        no applied force, so Phi_D^T lambda = tau_open_D, Phi_D invertible wherever T is.
+        """
+        n = state.q.shape[0]
+        du = np.broadcast_to(_as_rows(du, "du"), (n, 5))
+        ddu = np.broadcast_to(_as_rows(ddu, "ddu"), (n, 5))
+        rows, rates, biases, _ = self._rates(state, du, slice(None))
+        links = self._walk(rows, rates, biases, state.q)
+        wrenches = self._wrenches(links, ddu.T, n)
+        points = []
+        for closure in self.model.closures:
+            pair = []
+            for body, point in ((closure.body_1, closure.point_1),
+                                (closure.body_2, closure.point_2)):  # fmt: skip
+                rot, origin = self._frame(links, body, n)
+                pair.append((body, origin + _apply(rot, np.asarray(point, float))))
+            points.append(pair)
+        open_tree = np.zeros((18, n))
+        jacobian = np.zeros((18, 3 * len(points), n))  # Phi_q^T
+        for joint in self.model.joints:
+            if joint.coordinate is None:
+                continue
+            index = COORDINATE_INDEX[joint.coordinate]
+            rot, origin = self._frame(links, joint.child, n)
+            axis = _apply(rot, np.asarray(joint.axis, float))
+            force, moment = np.zeros((3, n)), np.zeros((3, n))
+            for name, c, f, mo in wrenches:
+                if joint.child in self._ancestry[name]:
+                    force += f
+                    moment += mo + cross(c - origin, f)
+            open_tree[index] = dot(axis, moment if joint.kind == REVOLUTE else force)
+            for k, pair in enumerate(points):
+                for sign, (body, x) in zip((1.0, -1.0), pair, strict=True):
+                    if joint.child in self._ancestry[body]:
+                        col = cross(axis, x - origin) if joint.kind == REVOLUTE else axis
+                        jacobian[index, 3 * k:3 * k + 3] += sign * col
+        a = jacobian[DEPENDENT].transpose(2, 0, 1)
+        lam = np.linalg.solve(a, open_tree[DEPENDENT].T[..., None])[..., 0]  # (N, 3 k)
+        carried = np.einsum("ikn,nk->ni", jacobian, lam)
+        passive = [COORDINATE_INDEX[c.name] for c in self.model.coordinates
+                   if c.role == PASSIVE]  # fmt: skip
+        return LoopForces(
+            closure=lam.reshape(n, len(points), 3),
+            passive=open_tree.T[:, passive] - carried[:, passive],
+            open_tree=open_tree.T.copy(),
+            closure_generalized=carried,
+            closure_names=tuple(c.name for c in self.model.closures),
+            passive_names=tuple(COORDINATE_NAMES[i] for i in passive),
+        )
+
     def _friction_chunk(self, rows, du, wr, n):
         out = np.zeros((5, n))
         for spec in self.friction_specs:
@@ -468,6 +606,18 @@ class ClosedChainDynamics:
         ddu = self.forward_at(state, du_u, tau_u)
         return np.linalg.solve(jac, (ddu - du_bias)[..., None])[..., 0]
 
+    def constraint_forces(self, u, du, ddu=None, tau=None,
+                          coordinates: str = "actuated") -> LoopForces:  # fmt: skip
+        """The loop-closure forces and the locked joints' loads (:class:`LoopForces`) at N
+        states, in motion: give the accelerations ``ddu`` or the actuator forces ``tau``
+        (then ddu = forward(u, du, tau)), both in ``coordinates``."""
+        if (ddu is None) == (tau is None):
+            raise InputError("constraint_forces: give exactly one of ddu and tau")
+        if ddu is None:
+            ddu = self.forward(u, du, tau, coordinates)
+        state, du_u, ddu_u, _, _ = self.actuated_motion(u, du, ddu, coordinates)
+        return self.constraint_forces_at(state, du_u, ddu_u)
+
     def effective_inertia(self, u, coordinates: str = "actuated") -> np.ndarray:
         """M's diagonal (N, 5): the inertia felt moving one coordinate with the others
         held (kg m^2 for a rotation, kg for a rail or xc)."""
@@ -569,5 +719,5 @@ class ClosedChainDynamics:
 
 __all__ = [
     "ACTUATED_COORDINATES", "ANATOMICAL_COORDINATES", "COORDINATE_SETS", "ChainState",
-    "ClosedChainDynamics", "Terms", "UNITS",
+    "ClosedChainDynamics", "LoopForces", "Terms", "UNITS",
 ]  # fmt: skip

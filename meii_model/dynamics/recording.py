@@ -120,7 +120,8 @@ def recording_forces(
 
 
 def pose_report(model, pose: dict[str, float]) -> dict:
-    """M, G, the gravity-compensation forces and the effective inertias at one pose
+    """M, G, the gravity-compensation forces, the effective inertias and the loads the
+    loops and the locks carry at rest (``holding_loads``) at one pose
     (``pose``: elbow, forearm, alpha, beta in degrees, xc in m; missing keys: the model's
     neutral pose), in both coordinate sets, SI units."""
     from meii_model.render import pose_coordinates
@@ -145,6 +146,14 @@ def pose_report(model, pose: dict[str, float]) -> dict:
             "effective_inertia": np.diagonal(terms.mass[0]).tolist(),
         }
     out["actuated"]["motor_currents"] = dyn.motor_currents(out["actuated"]["gravity"])[0].tolist()
+    rest = np.zeros(5)
+    loads = dyn.constraint_forces(u, rest, rest)  # held still against gravity
+    out["holding_loads"] = {
+        "loop_forces": dict(zip(loads.closure_names, loads.closure[0].tolist(), strict=True)),
+        "loop_forces_frame": "ground (frame 0), N: the ring's force on the rail tip",
+        "locked_coordinates": dict(zip(loads.passive_names, loads.passive[0].tolist(),
+                                       strict=True)),  # fmt: skip
+    }
     return out
 
 
@@ -175,6 +184,9 @@ def format_pose_report(report: dict) -> str:
     lines.append("gravity compensation motor currents (A): "
                  + ", ".join(f"{n} {c:+.4f}" for n, c in zip(ACTUATED_COORDINATES, currents,
                                                               strict=True)))  # fmt: skip
+    for name, force in report.get("holding_loads", {}).get("loop_forces", {}).items():
+        lines.append(f"{name} force at rest (N, frame 0): "
+                     + ", ".join(f"{v:+.4f}" for v in force))  # fmt: skip
     return "\n".join(lines)
 
 

@@ -87,8 +87,14 @@ def test_pose_prints_mass_matrix_gravity_and_inertias(build_dir, models):
     assert np.allclose(list(report["pose"]["anatomical"].values()), x, atol=1e-12)
     inertia = np.diagonal(dyn.mass_matrix(x, "anatomical")[0])
     assert np.allclose(report["anatomical"]["effective_inertia"], inertia, rtol=1e-12)
+    rest = dyn.constraint_forces(u, np.zeros(5), np.zeros(5))
+    loops = report["holding_loads"]["loop_forces"]
+    assert np.allclose([loops[name] for name in rest.closure_names], rest.closure[0],
+                       rtol=1e-12)  # fmt: skip
+    assert list(report["holding_loads"]["locked_coordinates"]) == list(rest.passive_names)
     text = run("dynamics", "--pose", "elbow=-45", "--model", build_dir)
     assert text.exit_code == 0 and "effective inertia" in text.output
+    assert "rail2_ring_closure force at rest" in text.output
 
 
 def _one_line(result, *fragments):

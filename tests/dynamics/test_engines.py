@@ -180,7 +180,7 @@ def without_stand_ins(path, model) -> str:
 def pinocchio_chains(models, tmp_path_factory):
     import pinocchio as pin
 
-    out = {}
+    out, open_trees = {}, {}
     for arm, model in models.items():
         (path,) = urdf_writer.write(model, tmp_path_factory.mktemp(f"dyn_urdf_{arm}"))
         full = pin.buildModelFromXML(without_stand_ins(path, model))
@@ -190,6 +190,8 @@ def pinocchio_chains(models, tmp_path_factory):
         locked = [full.getJointId(c.name) for c in model.coordinates if c.role == PASSIVE]
         reduced = pin.buildReducedModel(full, locked, q_ref)
         reduced.gravity.linear = np.asarray(osim_writer.GRAVITY)
+        full.gravity.linear = np.asarray(osim_writer.GRAVITY)
+        open_trees[arm] = full
         constraints = pin.StdVec_RigidConstraintModel()
         for closure in model.closures:
             one, two = (reduced.frames[reduced.getFrameId(name)]
@@ -203,6 +205,7 @@ def pinocchio_chains(models, tmp_path_factory):
         data = reduced.createData()
         pin.initConstraintDynamics(reduced, data, constraints, datas)
         out[arm] = (reduced, data, constraints, datas)
+    out["open_tree"] = open_trees  # arm -> the full (18-joint) model, for its RNEA
     return out
 
 
@@ -235,3 +238,68 @@ def test_pinocchio_constrained_forward_dynamics_equals_ours(pinocchio_chains, fr
         got = np.array([acc[joints[name].idx_v] for name in ACTUATED_COORDINATES])
         worst = max(worst, relative(got, ddu[k]))
     assert worst < 1e-8
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_pinocchio_loop_forces_equal_ours(pinocchio_chains, frictionless, arm):
+    """The loop forces of our constraint_forces(u, du, tau=...) equal Pinocchio's
+    constraint multipliers (data.lambda_c: the force on frame one, the rail tip, in that
+    frame's axes, LOCAL), turned to frame 0 by the tip's world rotation."""
+    import pinocchio as pin
+
+    reduced, data, constraints, datas = pinocchio_chains[arm]
+    dyn: Dynamics = frictionless[arm]
+    u, du, _ = sample_states(dyn, 20, seed=6)
+    rng = np.random.default_rng(7)
+    tau = rng.uniform(-1, 1, (20, 5)) * np.array([5.0, 5.0, 20.0, 20.0, 20.0])
+    loads = dyn.constraint_forces(u, du, tau=tau)
+    state = dyn.state(u)
+    qdot = np.einsum("nij,nj->ni", dyn.velocity_map_at(state), du)
+    joints = {reduced.names[j]: reduced.joints[j] for j in range(1, reduced.njoints)}
+    settings = pin.ProximalSettings(1e-14, 0.0, 50)
+    worst = 0.0
+    for k in range(20):
+        q, v, force = np.zeros(reduced.nq), np.zeros(reduced.nv), np.zeros(reduced.nv)
+        for name, joint in joints.items():
+            q[joint.idx_q] = state.q[k, COORDINATE_INDEX[name]]
+            v[joint.idx_v] = qdot[k, COORDINATE_INDEX[name]]
+        for name, value in zip(ACTUATED_COORDINATES, tau[k], strict=True):
+            force[joints[name].idx_v] = value
+        pin.constraintDynamics(reduced, data, q, v, force, constraints, datas, settings)
+        theirs = []
+        for i, constraint in enumerate(constraints):
+            tip = data.oMi[constraint.joint1_id] * constraint.joint1_placement
+            theirs.append(tip.rotation @ data.lambda_c[3 * i:3 * i + 3])
+        worst = max(worst, relative(loads.closure[k], np.array(theirs)))
+    assert worst < 1e-8
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_pinocchio_open_tree_rnea_gives_our_locked_joint_loads(pinocchio_chains,
+                                                                frictionless, arm):  # fmt: skip
+    """Pinocchio's RNEA of the full 18-joint tree at the chain's q, q_dot, q_ddot equals our
+    open-tree forces; on the locked joints (which the loops do not reach) it is the load
+    that holds them."""
+    import pinocchio as pin
+
+    full = pinocchio_chains["open_tree"][arm]
+    data = full.createData()
+    dyn: Dynamics = frictionless[arm]
+    u, du, ddu = sample_states(dyn, 20, seed=8)
+    loads = dyn.constraint_forces(u, du, ddu)
+    state = dyn.state(u)
+    qdot = np.einsum("nij,nj->ni", dyn.velocity_map_at(state), du)
+    qddot = dyn.accelerations_at(state, du, ddu)
+    joints = [full.joints[full.getJointId(name)] for name in COORDINATE_NAMES]
+    passive = [COORDINATE_INDEX[name] for name in loads.passive_names]
+    worst_tree = worst_passive = 0.0
+    for k in range(20):
+        q, v, a = np.zeros(full.nq), np.zeros(full.nv), np.zeros(full.nv)
+        for i, joint in enumerate(joints):
+            q[joint.idx_q], v[joint.idx_v], a[joint.idx_v] = state.q[k, i], qdot[k, i], qddot[k, i]
+        theirs = pin.rnea(full, data, q, v, a)
+        theirs = np.array([theirs[joint.idx_v] for joint in joints])
+        worst_tree = max(worst_tree, relative(loads.open_tree[k], theirs))
+        worst_passive = max(worst_passive, relative(loads.passive[k], theirs[passive]))
+    assert worst_tree < 1e-10
+    assert worst_passive < 1e-10
