@@ -19,8 +19,10 @@ joint tree, with the accelerations at zero u_ddot (``ac0``, ``alpha0``); then
 
 I the inertia in the world frame. Because the loops are closed by T, this is the reduced
 (constrained) system itself: no constraint forces enter, and tau are the five actuator
-forces. Arrays inside are structure-of-arrays (poses last) for speed; the public methods
-take and return a leading N axis.
+forces; :meth:`ClosedChainDynamics.constraint_forces` recovers the loop forces and the
+locked joints' loads from the open tree (docs/dynamics.md). Arrays inside are
+structure-of-arrays (poses last) for speed; the public methods take and return a leading
+N axis.
 """
 
 from __future__ import annotations
