@@ -53,27 +53,16 @@ def in_column_unit(column: str, si_value: float) -> str:
 
 def read_bytes(path: str | Path, where: str) -> bytes:
     """The bytes of a CSV file (``-``: standard input). A pipe is read; a folder or a
-    device (``/dev/zero`` never ends) is refused."""
-    import os
-    import stat
+    device (``/dev/zero`` never ends) is refused (:func:`_open_input`)."""
     import sys
 
     if str(path) == "-":
         return sys.stdin.buffer.read()
-    try:
-        info = os.stat(path)
-    except FileNotFoundError:
-        raise InputError(f"{where}: no such file") from None
-    except OSError as exc:
-        raise InputError(f"{where}: cannot read it ({exc.strerror})") from None
-    if stat.S_ISDIR(info.st_mode):
-        raise InputError(f"{where}: is a folder, not a CSV file")
-    if not (stat.S_ISREG(info.st_mode) or stat.S_ISFIFO(info.st_mode)):
-        raise InputError(f"{where}: is a device, not a CSV file")
-    try:
-        return Path(path).read_bytes()
-    except OSError as exc:
-        raise InputError(f"{where}: cannot read it ({exc.strerror})") from None
+    with _open_input(path, where) as fh:
+        try:
+            return fh.read()
+        except OSError as exc:
+            raise InputError(f"{where}: cannot read it ({exc.strerror})") from None
 
 
 def parse_float(text: str) -> float:
