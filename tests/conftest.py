@@ -97,7 +97,8 @@ SLOW_MODULES = frozenset({
     "tests/cli/test_validate.py", "tests/engines/test_opensim_engine.py",
     "tests/engines/test_urdf_engines.py", "tests/test_release.py", "tests/test_render.py",
     "tests/validate/checks/test_mirror.py", "tests/validate/test_tamper.py",
-    "tests/validate/test_validate.py",
+    "tests/validate/test_validate.py", "tests/test_install.py",
+    "tests/engines/test_opensim_physics.py", "tests/validate/test_mjcf_validation.py",
 })  # fmt: skip
 
 
