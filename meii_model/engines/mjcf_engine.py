@@ -20,11 +20,10 @@ from lxml import etree
 
 from meii_model.engines._common import (
     check_size,
-    coordinate_addresses,
     dynamics_per_configuration,
     parse_file,
 )
-from meii_model.engines.mujoco_engine import _full_mass
+from meii_model.engines.mujoco_engine import full_mass, joint_addresses
 from meii_model.errors import InputError, require
 from meii_model.kinematics.serial import COORDINATE_NAMES, as_q
 
@@ -117,7 +116,7 @@ class MjcfEngine:
             self._set(row)
             data.qvel[:] = 0.0
             mujoco.mj_forward(model, data)
-            _full_mass(mujoco, model, data, full)
+            full_mass(mujoco, model, data, full)
             return full, data.qfrc_bias
 
         try:
@@ -207,17 +206,10 @@ def load(path: Path, meshes: bool | None = None) -> MjcfEngine:
         model = mujoco.MjModel.from_xml_path(str(path))
     check_size(source, "MuJoCo", model.nq)
 
-    def address(table):
-        def of(name: str):
-            joint = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
-            return None if joint < 0 else table[joint]
-
-        return coordinate_addresses(source, "MuJoCo", of)
-
+    qpos, dof = joint_addresses(mujoco, model, source)
     bodies = _names(model, mujoco, mujoco.mjtObj.mjOBJ_BODY, model.nbody)
     sites = _names(model, mujoco, mujoco.mjtObj.mjOBJ_SITE, model.nsite)
-    return MjcfEngine(model, mujoco.MjData(model), address(model.jnt_qposadr),
-                      address(model.jnt_dofadr), bodies, sites)  # fmt: skip
+    return MjcfEngine(model, mujoco.MjData(model), qpos, dof, bodies, sites)
 
 
 __all__ = ["COORDINATE_NAMES", "Drop", "MjcfEngine", "load", "without_meshes"]

@@ -92,13 +92,13 @@ class MujocoEngine:
             data.qpos[index] = row
             data.qvel[:] = 0.0
             mujoco.mj_forward(model, data)
-            _full_mass(mujoco, model, data, full)
+            full_mass(mujoco, model, data, full)
             return full, data.qfrc_bias
 
         return dynamics_per_configuration(q, compute, self.dof_index)
 
 
-def _full_mass(mujoco, model, data, out: np.ndarray) -> None:
+def full_mass(mujoco, model, data, out: np.ndarray) -> None:
     """The dense mass matrix into ``out``: ``mj_fullM(m, d, dst)`` (MuJoCo 4); MuJoCo 3
     took the sparse matrix instead, ``mj_fullM(m, dst, d.qM)``."""
     try:
@@ -127,6 +127,20 @@ def prepare(tree: etree._ElementTree, base_dir: Path, meshes: bool) -> bytes:
     return etree.tostring(tree, encoding="UTF-8")
 
 
+def joint_addresses(mujoco, model, source: str):
+    """(qpos, dof): the address of every coordinate's joint in a compiled MjModel, in q order
+    (``coordinate_addresses``: a missing joint is an error naming ``source``)."""
+
+    def address(table):
+        def of(name: str):
+            joint = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+            return None if joint < 0 else table[joint]
+
+        return coordinate_addresses(source, "MuJoCo", of)
+
+    return address(model.jnt_qposadr), address(model.jnt_dofadr)
+
+
 def _bodies(model, mujoco) -> dict[str, int]:
     return {mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, i): i for i in range(model.nbody)}
 
@@ -148,12 +162,5 @@ def load(path: Path, meshes: bool = False) -> MujocoEngine:
     model = mujoco.MjModel.from_xml_string(prepare(tree, path.parent, meshes).decode("utf-8"))
     check_size(source, "MuJoCo", model.nq)
 
-    def address(table):
-        def of(name: str):
-            joint = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
-            return None if joint < 0 else table[joint]
-
-        return coordinate_addresses(source, "MuJoCo", of)
-
-    return MujocoEngine(model, mujoco.MjData(model), address(model.jnt_qposadr),
-                        address(model.jnt_dofadr), _bodies(model, mujoco))  # fmt: skip
+    qpos, dof = joint_addresses(mujoco, model, source)
+    return MujocoEngine(model, mujoco.MjData(model), qpos, dof, _bodies(model, mujoco))
