@@ -82,21 +82,6 @@ def arm_options(options: WriteOptions, arm: str) -> WriteOptions:
     return options
 
 
-def _check_target(target: Path, force: bool) -> None:
-    """An existing target may be replaced (with ``force``) only when it is an empty folder or
-    a previous build holding nothing but its files (:mod:`meii_model.build_output`):
-    ``--out ~ --force`` must not delete a home folder, nor a build a file the user added."""
-    if not target.name:
-        raise InputError(f"--out {target}: not a folder that a build can be moved into")
-    if target.is_symlink() or (target.exists() and not target.is_dir()):
-        raise InputError(f"--out {target}: exists and is not a folder; choose another path")
-    if not target.exists():
-        return
-    if not force:
-        raise InputError(f"--out {target}: already exists; pass --force to replace it")
-    build_output.check_replaceable(target)
-
-
 def _make_parents(parent: Path) -> list[Path]:
     """Create the missing ancestors of the target; return them, deepest first."""
     missing = []
@@ -182,7 +167,7 @@ def build(
             checkpoint("locked")
             build_output.recover(target)
             checkpoint("recovered")
-            _check_target(target, force)
+            build_output.check_target(target, force)
             work = build_output.new_work_folder(target)
             checkpoint("work-created")
             try:

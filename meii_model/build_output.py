@@ -150,6 +150,21 @@ def unexpected_entries(folder: Path, extras: frozenset[str] = TOOL_EXTRAS,
     return sorted(unexpected)
 
 
+def check_target(target: Path, force: bool, kind: OutputKind = BUILD) -> None:
+    """An existing ``--out`` may be replaced (with ``force``) only when it is an empty folder
+    or a previous ``kind`` output holding nothing but its files (:func:`check_replaceable`):
+    ``--out ~ --force`` must not delete a home folder, nor a build a file the user added."""
+    if not target.name:
+        raise InputError(f"--out {target}: not a folder that a {kind.noun} can be moved into")
+    if target.is_symlink() or (target.exists() and not target.is_dir()):
+        raise InputError(f"--out {target}: exists and is not a folder; choose another path")
+    if not target.exists():
+        return
+    if not force:
+        raise InputError(f"--out {target}: already exists; pass --force to replace it")
+    check_replaceable(target, "--out", kind)
+
+
 def check_replaceable(target: Path, option: str = "--out", kind: OutputKind = BUILD) -> None:
     """Refuse to replace ``target`` unless it is empty or a ``kind`` output holding only its
     files."""

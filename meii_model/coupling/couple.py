@@ -111,18 +111,6 @@ def _written_files(work: Path) -> list[str]:
     return sorted(found)
 
 
-def _check_target(target: Path, force: bool) -> None:
-    from meii_model.build_output import check_replaceable
-
-    if target.is_symlink() or (target.exists() and not target.is_dir()):
-        raise InputError(f"--out {target}: exists and is not a folder; choose another path")
-    if not target.exists():
-        return
-    if not force:
-        raise InputError(f"--out {target}: already exists; pass --force to replace it")
-    check_replaceable(target, "--out", coupling_kind())
-
-
 def _subject_toml(settings: SubjectSettings, size: BodySize, source: str) -> str:
     """The fitted settings in the subject file's keys and units (examples/subject.toml)."""
     lines = [f"# Subject settings fitted by meii-model couple to {source}.",
@@ -263,6 +251,8 @@ def couple(
 ) -> CoupleResult:  # fmt: skip
     """Fit the exo for ``side`` to the human model at ``human_path`` (None: the embedded arm
     sized by the subject file's ``[body]``), and write the output folder (module text)."""
+    from meii_model.build_output import check_target
+
     if side not in ARMS:
         raise InputError(f"--side {side!r}: allowed values are {', '.join(ARMS)}")
     base, size = load_subject_file(config)
@@ -272,7 +262,7 @@ def couple(
         if given is not None and Path(os.path.abspath(given)).is_relative_to(target):
             raise InputError(f"{name} {given}: inside the output folder {target}, which is "
                              "replaced; copy it elsewhere first")  # fmt: skip
-    _check_target(target, force)
+    check_target(target, force, coupling_kind())
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -281,7 +271,7 @@ def couple(
     kind = coupling_kind()
     with build_output.build_lock(target, "--out", kind):
         build_output.recover(target, kind)
-        _check_target(target, force)  # again, under the lock
+        check_target(target, force, coupling_kind())  # again, under the lock
         work = build_output.new_work_folder(target)
         try:
             data, pair = _write(work, human_path, side, base, size, options, elbow_deg,
