@@ -72,7 +72,7 @@ validate: build ## Validate build/right and build/left
 	done
 
 artifacts: validate ## Pack the built models into dist/ (tar.gz + SHA256SUMS)
-	$(BIN)/python -m meii_model.release --version-from-package --out dist $(addprefix build/,$(ARMS))
+	$(BIN)/python -m meii_model.commands.release --version-from-package --out dist $(addprefix build/,$(ARMS))
 
 bench: $(STAMP) human-models ## Run the benchmarks in benchmarks/bench_*.py (bench_couple uses the human models)
 	$(BIN)/python -m benchmarks

@@ -41,11 +41,11 @@ def run() -> list[tuple[str, bool]]:
         seconds, code = _fresh([sys.executable, "-m", "meii_model_cli.main", "couple",
                                 "--human", str(MODEL), "--side", "right",
                                 "--out", str(Path(folder) / "out")])  # fmt: skip
-        from meii_model.coupling.couple import couple
-        from meii_model.coupling.exo import exo_axes
-        from meii_model.coupling.fit import fit
-        from meii_model.coupling.human import read_human
-        from meii_model.model import build_model
+        from meii_model.commands.coupling.couple import couple
+        from meii_model.commands.coupling.exo import exo_axes
+        from meii_model.commands.coupling.fit import fit
+        from meii_model.commands.coupling.human import read_human
+        from meii_model.robot.model import build_model
 
         start = time.perf_counter()
         human = read_human(MODEL, "right")

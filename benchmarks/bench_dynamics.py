@@ -24,7 +24,7 @@ import numpy as np
 from benchmarks._timing import best_of, print_machine
 from meii_model.dynamics import Dynamics
 from meii_model.kinematics.serial import COORDINATE_NAMES
-from meii_model.model import build_model
+from meii_model.robot.model import build_model
 
 N_FRAMES = 100_000
 N_BASELINE = 500
@@ -59,7 +59,7 @@ def opensim_baseline(model, dyn: Dynamics, u, du, ddu):
     from pathlib import Path
 
     from meii_model.engines.opensim_engine import opensim_module
-    from meii_model.meshes import write_meshes
+    from meii_model.robot.meshes import write_meshes
     from meii_model.writers import osim as osim_writer
 
     osim = opensim_module()

@@ -23,8 +23,8 @@ from lxml import etree
 
 from benchmarks._timing import best_of, print_machine
 from meii_model.engines import mjcf_engine
-from meii_model.meshes import committed_mesh_dir
-from meii_model.model import build_model
+from meii_model.robot.meshes import committed_mesh_dir
+from meii_model.robot.model import build_model
 from meii_model.validate import tolerances
 from meii_model.writers import mjcf
 
@@ -87,7 +87,7 @@ def _extreme(subject, **values):
 
 def run():
     print_machine()
-    from meii_model.subject import load_subject
+    from meii_model.robot.subject import load_subject
 
     example = load_subject(EXAMPLE_SUBJECT)
     cases = {

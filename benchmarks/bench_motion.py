@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks._timing import best_of, print_machine
-from meii_model import motion
+from meii_model.commands import motion
 from meii_model.kinematics.rps import FORWARD, solve_rps
 from meii_model.kinematics.serial_map import serial_from_rps
 
@@ -53,7 +53,7 @@ def _no_bar(stage: str, done: int, total: int) -> None:
 
 
 def _build(folder: Path) -> Path:
-    from meii_model.build import build
+    from meii_model.commands.build import build
 
     return build("right", out=folder / "model", formats="osim").out_dir
 

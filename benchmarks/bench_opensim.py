@@ -27,8 +27,8 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks._timing import fd_output, print_machine
-from meii_model import physics
-from meii_model.build import build
+from meii_model.commands.build import build
+from meii_model.commands.motion import convert
 from meii_model.engines import opensim_analysis
 from meii_model.engines.opensim_engine import opensim_module
 from meii_model.engines.opensim_simulation import (
@@ -38,8 +38,8 @@ from meii_model.engines.opensim_simulation import (
     simulate,
 )
 from meii_model.kinematics.rps import FORWARD, INVERSE, solve_rps, velocity_map
-from meii_model.model import build_model
-from meii_model.motion import convert
+from meii_model.robot import physics
+from meii_model.robot.model import build_model
 
 REPO = Path(__file__).resolve().parents[1]
 ACCURACIES = (1e-4, 1e-6, 1e-8)
@@ -256,7 +256,7 @@ def inverse_dynamics(path) -> None:
             print(f"  {name:20s} {tau[slot]: .4f}")
     # The rail forces that hold the closed chain: rho^T tau over q9..q17 (virtual work).
     from meii_model.kinematics.serial_map import rps_from_serial
-    from meii_model.motion.states import serial_rates
+    from meii_model.kinematics.velocities import serial_rates
 
     q = engine.default_q
     qp = rps_from_serial(q[8:17])

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks._timing import print_machine
-from meii_model import motion
+from meii_model.commands import motion
 from meii_model.kinematics.rps import solve_rps
 
 ROWS = int(os.environ.get("MEII_BENCH_STREAM_ROWS", 5_000_000))
@@ -77,7 +77,7 @@ def _command() -> list[str]:
 
 
 def _model(folder: Path) -> Path:
-    from meii_model.build import build
+    from meii_model.commands.build import build
 
     return build("right", out=folder / "model", formats="srdf").out_dir
 

@@ -21,12 +21,12 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks._timing import print_machine
-from meii_model.build import build
-from meii_model.build_folder import BuildFolder
+from meii_model.commands.build import build
 from meii_model.validate import tolerances, validate_build
 from meii_model.validate.context import Context
 from meii_model.validate.loading import ENGINES, open_engine, parse_files
 from meii_model.validate.sampling import sample_configurations
+from meii_model.writers.build_folder import BuildFolder
 
 SAMPLES = 200
 TARGET_S = 10.0

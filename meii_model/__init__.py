@@ -1,6 +1,8 @@
 """meii-model: the MAHI Exo-II model toolchain.
 
-Data flow: ``params`` -> ``kinematics`` -> ``model`` -> ``writers/<format>`` -> ``validate``.
+Data flow, one subpackage per stage (docs/conventions.md, "The package's layout"):
+``files`` (under everything) -> ``params`` -> ``kinematics`` -> ``robot`` (the model) ->
+``dynamics`` -> ``writers/<format>`` -> ``engines`` -> ``validate``, with ``commands`` on top.
 
 The public solver API (``solve_rps``, ``serial_from_rps``, ...) is loaded on first use, so
 that importing the package (and every ``meii-model`` command) stays cheap.

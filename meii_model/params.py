@@ -293,3 +293,8 @@ MOTORS: dict[str, Motor] = {
     "rail2_translation": Motor(0.23 * INCH, 0.175),
     "rail3_translation": Motor(0.23 * INCH, 0.175),
 }
+
+#: Gravity in frame 0, m/s^2: standard gravity along -y (frame 0 is y up, as the paper has it
+#: and OpenSim uses). Every model file and the dynamics take it from here; a z-up build turns
+#: its root, not gravity.
+GRAVITY = (0.0, -9.80665, 0.0)

@@ -24,7 +24,7 @@ MIN_XC = 0.04
 def default_builds(tmp_path_factory) -> dict:
     """arm -> the BuildResult of a build with the default settings and every format, made
     once per session. Never modified: a test that changes files works on a copy."""
-    from meii_model.build import build
+    from meii_model.commands.build import build
 
     root = tmp_path_factory.mktemp("default_builds")
     return {arm: build(arm, out=root / arm) for arm in ("right", "left")}
@@ -32,7 +32,7 @@ def default_builds(tmp_path_factory) -> dict:
 
 @functools.cache
 def _default_model():
-    from meii_model.model import build_model
+    from meii_model.robot.model import build_model
 
     return build_model("right")
 
@@ -95,7 +95,8 @@ def hardware_text() -> str:
 #: ``@pytest.mark.slow`` themselves.
 SLOW_MODULES = frozenset({
     "tests/cli/test_validate.py", "tests/engines/test_opensim_engine.py",
-    "tests/engines/test_urdf_engines.py", "tests/test_release.py", "tests/test_render.py",
+    "tests/engines/test_urdf_engines.py", "tests/commands/test_release.py",
+    "tests/commands/test_render.py",
     "tests/validate/checks/test_mirror.py", "tests/validate/test_tamper.py",
     "tests/validate/test_validate.py", "tests/test_install.py",
     "tests/engines/test_opensim_physics.py", "tests/validate/test_mjcf_validation.py",

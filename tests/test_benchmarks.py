@@ -120,7 +120,7 @@ def test_bench_dynamics_loads_its_osim_without_mesh_warnings(capfd):
     """The OpenSim baseline's file is written with its meshes: OpenSim finds every one."""
     from benchmarks import bench_dynamics
     from meii_model.dynamics import Dynamics
-    from meii_model.model import build_model
+    from meii_model.robot.model import build_model
 
     model = build_model("right")
     dyn = Dynamics(model, friction=False)

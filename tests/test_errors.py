@@ -49,7 +49,7 @@ def test_the_library_imports_without_the_engines():
     code = (
         "import sys\n"
         "for m in ('opensim', 'pinocchio', 'mujoco'): sys.modules[m] = None\n"
-        "from meii_model.model import build_model\n"
+        "from meii_model.robot.model import build_model\n"
         "from meii_model.writers import osim, urdf\n"
         "m = build_model('left')\n"
         "assert osim.to_element(m) is not None and urdf.to_bytes(m)\n"

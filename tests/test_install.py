@@ -68,10 +68,10 @@ def test_the_sdist_carries_the_package_data_and_the_licence(source, tmp_path):
     name = _run([sys.executable, "-c", script, tmp_path], source, os.environ.copy()).stdout
     with tarfile.open(tmp_path / name.strip().splitlines()[-1]) as archive:
         names = {n.split("/", 1)[1] for n in archive.getnames() if "/" in n}
-    for data in ("LICENSE", "meii_model/schemas/manifest.schema.json",
-                 "meii_model/schemas/validation.schema.json",
-                 "meii_model/writers/ros2_files/display.rviz",
-                 "meii_model/writers/ros2_files/joint_states_node.py"):  # fmt: skip
+    for data in ("LICENSE", "meii_model/files/schemas/manifest.schema.json",
+                 "meii_model/files/schemas/validation.schema.json",
+                 "meii_model/writers/ros2/package_files/display.rviz",
+                 "meii_model/writers/ros2/package_files/joint_states_node.py"):  # fmt: skip
         assert data in names, data
 
 
@@ -104,8 +104,8 @@ def test_the_wheel_runs_every_command_outside_the_checkout(wheel, tmp_path):
     _run([sys.executable, "-m", "pip", "--python", python, "install", "--no-deps", "--no-index",
           "--disable-pip-version-check", "-q", wheel], tmp_path, env)  # fmt: skip
     before, listing = _snapshot(site), sorted(p.name for p in site.iterdir())
-    assert "meii_model/schemas/manifest.schema.json" in before
-    assert "meii_model/writers/ros2_files/display.launch.py" in before
+    assert "meii_model/files/schemas/manifest.schema.json" in before
+    assert "meii_model/writers/ros2/package_files/display.launch.py" in before
 
     work = tmp_path / "user"
     work.mkdir()
@@ -131,7 +131,7 @@ def test_the_wheel_runs_every_command_outside_the_checkout(wheel, tmp_path):
     # The installed copy is the one that ran, it knows it is no checkout, and its schemas
     # (package data) accept what it wrote.
     probe = _run([python, "-c", (
-        "import json, jsonschema, meii_model, meii_model.resources as r;"
+        "import json, jsonschema, meii_model, meii_model.files.resources as r;"
         "print(json.dumps([meii_model.__file__, r.source_checkout() is None]));"
         "[jsonschema.validate(json.load(open(f'b/{n}')), r.load_schema(n)) for n in r.SCHEMAS]"
     )], work, env)  # fmt: skip

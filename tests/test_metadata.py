@@ -117,7 +117,7 @@ def test_speed_figures_name_the_machine(readme):
 
 
 def test_the_checkout_is_recognised_as_one():
-    from meii_model.resources import require_checkout, source_checkout
+    from meii_model.files.resources import require_checkout, source_checkout
 
     assert source_checkout() == REPO  # the tests run on the checkout (editable install)
     assert require_checkout("regenerating") == REPO

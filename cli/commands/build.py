@@ -1,4 +1,7 @@
-"""``meii-model build``: write one arm's model files into a folder (meii_model.build.build)."""
+"""``meii-model build``: write one arm's model files into a folder.
+
+The work is :func:`meii_model.commands.build.build`.
+"""
 
 from __future__ import annotations
 
@@ -6,9 +9,9 @@ from pathlib import Path
 
 import click
 
-from meii_model.build import build
+from meii_model.commands.build import build
 from meii_model.errors import InputError
-from meii_model.model import ARMS
+from meii_model.robot.model import ARMS
 from meii_model.validate.sampling import MAX_SAMPLES
 from meii_model.writers import (
     ALL_FORMATS,
@@ -146,7 +149,7 @@ def command(
     Example: meii-model build --arm left --config subject.toml --out build/left --force
     """
     if human is not None:
-        from meii_model.coupling.couple import couple, summary
+        from meii_model.commands.coupling.couple import couple, summary
 
         _refuse_options_couple_ignores()
 

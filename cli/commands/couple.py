@@ -1,5 +1,5 @@
 """``meii-model couple``: the exo fitted to a person's arm and joined to it
-(meii_model.coupling.couple.couple)."""
+(meii_model.commands.coupling.couple.couple)."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ from pathlib import Path
 
 import click
 
-from meii_model.coupling.couple import couple, summary
-from meii_model.model import ARMS
+from meii_model.commands.coupling.couple import couple, summary
+from meii_model.robot.model import ARMS
 from meii_model_cli.commands._common import Choice
 
 

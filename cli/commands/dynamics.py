@@ -43,13 +43,13 @@ def command(input_csv, model_dir, output, source, skip_bad, window, no_friction,
     M u'' + C u' + G - friction for u = elbow, forearm, rails l1-l3, with the wrist's loops
     closed (unlike InverseDynamicsTool, which ignores the PointConstraints).
     """
-    from meii_model.dynamics import recording as rec
-    from meii_model.motion.derivatives import DEFAULT_WINDOW_SECONDS
+    from meii_model.commands import inverse_dynamics as rec
+    from meii_model.commands.motion.derivatives import DEFAULT_WINDOW_SECONDS
 
     if pose is not None:
         if input_csv is not None:
             raise InputError("give either INPUT.csv or --pose, not both")
-        from meii_model.render import POSE_KEYS
+        from meii_model.commands.render import POSE_KEYS
 
         values = parse_key_floats(pose, "--pose", POSE_KEYS)
         report = rec.pose_report(rec.model_for_build(model_dir), values)

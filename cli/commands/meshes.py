@@ -7,10 +7,10 @@ from pathlib import Path
 import click
 
 from meii_model.errors import InputError
-from meii_model.files import atomic_write, check_output
-from meii_model.meshes import committed_mesh_dir, generate_meshes, stl_bytes
-from meii_model.model import ARMS, build_model
-from meii_model.resources import require_checkout
+from meii_model.files.output import atomic_write, check_output
+from meii_model.files.resources import require_checkout
+from meii_model.robot.meshes import committed_mesh_dir, generate_meshes, stl_bytes
+from meii_model.robot.model import ARMS, build_model
 from meii_model_cli.commands._common import output_folder
 
 #: The most conflicting file names a refusal lists.

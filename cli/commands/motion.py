@@ -69,8 +69,8 @@ def command(input_csv: Path, model_dir: Path, output: Path | None, source: str |
     a column per coordinate q1..q18 in SI units (rad, m; inDegrees=no): passive ones at the
     model's settings, the wrist solved for every frame.
     """
-    from meii_model.motion import convert
-    from meii_model.motion.derivatives import DEFAULT_WINDOW_SECONDS
+    from meii_model.commands.motion import convert
+    from meii_model.commands.motion.derivatives import DEFAULT_WINDOW_SECONDS
 
     if output is None:
         if str(input_csv) == "-":
@@ -96,7 +96,7 @@ def command(input_csv: Path, model_dir: Path, output: Path | None, source: str |
                f"coordinates from {result.source} ({result.info.robot_name})",
                err=str(result.path) == "-")  # fmt: skip
     if states is not None:
-        from meii_model.motion.analysis_setup import analysis_paths
+        from meii_model.commands.motion.analysis_setup import analysis_paths
 
         model_file, setup = analysis_paths(result.path)
         click.echo(f"wrote {states}: every coordinate's value and speed; AnalyzeTool setup "

@@ -8,8 +8,8 @@ from pathlib import Path
 import click
 
 from meii_model.errors import InputError
-from meii_model.files import check_output
-from meii_model.model import ARMS
+from meii_model.files.output import check_output
+from meii_model.robot.model import ARMS
 from meii_model_cli.commands._common import Choice, output_file, parse_key_floats
 
 _SIZE = re.compile(r"^\s*(\d+)\s*[xX]\s*(\d+)\s*$")
@@ -62,7 +62,7 @@ def command(directory, arm, pose, size_text, frames, output):
     The wrist is solved for alpha, beta and xc; passive coordinates stay at the build's
     settings. The view is from the front and above, so the left arm's picture is the right's
     mirror image."""
-    from meii_model.render import POSE_KEYS, model_for_folder, render_pose
+    from meii_model.commands.render import POSE_KEYS, model_for_folder, render_pose
 
     values = parse_key_floats(pose, "--pose", POSE_KEYS)
     size = parse_size(size_text)
@@ -70,7 +70,7 @@ def command(directory, arm, pose, size_text, frames, output):
         output_file(output, "-o", suffix=".png")
     view = {}
     if (Path(directory) / "coupling.json").is_file():  # meii-model couple's folder
-        from meii_model.coupling.picture import arm_overlay, azimuth, exo_folder
+        from meii_model.commands.coupling.picture import arm_overlay, azimuth, exo_folder
 
         view = {"overlay": arm_overlay(directory, values), "azimuth": azimuth(directory)}
         directory = exo_folder(directory)

@@ -54,7 +54,7 @@ def command(alpha, beta, xc, rails, input_path, output_path, as_json):
 
 
 def _solve_csv(input_path, output_path):
-    from meii_model.pose_csv import solve_file
+    from meii_model.commands.pose_csv import solve_file
 
     if output_path is None:
         raise InputError("--input needs --output FILE")
@@ -91,7 +91,7 @@ def _as_text(result: dict) -> str:
 
 def _line(name: str, value: float, unit: str) -> str:
     """One value in its SI unit; an angle also in degrees."""
-    from meii_model.number_text import format_number
+    from meii_model.commands.number_text import format_number
 
     text = f"  {name:<7} {format_number(value, '+.9f')} {unit}"
     degrees = format_number(math.degrees(value), "+.6f")

@@ -8,16 +8,16 @@ passive coordinates are locked at the model's subject settings (q7 and q18 move 
 q1 and q5 turn gravity); the wrist's dependent coordinates follow the RPS loop through the
 velocity map rho* and its time derivative, in closed form (:mod:`.wrist`).
 
-One source of truth: :class:`Dynamics` reads a :class:`~meii_model.model.RobotModel`, the
+One source of truth: :class:`Dynamics` reads a :class:`~meii_model.robot.model.RobotModel`, the
 model every file is written from: its joints, its bodies' ``Inertial`` and its
-``friction`` (Table 2's rows, :class:`~meii_model.model.FrictionSpec`). Gravity is
+``friction`` (Table 2's rows, :class:`~meii_model.robot.model.FrictionSpec`). Gravity is
 (0, -9.80665, 0) m/s^2 in frame 0 (y up, as in OpenSim).
 
 Every method takes arrays with a leading N axis ((5,) is one state) and returns the same
 leading axis::
 
     from meii_model.dynamics import Dynamics
-    from meii_model.model import build_model
+    from meii_model.robot.model import build_model
 
     dyn = Dynamics(build_model("right"))
     M = dyn.mass_matrix(u)              # (N, 5, 5)
@@ -25,6 +25,9 @@ leading axis::
     ddu = dyn.forward(u, du, tau)
     hold = dyn.gravity_compensation(u)
     loads = dyn.constraint_forces(u, du, ddu)  # loop forces, locked joints' loads
+
+May import ``errors``, ``files``, ``params``, ``kinematics`` and ``robot``: the dynamics read
+the model the writers translate, never a writer or an engine.
 """
 
 from __future__ import annotations

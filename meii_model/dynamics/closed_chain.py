@@ -44,8 +44,8 @@ from meii_model.kinematics.serial import (
     REVOLUTE,
 )
 from meii_model.kinematics.serial_map import serial_from_rps
-from meii_model.model import ACTUATED, PASSIVE, FrictionSpec, RobotModel
-from meii_model.writers.osim import GRAVITY
+from meii_model.params import GRAVITY
+from meii_model.robot.model import ACTUATED, PASSIVE, FrictionSpec, RobotModel
 
 #: The actuated coordinates, the default set u (q6, q8, q12, q13, q14).
 ACTUATED_COORDINATES = (
@@ -163,11 +163,11 @@ def _apply(r, v):
 
 
 class ClosedChainDynamics:
-    """The closed-chain dynamics of one :class:`~meii_model.model.RobotModel` (one arm, one
+    """The closed-chain dynamics of one :class:`~meii_model.robot.model.RobotModel` (one arm, one
     subject), batch first: every method takes arrays with a leading N axis.
 
     ``friction``: True (the model's Table 2 rows, ``RobotModel.friction``), False or None
-    (off), or a sequence of :class:`~meii_model.model.FrictionSpec` (for example with another
+    (off), or a sequence of :class:`~meii_model.robot.model.FrictionSpec` (for example with another
     smoothing velocity v0). ``gravity`` (3,) m/s^2 in frame 0, by default -y (OpenSim's).
     """
 

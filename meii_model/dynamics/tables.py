@@ -1,10 +1,9 @@
 """Tables of docs/dynamics.md, generated from the model (``python -m meii_model.dynamics.tables``).
 
-- :func:`effective_inertia_table`: the model's effective inertia (M's diagonal in the
-  anatomical set) at the neutral pose beside Table 2's identified inertias;
-- :func:`inverse_dynamics_tool_rows`: what OpenSim's InverseDynamicsTool reports for a
-  motion of the closed chain (it ignores the PointConstraints), beside the closed-chain
-  actuator forces of :mod:`meii_model.dynamics`.
+:func:`effective_inertia_table`: the model's effective inertia (M's diagonal in the
+anatomical set) at the neutral pose beside Table 2's identified inertias. The table of what
+OpenSim's InverseDynamicsTool reports is run by an engine
+(:func:`meii_model.engines.opensim_analysis.inverse_dynamics_tool_rows`).
 
 tests/dynamics/test_docs.py holds docs/dynamics.md equal to what these print.
 """
@@ -48,55 +47,13 @@ def effective_inertia_table(model) -> str:
     return "\n".join(lines)
 
 
-def inverse_dynamics_tool_rows(build_dir, motion_file, ours_file) -> list[tuple[str, float, float]]:
-    """(coordinate, InverseDynamicsTool's generalized force at t = 0, ours) for every
-    coordinate of the model: ours is the actuator force on the five actuated ones and 0
-    on the others (passive ones are locked; dependent ones carry no actuator)."""
-    import tempfile
-    from pathlib import Path
-
-    from meii_model.engines.opensim_engine import captured_log, opensim_module
-    from meii_model.writers.osim import FILENAME
-
-    osim = opensim_module()
-    with tempfile.TemporaryDirectory() as tmp, captured_log():
-        model = osim.Model(str(Path(build_dir) / FILENAME))
-        model.initSystem()
-        tool = osim.InverseDynamicsTool()
-        tool.setModel(model)
-        tool.setCoordinatesFileName(str(motion_file))
-        table = osim.TimeSeriesTable(str(motion_file))
-        times = np.array(table.getIndependentColumn())
-        tool.setStartTime(float(times[0]))
-        tool.setEndTime(float(times[-1]))
-        tool.setLowpassCutoffFrequency(-1)
-        tool.setResultsDir(tmp)
-        tool.setOutputGenForceFileName("id.sto")
-        tool.run()
-        result = osim.TimeSeriesTable(str(Path(tmp) / "id.sto"))
-        tool_row = {label: float(result.getDependentColumn(label).to_numpy()[0])
-                    for label in result.getColumnLabels()}  # fmt: skip
-    ours_table = osim.TimeSeriesTable(str(ours_file))
-    ours_row = {label: float(ours_table.getDependentColumn(label).to_numpy()[0])
-                for label in ours_table.getColumnLabels()}  # fmt: skip
-    return [(label, value, ours_row.get(label, 0.0)) for label, value in tool_row.items()]
-
-
-def inverse_dynamics_tool_table(rows) -> str:
-    lines = ["| column | InverseDynamicsTool | meii-model dynamics |", "|---|---:|---:|"]
-    for label, tool, ours in rows:
-        lines.append(f"| {label} | {tool:+.3f} | {ours:+.3f} |")
-    return "\n".join(lines)
-
-
 def main() -> None:  # pragma: no cover - prints the tables for docs/dynamics.md
-    from meii_model.model import build_model
+    from meii_model.robot.model import build_model
 
     print(effective_inertia_table(build_model("right")))
 
 
-__all__ = ["ACTUATED_COORDINATES", "effective_inertia_table", "inverse_dynamics_tool_rows",
-           "inverse_dynamics_tool_table", "neutral_anatomical"]  # fmt: skip
+__all__ = ["ACTUATED_COORDINATES", "effective_inertia_table", "neutral_anatomical"]
 
 if __name__ == "__main__":  # pragma: no cover
     main()

@@ -19,4 +19,7 @@ Pinocchio, MuJoCo and OpenSim engines also have ``dynamics`` (M(q), g(q)). What 
 backends share is in ``_common``. Engines are imported lazily so the library runs without
 the optional extras (``pip install 'meii-model[engines]'`` installs OpenSim, Pinocchio and
 MuJoCo).
+
+May import every stage up to ``writers`` (an engine reads what a writer wrote); never
+``validate`` or ``commands``.
 """

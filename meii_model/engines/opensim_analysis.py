@@ -4,8 +4,11 @@
   without assembly (the states are closed and consistent already).
 - :func:`report`: a TableReporter of body outputs (positions, velocities) over a trajectory.
 - :func:`analyze`: AnalyzeTool with BodyKinematics through the API, on the analysis model
-  (the build's model without its loop closures, :mod:`meii_model.motion.analysis_setup`), or
+  (:func:`analysis_model_element`: the build's model without its loop closures), or
   :func:`run_setup` on the setup XML that ``meii-model motion --states`` writes.
+- :func:`inverse_dynamics_tool_rows`: what OpenSim's InverseDynamicsTool reports for a
+  motion of the closed chain (it ignores the PointConstraints), beside the closed-chain
+  actuator forces of ``meii-model dynamics`` (a table of docs/dynamics.md).
 """
 
 from __future__ import annotations
@@ -14,9 +17,10 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+from lxml import etree
 
+from meii_model.engines._common import SAFE_PARSER
 from meii_model.engines.opensim_engine import captured_log, opensim_module
-from meii_model.motion.analysis_setup import analysis_model_element
 
 
 def states_trajectory(model, states_path: str | Path):
@@ -131,4 +135,59 @@ def read_table(path: str | Path) -> tuple[list[str], np.ndarray]:
     return list(table.getColumnLabels()), table.getMatrix().to_numpy().copy()
 
 
-__all__ = ["analysis_model", "analyze", "read_table", "report", "run_setup", "states_trajectory"]
+def analysis_model_element(osim_path: Path) -> etree._Element:
+    """The build's ``.osim`` without its PointConstraints and attached meshes."""
+    root = etree.parse(str(osim_path), SAFE_PARSER).getroot()
+    for tag in ("PointConstraint", "attached_geometry"):
+        for element in list(root.iter(tag)):
+            element.getparent().remove(element)
+    model = root.find("Model")
+    model.set("name", f"{model.get('name')}_analysis")
+    return root
+
+
+def inverse_dynamics_tool_rows(build_dir, motion_file, ours_file) -> list[tuple[str, float, float]]:
+    """(coordinate, InverseDynamicsTool's generalized force at t = 0, ours) for every
+    coordinate of the model: ours is the actuator force on the five actuated ones and 0
+    on the others (passive ones are locked; dependent ones carry no actuator)."""
+    import tempfile
+    from pathlib import Path
+
+    from meii_model.engines.opensim_engine import captured_log, opensim_module
+    from meii_model.writers.osim import FILENAME
+
+    osim = opensim_module()
+    with tempfile.TemporaryDirectory() as tmp, captured_log():
+        model = osim.Model(str(Path(build_dir) / FILENAME))
+        model.initSystem()
+        tool = osim.InverseDynamicsTool()
+        tool.setModel(model)
+        tool.setCoordinatesFileName(str(motion_file))
+        table = osim.TimeSeriesTable(str(motion_file))
+        times = np.array(table.getIndependentColumn())
+        tool.setStartTime(float(times[0]))
+        tool.setEndTime(float(times[-1]))
+        tool.setLowpassCutoffFrequency(-1)
+        tool.setResultsDir(tmp)
+        tool.setOutputGenForceFileName("id.sto")
+        tool.run()
+        result = osim.TimeSeriesTable(str(Path(tmp) / "id.sto"))
+        tool_row = {label: float(result.getDependentColumn(label).to_numpy()[0])
+                    for label in result.getColumnLabels()}  # fmt: skip
+    ours_table = osim.TimeSeriesTable(str(ours_file))
+    ours_row = {label: float(ours_table.getDependentColumn(label).to_numpy()[0])
+                for label in ours_table.getColumnLabels()}  # fmt: skip
+    return [(label, value, ours_row.get(label, 0.0)) for label, value in tool_row.items()]
+
+
+def inverse_dynamics_tool_table(rows) -> str:
+    lines = ["| column | InverseDynamicsTool | meii-model dynamics |", "|---|---:|---:|"]
+    for label, tool, ours in rows:
+        lines.append(f"| {label} | {tool:+.3f} | {ours:+.3f} |")
+    return "\n".join(lines)
+
+
+__all__ = [
+    "analysis_model", "analysis_model_element", "analyze", "inverse_dynamics_tool_rows",
+    "inverse_dynamics_tool_table", "read_table", "report", "run_setup", "states_trajectory",
+]  # fmt: skip

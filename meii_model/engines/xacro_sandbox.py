@@ -47,7 +47,7 @@ def _strings(root: etree._Element):
 
 def check_confined(root: etree._Element, template_path: Path, build_dir: Path) -> None:
     """Refuse what would make the expansion read outside ``build_dir`` (module docstring)."""
-    from meii_model.manifest_check import inside
+    from meii_model.writers.manifest_check import inside
 
     name = template_path.name
     for text in _strings(root):

@@ -104,7 +104,13 @@ def reduced_mass_matrix(mass, q, params: Params = DEFAULT) -> np.ndarray:
     return np.swapaxes(jac, -1, -2) @ mass @ jac
 
 
+def serial_rates(qp: np.ndarray, qp_dot: np.ndarray, params: Params = DEFAULT) -> np.ndarray:
+    """d(q9..q17)/dt (N, 9) at RPS solutions ``qp`` (N, 12) moving at ``qp_dot`` (N, 12):
+    the analytic derivative of ``serial_from_rps`` (:func:`serial_velocity_map`)."""
+    return np.einsum("nij,nj->ni", serial_velocity_map(qp, params), qp_dot)
+
+
 __all__ = [
     "INDEPENDENT", "INDEPENDENT_INDEX", "coordinate_velocity_map", "reduced_mass_matrix",
-    "serial_velocity_map",
+    "serial_rates", "serial_velocity_map",
 ]  # fmt: skip

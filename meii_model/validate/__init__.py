@@ -12,6 +12,8 @@ left build, the mirror relation to the right arm; and, with an MJCF, the 1 s pas
 MuJoCo against OpenSim's.
 
 Every tolerance and its reason: :mod:`.tolerances` and docs/validation.md.
+
+May import every stage up to ``engines``; never ``commands``.
 """
 
 from __future__ import annotations
@@ -22,8 +24,7 @@ import traceback
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
-from meii_model.build_folder import BuildFolder
-from meii_model.files import atomic_write
+from meii_model.files.output import atomic_write
 from meii_model.validate import confine, loading
 from meii_model.validate.checks import (
     assembly,
@@ -46,6 +47,7 @@ from meii_model.validate.report import (
     ValidationReport,
 )
 from meii_model.validate.sampling import sample_configurations
+from meii_model.writers.build_folder import BuildFolder
 from meii_model.writers.manifest import file_sha256
 
 DEFAULT_SAMPLES = 200
@@ -156,7 +158,7 @@ def validate_build(
 
 
 def _write(report: ValidationReport, report_manifest: dict) -> None:
-    """By :func:`meii_model.files.atomic_write`: never through a symbolic link, never over
+    """By :func:`meii_model.files.output.atomic_write`: never through a symbolic link, never over
     one of the build's files, never half-written."""
     inputs = confine.build_inputs(report.build_dir, report_manifest)
     atomic_write(report.json_path, report.to_bytes(), "--json", inputs=inputs)

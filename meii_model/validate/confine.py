@@ -12,8 +12,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from meii_model.errors import InputError
-from meii_model.files import check_output
-from meii_model.manifest_check import MANIFEST_NAME, inside
+from meii_model.files.output import check_output
+from meii_model.writers.manifest_check import MANIFEST_NAME, inside
 
 VALIDATION_NAME = "validation.json"
 

@@ -25,8 +25,8 @@ from lxml import etree
 from meii_model.engines._common import SAFE_PARSER
 from meii_model.errors import MissingExtra
 from meii_model.kinematics.serial import FRAMES, frame_poses
-from meii_model.model import RobotModel, mirror_transform
 from meii_model.params import DEFAULT
+from meii_model.robot.model import RobotModel, mirror_transform
 from meii_model.validate.report import Failure
 from meii_model.writers.manifest import frame_key
 

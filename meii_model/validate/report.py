@@ -7,7 +7,7 @@ index among the samples and its q values).
 
 ``validation.json`` is deterministic: keys sorted, no timestamps, no timings, no absolute
 paths; it holds the samples and seed, every configuration's q and every figure. It follows
-``meii_model/schemas/validation.schema.json`` (``format_version``): every check has a stable
+``meii_model/files/schemas/validation.schema.json`` (``format_version``): every check has a stable
 ``id`` (:func:`check_id`) beside its display ``name``, the report carries the SHA-256 of the
 ``manifest.json`` it checked, and a Table 7 frame is keyed as in the manifest ("4p" for 4',
 :func:`meii_model.writers.manifest.frame_key`).

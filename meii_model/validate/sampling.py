@@ -27,7 +27,7 @@ from meii_model.errors import InputError
 from meii_model.kinematics.rps import Status, solve_inverse, solve_rps
 from meii_model.kinematics.serial import COORDINATE_INDEX, COORDINATES, DEPENDENT
 from meii_model.kinematics.serial_map import serial_from_rps
-from meii_model.model import RobotModel
+from meii_model.robot.model import RobotModel
 
 #: Table 4's extremes of wrist flexion (alpha) and deviation (beta).
 WRIST_ANGLE = math.radians(30.0)

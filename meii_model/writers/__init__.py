@@ -1,4 +1,4 @@
-"""Writers: each translates a :class:`meii_model.model.RobotModel` into one file format.
+"""Writers: each translates a :class:`meii_model.robot.model.RobotModel` into one file format.
 
 Every format writer module has the same interface::
 
@@ -14,6 +14,9 @@ and builds its XML with lxml, formatting numbers with :func:`fmt` and writing wi
 :data:`FORMATS` is the one registry of formats: its key is the format's name on the command
 line (``--formats``) and its role in the manifest's ``files``. A new writer joins the build,
 the manifest and validation by adding one entry.
+
+May import ``errors``, ``files``, ``params``, ``kinematics``, ``robot`` and ``dynamics``:
+a writer translates the model it is handed and computes no fact of its own.
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@
 Written last by ``meii-model build`` so that it can carry the SHA-256 of every other file. It
 records, in SI units:
 
-- ``format_version`` (the layout's, ``meii_model/schemas/manifest.schema.json``), ``arm``,
+- ``format_version`` (the layout's, ``meii_model/files/schemas/manifest.schema.json``), ``arm``,
   ``tool``, ``version``, ``mirror_plane_normal`` (docs/conventions.md);
 - ``parameters``: every Table 5 value and the Section 4 mass properties of this build's bodies,
   each with its source;
@@ -33,13 +33,13 @@ import numpy as np
 
 from meii_model import __version__
 from meii_model.errors import InputError
-from meii_model.model import RobotModel, build_model, check_arm
-from meii_model.subject import SubjectSettings, neutral_xc, settings_fields
-from meii_model.writers import FORMAT_FILES, mjcf, xacro
+from meii_model.robot.model import RobotModel, build_model, check_arm
+from meii_model.robot.subject import SubjectSettings, settings_fields
+from meii_model.writers import FORMAT_FILES, xacro
 from meii_model.writers._format import ZERO_SNAP, WriteOptions
 
 MANIFEST_NAME = "manifest.json"
-#: The version of the manifest's layout (its JSON Schema, meii_model/schemas/): the major
+#: The version of the manifest's layout (its JSON Schema, meii_model/files/schemas/): the major
 #: number changes when a key is removed or changes meaning, the minor when one is added.
 FORMAT_VERSION = "1.0"
 DEFAULT_OPTIONS = WriteOptions()
@@ -121,7 +121,7 @@ def _parameters(model: RobotModel) -> dict:
 
 
 def _coordinates(model: RobotModel) -> list[dict]:
-    address = {name: k for k, name in enumerate(mjcf.tree_order(model))}
+    address = {name: k for k, name in enumerate(model.depth_first_coordinates)}
     return [
         {
             "q": c.q, "name": c.name, "type": c.kind,
@@ -172,7 +172,7 @@ def _closures(model: RobotModel) -> list[dict]:
 def _subject(model: RobotModel) -> dict[str, float]:
     """The settings in SI (rad, m); xc resolved to the neutral pose's value when unset."""
     settings = model.subject.as_dict()
-    settings["xc"] = neutral_xc(model.subject, model.params)
+    settings["xc"] = model.neutral_xc
     return {key: number(value) for key, value in settings.items()}
 
 
@@ -258,7 +258,7 @@ def write(
 
 def read_manifest(directory: str | Path) -> dict:
     """The manifest of a build folder; InputError when it is absent or not a manifest."""
-    from meii_model.manifest_check import check_structure, read_manifest_file
+    from meii_model.writers.manifest_check import check_structure, read_manifest_file
 
     directory = Path(directory)
     path = directory / MANIFEST_NAME

@@ -1,13 +1,13 @@
 """MJCF writer: the robot as a MuJoCo model, ``meii_exo.xml``, with the wrist's loops closed.
 
-Everything comes from :class:`meii_model.model.RobotModel`; this module only translates:
+Everything comes from :class:`meii_model.robot.model.RobotModel`; this module only translates:
 
 - one ``<body>`` per body, nested as the joint tree, named as the URDF's links; frame 0 is
   MuJoCo's world body (``world``), or with ``--up z`` the static body ``world_y_up`` turned
   by R_X(90 deg) under a +z-up world. Each joint sits at its child body's origin (the
   model's ``parent_child T = origin @ motion``: the body's ``pos``/``quat`` are the origin).
 - inertials exactly as the model holds them (``fullinertia`` about the COM); a massless
-  moving body gets the stand-in :meth:`meii_model.model.Inertial.stand_in` (MuJoCo refuses a
+  moving body gets the stand-in :meth:`meii_model.robot.model.Inertial.stand_in` (MuJoCo refuses a
   moving body without mass).
 - the two loop closures as ``<equality><connect>`` between two sites (``rail<i>_tip`` on the
   rail, ``wrist_ring_b<i>`` on the ring), named as the model's closures. The third bearing
@@ -40,9 +40,10 @@ from pathlib import Path
 import numpy as np
 from lxml import etree
 
-from meii_model import physics
 from meii_model.kinematics.serial import ACTUATED, FIXED, PASSIVE, PRISMATIC, REVOLUTE
-from meii_model.model import Inertial, RobotModel
+from meii_model.params import GRAVITY
+from meii_model.robot import physics
+from meii_model.robot.model import Inertial, RobotModel
 from meii_model.writers import srdf, urdf
 from meii_model.writers._format import (
     Z_UP_FRAME0,
@@ -53,7 +54,6 @@ from meii_model.writers._format import (
     write_file,
     xml_bytes,
 )
-from meii_model.writers.osim import GRAVITY
 
 FILENAME = "meii_exo.xml"
 USES_MESHES = True
@@ -255,24 +255,6 @@ def _sites(model: RobotModel) -> dict[str, list[tuple[str, np.ndarray]]]:
     return out
 
 
-def tree_order(model: RobotModel) -> tuple[str, ...]:
-    """The joints with a coordinate in MuJoCo's order (depth first, as the XML nests them):
-    joint k of this tuple has qpos and dof address k (one each: hinges and slides)."""
-    children: dict[str, list] = {}
-    for joint in model.joints:
-        children.setdefault(joint.parent, []).append(joint)
-    order: list[str] = []
-
-    def visit(link: str) -> None:
-        for joint in children.get(link, ()):
-            if joint.coordinate is not None:
-                order.append(joint.coordinate)
-            visit(joint.child)
-
-    visit(model.root)
-    return tuple(order)
-
-
 def _worldbody(model: RobotModel, options: WriteOptions) -> etree._Element:
     world = etree.Element("worldbody")
     parent = world
@@ -365,7 +347,7 @@ def _contact(model: RobotModel) -> etree._Element:
 def neutral_qpos(model: RobotModel) -> np.ndarray:
     """The ``neutral`` keyframe's qpos: ``model.default_q`` in MuJoCo's order."""
     index = {c.name: i for i, c in enumerate(model.coordinates)}
-    return np.array([model.default_q[index[name]] for name in tree_order(model)])
+    return np.array([model.default_q[index[name]] for name in model.depth_first_coordinates])
 
 
 def _keyframe(model: RobotModel) -> etree._Element:
@@ -410,5 +392,5 @@ def write(model: RobotModel, out_dir: Path, options: WriteOptions | None = None)
 __all__ = [
     "FILENAME", "NEUTRAL_KEY", "SIMULATION", "Simulation", "excluded_pairs", "lock_name",
     "motor_name", "neutral_qpos", "quaternion", "rail_static_friction", "tendon_name",
-    "to_bytes", "to_element", "tree_order", "wrist_friction_map", "write",
+    "to_bytes", "to_element", "wrist_friction_map", "write",
 ]  # fmt: skip

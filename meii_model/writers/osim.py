@@ -1,4 +1,4 @@
-"""OpenSim 4.6 model (``.osim``): a translation of :class:`~meii_model.model.RobotModel`.
+"""OpenSim 4.6 model (``.osim``): a translation of :class:`~meii_model.robot.model.RobotModel`.
 
 Built with lxml, so that files can be written without OpenSim installed; OpenSim only judges
 them (``meii_model.engines.opensim_engine``, ``tests/writers/test_osim.py``). Decisions and
@@ -13,7 +13,7 @@ the tests that hold them: ``docs/opensim.md``.
   it is (no axis-aligning frames, so no gimbal-locked Euler angles and the mirrored left arm
   needs nothing special); the fixed ring mount ``12_13T`` is a WeldJoint.
 - Loop closures are PointConstraints; Table 2's friction (``model.friction``) and the hard
-  stops (``meii_model.physics``) are forces OpenSim applies; the five actuated coordinates
+  stops (``meii_model.robot.physics``) are forces OpenSim applies; the five actuated coordinates
   have CoordinateActuators.
 """
 
@@ -26,10 +26,11 @@ from pathlib import Path
 import numpy as np
 from lxml import etree
 
-from meii_model import physics
 from meii_model.kinematics.rotations import rot_x, rot_y, rot_z, xyz_body_fixed_from_matrix
 from meii_model.kinematics.serial import FIXED, PRISMATIC, REVOLUTE, JointSpec
-from meii_model.model import ACTUATED, DEPENDENT, Body, CoordinateSpec, RobotModel
+from meii_model.params import GRAVITY
+from meii_model.robot import physics
+from meii_model.robot.model import ACTUATED, DEPENDENT, Body, CoordinateSpec, RobotModel
 from meii_model.writers._format import WriteOptions, fmt, fmt_vec, write_file, xml_bytes
 
 #: The file's name in a build folder (the same for both arms; the arm is in the model's name).
@@ -37,8 +38,6 @@ FILENAME = "meii_exo.osim"
 USES_MESHES = True
 #: ``OpenSimDocument Version`` of OpenSim 4.6 (older versions load with an update message).
 DOCUMENT_VERSION = "40600"
-#: Standard gravity (m/s^2) along -y: frame 0 has x forward, y up, z lateral.
-GRAVITY = (0.0, -9.80665, 0.0)
 GROUND_PATH = "/ground"
 CREDITS = (
     "Serial representation of the MAHI Exo-II written by meii-model {version} from "
@@ -312,7 +311,7 @@ def _forces(parent: etree._Element, model: RobotModel) -> None:
 
 
 # --------------------------------------------------------------------------------------
-# The simulated robot: friction and hard stops (``meii_model.physics``, docs/opensim.md).
+# The simulated robot: friction and hard stops (``meii_model.robot.physics``, docs/opensim.md).
 
 #: The cyclic axis permutation P (x -> y -> z -> x) as X-Y-Z body-fixed angles (rad):
 #: ``P^T R_Y(a) R_Z(b) R_X(c) P = R_X(a) R_Y(b) R_Z(c)``, so a BushingForce between frame 5
@@ -412,7 +411,7 @@ def write(model: RobotModel, out_dir: Path, options: WriteOptions | None = None)
 
 
 __all__ = [
-    "DOCUMENT_VERSION", "FILENAME", "GRAVITY", "RPS_FRAME_ORIENTATION", "WRIST_BUSHING",
+    "DOCUMENT_VERSION", "FILENAME", "RPS_FRAME_ORIENTATION", "WRIST_BUSHING",
     "limit_force_unit", "OsimJoint", "TransformAxis", "osim_joints",
     "orientation", "spatial_transform", "to_element", "write",
 ]  # fmt: skip

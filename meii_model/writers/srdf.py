@@ -22,7 +22,7 @@ from pathlib import Path
 from lxml import etree
 
 from meii_model.kinematics.serial import DEPENDENT, FIXED, PASSIVE
-from meii_model.model import RobotModel
+from meii_model.robot.model import RobotModel
 from meii_model.writers import urdf
 from meii_model.writers._format import WriteOptions, fmt, write_file, xml_bytes
 

@@ -1,12 +1,12 @@
 """URDF writer: the 18-coordinate serial representation as one URDF file.
 
-Everything comes from :class:`meii_model.model.RobotModel`; this module only translates:
+Everything comes from :class:`meii_model.robot.model.RobotModel`; this module only translates:
 
 - one ``<link>`` per body (Table 7 frames and the massless helper links). The bodies with
   mass carry the Section 4 values exactly as the model holds them (COM as the inertial
   origin, rpy 0, inertia about the COM in the body frame); every other link but the root
   (frames 1, 2, 12, the helpers and the closure frames, massless in the model, errata 16)
-  carries the stand-in inertial :meth:`meii_model.model.Inertial.stand_in`, so that Gazebo
+  carries the stand-in inertial :meth:`meii_model.robot.model.Inertial.stand_in`, so that Gazebo
   and pybullet load the robot whole (docs/urdf.md).
 - with ``up = "z"`` (``--up z``) the root ``world`` is +z up (REP-103) and frame 0 is the
   link ``world_y_up`` below it, turned by R_X(90 deg) (``writers._format.Z_UP_ROTATION``).
@@ -31,10 +31,10 @@ from pathlib import Path
 import numpy as np
 from lxml import etree
 
-from meii_model import physics
 from meii_model.kinematics.rotations import rpy_from_matrix
 from meii_model.kinematics.serial import FIXED, JointSpec
-from meii_model.model import Body, CoordinateSpec, Inertial, LoopClosure, RobotModel
+from meii_model.robot import physics
+from meii_model.robot.model import Body, CoordinateSpec, Inertial, LoopClosure, RobotModel
 from meii_model.writers._format import (
     Z_UP_FRAME0,
     Z_UP_JOINT,

@@ -11,7 +11,7 @@ functions, with numbers written as expressions of one sign property.
   URDF: URDF holds no joint positions.
   The settings are range-checked and become xacro properties of the same names for files
   that include this one (docs/urdf.md).
-- The left arm is the mirror image of the right (:func:`meii_model.model.mirror_model`). The
+- The left arm is the mirror image of the right (:func:`meii_model.robot.model.mirror_model`). The
   template holds the right arm's numbers, with ``s`` = 1 (right) or -1 (left) on each number
   the mirror negates. Which numbers those are is not written here: the URDF elements of both
   arms are built and compared number by number (:func:`signed_elements`), so the template
@@ -31,7 +31,7 @@ from pathlib import Path
 from lxml import etree
 
 from meii_model.kinematics.serial import PASSIVE
-from meii_model.model import ARMS, RobotModel, arm_pair
+from meii_model.robot.model import ARMS, RobotModel, arm_pair
 from meii_model.writers import urdf
 from meii_model.writers._format import Z_UP_FRAME0, WriteOptions, fmt, write_file, xml_bytes
 
@@ -330,7 +330,7 @@ def write(model: RobotModel, out_dir: Path, options: WriteOptions | None = None)
 
 def template_bytes() -> bytes:
     """What ``templates/meii_exo.urdf.xacro`` must hold: the right-arm default model."""
-    from meii_model.model import build_model
+    from meii_model.robot.model import build_model
 
     return to_bytes(build_model("right"), WriteOptions())
 
@@ -338,8 +338,8 @@ def template_bytes() -> bytes:
 def update_template() -> Path:
     """Regenerate the committed template (``python -m meii_model.writers.xacro``), in a
     source checkout only: an installed package is never written."""
-    from meii_model.files import atomic_write
-    from meii_model.resources import require_checkout
+    from meii_model.files.output import atomic_write
+    from meii_model.files.resources import require_checkout
 
     require_checkout("regenerating templates/")
     TEMPLATE.parent.mkdir(parents=True, exist_ok=True)

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from meii_model.dynamics import Dynamics
 from meii_model.kinematics.rps import Status
-from meii_model.model import build_model
+from meii_model.robot.model import build_model
 from meii_model.validate.sampling import wrist_ranges
 from tests.conftest import MIN_XC
 
@@ -26,7 +26,7 @@ RATE_SCALE = np.array([1.0, 1.0, 0.05, 0.05, 0.05])
 @pytest.fixture(scope="session")
 def build_dir(tmp_path_factory):
     """A right-arm build folder with its .osim and manifest (meshes left out)."""
-    from meii_model.build import build
+    from meii_model.commands.build import build
 
     return build("right", out=tmp_path_factory.mktemp("dyn_build") / "right",
                  formats="osim").out_dir  # fmt: skip

@@ -7,9 +7,9 @@ import json
 import numpy as np
 from click.testing import CliRunner
 
+from meii_model.commands.inverse_dynamics import force_column
+from meii_model.commands.motion.derivatives import differentiate, window_samples
 from meii_model.dynamics import ACTUATED_COORDINATES, Dynamics
-from meii_model.dynamics.recording import force_column
-from meii_model.motion.derivatives import differentiate, window_samples
 from meii_model_cli.main import cli
 from tests.conftest import REPO
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from meii_model.commands.motion.derivatives import window_samples
 from meii_model.errors import InputError
-from meii_model.motion.derivatives import window_samples
 
 
 def test_window_in_seconds_becomes_an_odd_number_of_samples():

@@ -7,10 +7,10 @@ import re
 
 from click.testing import CliRunner
 
+from meii_model.commands.inverse_dynamics import force_column
 from meii_model.dynamics import ACTUATED_COORDINATES
-from meii_model.dynamics.recording import force_column
-from meii_model.dynamics.tables import (
-    effective_inertia_table,
+from meii_model.dynamics.tables import effective_inertia_table
+from meii_model.engines.opensim_analysis import (
     inverse_dynamics_tool_rows,
     inverse_dynamics_tool_table,
 )

@@ -23,7 +23,8 @@ import pytest
 
 from meii_model.dynamics import ACTUATED_COORDINATES, Dynamics
 from meii_model.kinematics.serial import COORDINATE_INDEX, COORDINATE_NAMES
-from meii_model.model import PASSIVE, FrictionSpec
+from meii_model.params import GRAVITY
+from meii_model.robot.model import PASSIVE, FrictionSpec
 from meii_model.writers import osim as osim_writer
 from meii_model.writers import urdf as urdf_writer
 from tests.dynamics.conftest import relative, sample_states
@@ -189,8 +190,8 @@ def pinocchio_chains(models, tmp_path_factory):
             q_ref[full.joints[full.getJointId(spec.name)].idx_q] = spec.default
         locked = [full.getJointId(c.name) for c in model.coordinates if c.role == PASSIVE]
         reduced = pin.buildReducedModel(full, locked, q_ref)
-        reduced.gravity.linear = np.asarray(osim_writer.GRAVITY)
-        full.gravity.linear = np.asarray(osim_writer.GRAVITY)
+        reduced.gravity.linear = np.asarray(GRAVITY)
+        full.gravity.linear = np.asarray(GRAVITY)
         open_trees[arm] = full
         constraints = pin.StdVec_RigidConstraintModel()
         for closure in model.closures:

@@ -111,8 +111,8 @@ def test_closure_points_move_together(frictionless, models):
 def test_equals_the_open_tree_projected_by_the_velocity_map(models):
     """M = T^T M_tree T and G = T^T g_tree with the open tree's M and g of validation
     (a separate implementation), at settings that move masses and turn gravity."""
-    from meii_model.model import build_model
-    from meii_model.subject import SubjectSettings
+    from meii_model.robot.model import build_model
+    from meii_model.robot.subject import SubjectSettings
 
     subject = SubjectSettings(cart_rotation=0.4, shoulder_abduction=-0.3, counterweight=0.08,
                               handle_position=0.02, slide_height=0.2)  # fmt: skip

@@ -10,10 +10,9 @@ import pytest
 
 from meii_model.dynamics import ACTUATED_COORDINATES, Dynamics
 from meii_model.kinematics.rotations import rot_x, rot_y
-from meii_model.model import build_model
-from meii_model.params import MOTORS
-from meii_model.subject import SubjectSettings
-from meii_model.writers.osim import GRAVITY
+from meii_model.params import GRAVITY, MOTORS
+from meii_model.robot.model import build_model
+from meii_model.robot.subject import SubjectSettings
 from tests.dynamics.conftest import relative, sample_states
 
 

@@ -17,11 +17,10 @@ import numpy as np
 import pytest
 
 from meii_model.kinematics.velocities import INDEPENDENT, reduced_mass_matrix
-from meii_model.model import Inertial, build_model
-from meii_model.params import MASS_PROPERTIES, TABLE2
+from meii_model.params import GRAVITY, MASS_PROPERTIES, TABLE2
+from meii_model.robot.model import Inertial, build_model
 from meii_model.validate.checks.dynamics import model_dynamics
 from meii_model.writers import osim, urdf
-from meii_model.writers.osim import GRAVITY
 from tests.conftest import REPO
 
 pytest.importorskip("pinocchio")

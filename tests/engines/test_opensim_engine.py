@@ -22,7 +22,7 @@ from meii_model.kinematics.serial import (
     frame_poses,
 )
 from meii_model.kinematics.serial_map import serial_from_rps
-from meii_model.model import DEPENDENT, MIRROR_TRANSFORM, PASSIVE, build_model
+from meii_model.robot.model import DEPENDENT, MIRROR_TRANSFORM, PASSIVE, build_model
 from meii_model.writers import osim
 from tests.conftest import ALPHA_BETA, XC, configurations
 

@@ -12,12 +12,12 @@ import pytest
 
 pytest.importorskip("opensim")
 
-from meii_model import physics  # noqa: E402
-from meii_model.build import build  # noqa: E402
+from meii_model.commands.build import build  # noqa: E402
+from meii_model.commands.motion import convert  # noqa: E402
 from meii_model.engines import opensim_analysis  # noqa: E402
 from meii_model.engines.opensim_simulation import LOOP_TOLERANCE, simulate  # noqa: E402
-from meii_model.model import build_model  # noqa: E402
-from meii_model.motion import convert  # noqa: E402
+from meii_model.robot import physics  # noqa: E402
+from meii_model.robot.model import build_model  # noqa: E402
 from tests.conftest import REPO  # noqa: E402
 
 ARMS = ("right", "left")
@@ -117,7 +117,7 @@ def test_osim_friction_is_table2(osim_builds, arm):
     beta (the BushingForce), at a tilted wrist moving on all three rails."""
     from meii_model.kinematics.rps import FORWARD, solve_rps, velocity_map
     from meii_model.kinematics.serial_map import serial_from_rps
-    from meii_model.motion.states import serial_rates
+    from meii_model.kinematics.velocities import serial_rates
 
     model = build_model(arm)
     path = osim_builds[arm] / "meii_exo.osim"

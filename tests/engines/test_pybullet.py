@@ -11,8 +11,8 @@ from hypothesis import strategies as st
 
 from meii_model.engines import yourdfpy_engine
 from meii_model.kinematics.serial import COORDINATE_NAMES
-from meii_model.meshes import committed_mesh_dir
-from meii_model.model import ARMS, build_model
+from meii_model.robot.meshes import committed_mesh_dir
+from meii_model.robot.model import ARMS, build_model
 from meii_model.writers import WriteOptions, urdf
 from tests.conftest import configurations
 

@@ -18,8 +18,8 @@ from lxml import etree
 from meii_model.engines import mujoco_engine, pinocchio_engine, xacro_engine, yourdfpy_engine
 from meii_model.errors import InputError
 from meii_model.kinematics.serial import COORDINATE_NAMES, frame_poses
-from meii_model.model import ARMS, MIRROR_TRANSFORM, build_model
 from meii_model.params import DEFAULT, MASS_PROPERTIES, TABLE2
+from meii_model.robot.model import ARMS, MIRROR_TRANSFORM, build_model
 from meii_model.writers import WriteOptions, urdf
 from meii_model.writers import xacro as xacro_writer
 from tests.conftest import configurations
@@ -53,7 +53,7 @@ def frame_errors(engine, q, arm: str) -> dict[str, float]:
 
 
 def write_box_meshes(model, mesh_dir) -> int:
-    """A small box for every mesh file the model names (stand-ins for meii_model.meshes)."""
+    """A small box for every mesh file the model names (stand-ins for meii_model.robot.meshes)."""
     mesh_dir.mkdir(parents=True, exist_ok=True)
     names = [n for b in model.bodies for n in (b.mesh, b.collision_mesh) if n is not None]
     for name in names:
@@ -102,7 +102,7 @@ def test_mujoco_keeps_the_papers_masses_and_table2_dynamics(engines):
         dof = model.jnt_dofadr[model.joint(joint).id]
         assert model.dof_damping[dof] == TABLE2[row].viscous
         assert model.dof_frictionloss[dof] == TABLE2[row].static_friction
-    from meii_model import physics
+    from meii_model.robot import physics
 
     for joint, (damping, friction) in physics.urdf_dynamics(MODELS["right"]).items():
         dof = model.jnt_dofadr[model.joint(joint).id]  # the rails: the wrist rows' share
@@ -223,7 +223,7 @@ def test_a_real_build_opens_as_written_with_every_mesh(tmp_path, mesh_uri):
     import mujoco
     import yourdfpy
 
-    from meii_model.build import build
+    from meii_model.commands.build import build
     from meii_model.writers import WriteOptions
 
     out = build("left", out=tmp_path / "left", options=WriteOptions(mesh_uri=mesh_uri)).out_dir

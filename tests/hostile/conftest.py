@@ -61,7 +61,7 @@ class Sandbox:
 @pytest.fixture(scope="session")
 def small_build(tmp_path_factory) -> Path:
     """One right-arm build (URDF, xacro, SRDF, meshes, manifest) for every hostile case."""
-    from meii_model.build import build
+    from meii_model.commands.build import build
 
     out = tmp_path_factory.mktemp("hostile") / "right"
     build("right", out=out, formats="urdf,xacro,srdf")

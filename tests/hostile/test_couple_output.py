@@ -11,9 +11,9 @@ import shutil
 import pytest
 from click.testing import CliRunner
 
-from meii_model import build_output
-from meii_model.coupling.couple import REPORT_NAME, couple
+from meii_model.commands.coupling.couple import REPORT_NAME, couple
 from meii_model.errors import InputError
+from meii_model.files import output_folder
 from meii_model_cli.main import cli
 from tests.hostile.conftest import DEAD_PID, snapshot
 
@@ -108,7 +108,7 @@ def test_what_a_killed_run_left_is_repaired_by_the_next(tmp_path, coupling):
     shutil.copytree(coupling, backup)
     work = tmp_path / f".out.meii-tmp-{DEAD_PID}-x"  # killed while writing
     work.mkdir()
-    (work / build_output.WORK_MARKER).write_text(f"{DEAD_PID}\n")
+    (work / output_folder.WORK_MARKER).write_text(f"{DEAD_PID}\n")
     (work / "subject.toml").write_text("half\n")
     expected = snapshot(backup)
     _one_line_error(_run("--out", str(out)), "already exists")  # restored, then not replaced
@@ -134,7 +134,7 @@ def test_force_over_its_own_coupling_and_a_folder_appearing_meanwhile(tmp_path, 
             other.mkdir()
             (other / "theirs.txt").write_text("made meanwhile")
 
-    monkeypatch.setattr(build_output, "checkpoint_hook", appear)
+    monkeypatch.setattr(output_folder, "checkpoint_hook", appear)
     with pytest.raises(InputError, match="appeared while building"):
         couple(None, "right", out=other)
     assert sorted(p.name for p in other.iterdir()) == ["theirs.txt"]

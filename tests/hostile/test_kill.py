@@ -2,7 +2,7 @@
 temporaries. Concurrent builds into one folder cannot both win.
 
 A forked child runs the build and sends itself SIGKILL at one of the ten named steps
-(``meii_model.build_output.checkpoint``): no ``finally`` and no ``except`` runs, as with a
+(``meii_model.files.output_folder.checkpoint``): no ``finally`` and no ``except`` runs, as with a
 real kill -9 at that moment.
 """
 
@@ -15,9 +15,9 @@ from pathlib import Path
 
 import pytest
 
-from meii_model import build_output
-from meii_model.build import build
+from meii_model.commands.build import build
 from meii_model.errors import InputError
+from meii_model.files import output_folder
 from meii_model.writers.manifest import file_sha256
 from tests.hostile.conftest import DEAD_PID
 
@@ -33,7 +33,7 @@ def _whole(folder: Path) -> bytes | None:
     its hash, nothing else), else None."""
     import json
 
-    if build_output.unexpected_entries(folder) != [] or not (folder / "manifest.json").is_file():
+    if output_folder.unexpected_entries(folder) != [] or not (folder / "manifest.json").is_file():
         return None
     manifest = (folder / "manifest.json").read_bytes()
     for entry in json.loads(manifest)["files"].values():
@@ -50,7 +50,7 @@ def _killed_at(step: str, target: Path, config: Path) -> int:
                 if name == step:
                     os.kill(os.getpid(), signal.SIGKILL)
 
-            build_output.checkpoint_hook = hook
+            output_folder.checkpoint_hook = hook
             build("right", subject_path=config, out=target, formats=FORMATS, force=True)
         finally:
             os._exit(0)  # the step was never reached
@@ -88,8 +88,8 @@ def test_a_build_killed_at_any_step_leaves_one_whole_build(two_builds, tmp_path,
     status = _killed_at(step, target, config)
     assert os.WIFSIGNALED(status) and os.WTERMSIG(status) == signal.SIGKILL, step
     # What the next run does first: recover under the lock.
-    with build_output.build_lock(target):
-        build_output.recover(target)
+    with output_folder.build_lock(target):
+        output_folder.recover(target)
     assert _whole(target) in (old, new), step
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"], step
 
@@ -122,7 +122,7 @@ def test_a_folder_appearing_during_the_build_is_not_replaced(tmp_path, monkeypat
             target.mkdir()
             (target / "theirs.txt").write_text("made meanwhile")
 
-    monkeypatch.setattr(build_output, "checkpoint_hook", appear)
+    monkeypatch.setattr(output_folder, "checkpoint_hook", appear)
     with pytest.raises(InputError, match="appeared while building"):
         build("right", out=target, formats="srdf")
     assert sorted(p.name for p in target.iterdir()) == ["theirs.txt"]
@@ -133,7 +133,7 @@ def test_an_empty_folder_appearing_is_not_replaced_either(tmp_path, monkeypatch)
     """rename(2) would replace an empty folder: RENAME_NOREPLACE (or the check under the
     lock) does not."""
     target = tmp_path / "out"
-    monkeypatch.setattr(build_output, "checkpoint_hook",
+    monkeypatch.setattr(output_folder, "checkpoint_hook",
                         lambda step: target.mkdir() if step == "unmarked" else None)  # fmt: skip
     with pytest.raises(InputError, match="appeared while building"):
         build("right", out=target, formats="srdf")
@@ -143,7 +143,7 @@ def test_an_empty_folder_appearing_is_not_replaced_either(tmp_path, monkeypatch)
 def test_two_concurrent_builds_cannot_both_win(tmp_path):
     """The second build into the same folder, while the first holds the lock, is refused."""
     target = tmp_path / "out"
-    with build_output.build_lock(target), pytest.raises(InputError, match="another meii"):
+    with output_folder.build_lock(target), pytest.raises(InputError, match="another meii"):
         build("right", out=target, formats="srdf")
     assert not target.exists()
     build("right", out=target, formats="srdf")  # the lock is released with its holder
@@ -154,14 +154,14 @@ def test_stale_temporaries_are_removed_only_when_provably_ours(tmp_path):
     target = tmp_path / "out"
     ours = tmp_path / f".out.meii-tmp-{DEAD_PID}-abc"
     ours.mkdir()
-    (ours / build_output.WORK_MARKER).write_text(f"{DEAD_PID}\n")
+    (ours / output_folder.WORK_MARKER).write_text(f"{DEAD_PID}\n")
     (ours / "meii_exo.urdf").write_text("half")
     unmarked = tmp_path / f".out.meii-tmp-{DEAD_PID}-def"
     unmarked.mkdir()
     (unmarked / "precious.txt").write_text("not ours")
     alive = tmp_path / f".out.meii-tmp-{os.getpid()}-ghi"
     alive.mkdir()
-    (alive / build_output.WORK_MARKER).write_text("running")
+    (alive / output_folder.WORK_MARKER).write_text("running")
     build("right", out=target, formats="srdf")
     names = sorted(p.name for p in tmp_path.iterdir())
     assert ours.name not in names

@@ -227,8 +227,8 @@ def _mesh_folder(arm: str, corrupt: dict[str, bytes]):
 
 
 def _left_mesh() -> bytes:
-    from meii_model.meshes import generate_meshes, stl_bytes
-    from meii_model.model import build_model
+    from meii_model.robot.meshes import generate_meshes, stl_bytes
+    from meii_model.robot.model import build_model
 
     return stl_bytes(generate_meshes(build_model("left"))["forearm.stl"])
 

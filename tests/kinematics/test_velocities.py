@@ -13,7 +13,7 @@ from meii_model.kinematics.velocities import (
     coordinate_velocity_map,
     serial_velocity_map,
 )
-from meii_model.model import build_model
+from meii_model.robot.model import build_model
 from tests.conftest import ALPHA_BETA, XC, configurations
 
 RIGHT = build_model("right")

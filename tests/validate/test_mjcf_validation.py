@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from meii_model.build import build
-from meii_model.model import ARMS
+from meii_model.commands.build import build
+from meii_model.robot.model import ARMS
 from meii_model.validate import tolerances, validate_build
 from meii_model.writers import WriteOptions
 from meii_model.writers.manifest import read_manifest

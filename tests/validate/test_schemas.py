@@ -1,4 +1,4 @@
-"""manifest.json and validation.json follow their shipped JSON Schemas (meii_model/schemas/),
+"""manifest.json and validation.json follow their shipped JSON Schemas (meii_model/files/schemas/),
 carry format_version, stable check ids, the manifest's SHA-256, and one key per frame."""
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ import json
 import jsonschema
 import pytest
 
-from meii_model.resources import SCHEMAS, load_schema
+from meii_model.files.resources import SCHEMAS, load_schema
 from meii_model.validate import validate_build
 from meii_model.validate.report import FORMAT_VERSION as VALIDATION_VERSION
 from meii_model.validate.report import check_id

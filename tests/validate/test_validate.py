@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from meii_model.build import build
+from meii_model.commands.build import build
 from meii_model.errors import InputError
 from meii_model.kinematics.serial import FRAMES
 from meii_model.validate import tolerances as tol

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from meii_model.errors import InputError
-from meii_model.model import build_model
-from meii_model.subject import SubjectSettings, neutral_xc
+from meii_model.robot.model import build_model
+from meii_model.robot.subject import SubjectSettings, neutral_xc
 from meii_model.writers.manifest import manifest_dict, model_from_manifest
 
 SUBJECT = SubjectSettings(cart_x=0.3, slide_height=0.2, shoulder_abduction=math.radians(20.0),

@@ -12,18 +12,18 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from lxml import etree
 
-from meii_model import physics
 from meii_model.engines import mjcf_engine
 from meii_model.kinematics.rps import FORWARD, VARIABLE_INDEX, solve_rps
 from meii_model.kinematics.serial import ACTUATED, COORDINATE_NAMES, PASSIVE
-from meii_model.meshes import committed_mesh_dir
-from meii_model.model import ARMS, Inertial, build_model
 from meii_model.params import ACTUATED as HARDWARE
-from meii_model.subject import SubjectSettings
+from meii_model.params import GRAVITY
+from meii_model.robot import physics
+from meii_model.robot.meshes import committed_mesh_dir
+from meii_model.robot.model import ARMS, Inertial, build_model
+from meii_model.robot.subject import SubjectSettings
 from meii_model.validate import tolerances
 from meii_model.writers import WriteOptions, mjcf, srdf
 from meii_model.writers._format import Z_UP_ROTATION
-from meii_model.writers.osim import GRAVITY
 from tests.conftest import REPO, configurations
 
 MODELS = {arm: build_model(arm) for arm in ARMS}
@@ -74,7 +74,7 @@ def test_mujoco_loads_it_with_its_meshes_and_no_warning(written, case, tmp_path,
 def test_names_and_addresses_are_the_manifests(engines, case):
     arm, up = case
     model, engine = MODELS[arm], engines[case]
-    names = mjcf.tree_order(model)
+    names = model.depth_first_coordinates
     assert sorted(names) == sorted(COORDINATE_NAMES)
     for k, name in enumerate(names):
         joint = engine.model.joint(name)
@@ -276,7 +276,7 @@ EXAMPLE_SUBJECT = REPO / "examples" / "subject.toml"
 def example_engines(tmp_path_factory) -> dict:
     """arm -> the MJCF of examples/subject.toml (elbow at -45 deg, shoulder abducted 30 deg),
     loaded once, without meshes (the drop needs none: the inertials are explicit)."""
-    from meii_model.subject import load_subject
+    from meii_model.robot.subject import load_subject
 
     subject = load_subject(EXAMPLE_SUBJECT)
     out = {}

@@ -16,8 +16,8 @@ from lxml import etree
 
 from meii_model.kinematics.rotations import rot_x, rot_y, rot_z
 from meii_model.kinematics.serial import FRAMES, HELPER_LINKS
-from meii_model.model import ACTUATED, DEPENDENT, MIRROR, PASSIVE, build_model
 from meii_model.params import MASS_PROPERTIES
+from meii_model.robot.model import ACTUATED, DEPENDENT, MIRROR, PASSIVE, build_model
 from meii_model.writers import WriteOptions, osim
 
 ARMS = ("right", "left")

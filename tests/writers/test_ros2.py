@@ -24,12 +24,17 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from meii_model import __version__
-from meii_model.build import build
+from meii_model.commands.build import build
 from meii_model.engines import yourdfpy_engine
-from meii_model.joint_states import ACTUATED, ANATOMICAL, CommandState, JointStateSolver
 from meii_model.kinematics.serial import COORDINATE_NAMES
 from meii_model.writers import ros2
 from meii_model.writers.manifest import file_sha256
+from meii_model.writers.ros2.joint_states import (
+    ACTUATED,
+    ANATOMICAL,
+    CommandState,
+    JointStateSolver,
+)
 from tests.conftest import ALPHA_BETA, REPO, XC
 
 catkin_package = pytest.importorskip("catkin_pkg.package")

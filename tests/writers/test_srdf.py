@@ -15,8 +15,8 @@ from lxml import etree
 from meii_model.engines import pinocchio_engine
 from meii_model.errors import InputError
 from meii_model.kinematics.serial import COORDINATES, DEPENDENT, PASSIVE
-from meii_model.model import ARMS, build_model
-from meii_model.subject import FIELD_RANGES, SubjectSettings, check_neutral_reachable
+from meii_model.robot.model import ARMS, build_model
+from meii_model.robot.subject import FIELD_RANGES, SubjectSettings, check_neutral_reachable
 from meii_model.writers import srdf, urdf
 from meii_model.writers._format import ZERO_SNAP
 
@@ -153,7 +153,7 @@ def test_pinocchio_removes_the_disabled_collision_pairs(tmp_path):
 def test_with_the_real_meshes_no_enabled_pair_collides(tmp_path, arm):
     """At the neutral pose and at sampled poses, every pair of collision meshes in contact is
     one the SRDF disables (Adjacent, or Default: the rails in the forearm ring's slots)."""
-    from meii_model.meshes import write_meshes
+    from meii_model.robot.meshes import write_meshes
     from tests.conftest import configuration
 
     model = MODELS[arm]

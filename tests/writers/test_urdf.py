@@ -15,9 +15,9 @@ from lxml import etree
 from meii_model import __version__
 from meii_model.kinematics.rotations import rot_x, rot_y, rot_z
 from meii_model.kinematics.serial import COORDINATES, FIXED, FRAME_LINK
-from meii_model.model import ARMS, MIRROR, STAND_IN_INERTIA, STAND_IN_MASS, build_model
 from meii_model.params import MASS_PROPERTIES, TABLE2
-from meii_model.subject import FIELD_RANGES, SubjectSettings
+from meii_model.robot.model import ARMS, MIRROR, STAND_IN_INERTIA, STAND_IN_MASS, build_model
+from meii_model.robot.subject import FIELD_RANGES, SubjectSettings
 from meii_model.writers import WriteOptions, urdf
 
 MODELS = {arm: build_model(arm) for arm in ARMS}

@@ -10,8 +10,8 @@ from lxml import etree
 
 from meii_model.engines import yourdfpy_engine
 from meii_model.kinematics.serial import ACTUATED, FIXED
-from meii_model.model import ARMS, build_model
 from meii_model.params import ACTUATED as HARDWARE
+from meii_model.robot.model import ARMS, build_model
 from meii_model.validate import tolerances
 from meii_model.validate.checks.inertia import read_urdf
 from meii_model.writers import WriteOptions, urdf

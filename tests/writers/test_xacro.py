@@ -13,8 +13,8 @@ from lxml import etree
 from meii_model.engines import xacro_engine
 from meii_model.errors import InputError
 from meii_model.kinematics.serial import PASSIVE
-from meii_model.model import ARMS, build_model
-from meii_model.subject import FIELD_RANGES, SubjectSettings
+from meii_model.robot.model import ARMS, build_model
+from meii_model.robot.subject import FIELD_RANGES, SubjectSettings
 from meii_model.writers import WriteOptions, urdf
 from meii_model.writers import xacro as xacro_writer
 from meii_model.writers._format import ZERO_SNAP

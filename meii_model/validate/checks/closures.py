@@ -20,8 +20,8 @@ import numpy as np
 
 from meii_model.kinematics.serial import LINK_FRAME, ring_attachment_points
 from meii_model.kinematics.serial_map import rps_from_serial
-from meii_model.model import MIRROR
 from meii_model.params import DEFAULT
+from meii_model.robot.model import MIRROR
 from meii_model.validate import tolerances
 from meii_model.validate.context import REFERENCE, Context
 from meii_model.validate.report import CheckResult, Failure

@@ -1,7 +1,7 @@
 """Coordinate names, types, limits, defaults and roles agree across files and the manifest.
 
 The expected values are the model rebuilt from the manifest's arm and subject
-(:func:`meii_model.model.build_model`: hardware limits, the subject's settings, the neutral
+(:func:`meii_model.robot.model.build_model`: hardware limits, the subject's settings, the neutral
 pose solved). Per file:
 
 - manifest.json: every coordinate's q index, type, role, lock, range, default, effort,
@@ -26,10 +26,10 @@ from collections.abc import Iterator
 
 from lxml import etree
 
-from meii_model import physics
 from meii_model.kinematics.serial import DEPENDENT, PASSIVE, PRISMATIC, REVOLUTE
-from meii_model.model import ACTUATED, RobotModel
 from meii_model.params import DEFAULT, KinematicParams
+from meii_model.robot import physics
+from meii_model.robot.model import ACTUATED, RobotModel
 from meii_model.validate import tolerances
 from meii_model.validate.context import Context
 from meii_model.validate.report import CheckResult, Failure, count_check
@@ -292,7 +292,10 @@ def check_osim_xml(file: str, root: etree._Element, model: RobotModel) -> Findin
 
 
 def check_osim_physics(root, model: RobotModel, found: Findings, forces: dict) -> None:
-    """Table 2's friction and the hard stops as the .osim's forces (``meii_model.physics``)."""
+    """Table 2's friction and the hard stops as the .osim's forces.
+
+    The forces come from ``meii_model.robot.physics``.
+    """
     expected = {f"{row.variable}_friction": (row.variable, physics.coordinate_expression(row, fmt))
                 for row in physics.coordinate_friction(model)}  # fmt: skip
     if physics.rps_friction(model):

@@ -33,12 +33,12 @@ from itertools import combinations
 import numpy as np
 
 from meii_model.kinematics.serial import COORDINATE_INDEX, COORDINATES, PRISMATIC, REVOLUTE, as_q
-from meii_model.model import Inertial, RobotModel, mirror_model
+from meii_model.params import GRAVITY
+from meii_model.robot.model import Inertial, RobotModel, mirror_model
 from meii_model.validate import tolerances
 from meii_model.validate.context import Context, PoseSource, first_line
 from meii_model.validate.report import CheckResult, Failure, count_check
 from meii_model.writers._format import Z_UP_ROTATION
-from meii_model.writers.osim import GRAVITY
 
 GROUP = "dynamics"
 REFERENCE = "reference"

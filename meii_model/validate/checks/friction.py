@@ -1,4 +1,4 @@
-"""Friction as OpenSim applies it is the model's friction (Table 2, ``meii_model.physics``).
+"""Friction as OpenSim applies it is the model's friction (Table 2, ``meii_model.robot.physics``).
 
 The coordinates check compares the friction elements' text with the model; this one
 compares what OpenSim makes of them, so a BushingForce frame turned the wrong way, a rate
@@ -15,10 +15,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from meii_model import physics
 from meii_model.kinematics.rps import FORWARD, VARIABLE_INDEX, velocity_map
 from meii_model.kinematics.serial import COORDINATE_NAMES
 from meii_model.kinematics.serial_map import rps_from_serial
+from meii_model.robot import physics
 from meii_model.validate import tolerances
 from meii_model.validate.context import Context
 from meii_model.validate.report import CheckResult, Failure
@@ -86,7 +86,7 @@ def opensim_power(engine, q: np.ndarray, u: np.ndarray, names) -> float:
 def run(ctx: Context) -> list[CheckResult]:
     if OPENSIM not in ctx.engines or ctx.expected is None:
         return []
-    from meii_model.motion.states import serial_rates
+    from meii_model.kinematics.velocities import serial_rates
 
     engine, model, file = ctx.engines[OPENSIM], ctx.expected, ctx.sources[OPENSIM].file
     names = friction_forces(model)

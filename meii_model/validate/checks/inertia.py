@@ -27,8 +27,8 @@ from lxml import etree
 
 from meii_model.kinematics.rotations import rot_x, rot_y, rot_z
 from meii_model.kinematics.serial import FRAMES
-from meii_model.model import MIRROR, STAND_IN_INERTIA, STAND_IN_MASS, mirror_inertia
 from meii_model.params import MASS_PROPERTIES
+from meii_model.robot.model import MIRROR, STAND_IN_INERTIA, STAND_IN_MASS, mirror_inertia
 from meii_model.validate import tolerances
 from meii_model.validate.context import Context, first_line
 from meii_model.validate.report import CheckResult, Failure, count_check

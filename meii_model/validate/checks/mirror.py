@@ -3,7 +3,7 @@
 M = diag(1, 1, -1, 1) reflects through the sagittal plane z = 0 of frame 0
 (docs/conventions.md). For the same coordinates q, every file's Table 7 frame must equal the
 mirrored right-arm reference ``M frame_poses(q) M`` (the paper's right-arm transforms
-mirrored by :func:`meii_model.model.mirror_transform`), and every rotation must stay proper
+mirrored by :func:`meii_model.robot.model.mirror_transform`), and every rotation must stay proper
 (det R = +1: a file that reflected instead of mirroring would hold left-handed frames, which
 no URDF or OpenSim joint can represent). The manifest's mirror plane must be z = 0.
 """
@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from meii_model.kinematics.serial import FRAMES
-from meii_model.model import MIRROR_PLANE_NORMAL
+from meii_model.robot.model import MIRROR_PLANE_NORMAL
 from meii_model.validate import tolerances
 from meii_model.validate.checks.poses import pose_errors
 from meii_model.validate.context import REFERENCE, Context, reference_poses

@@ -14,11 +14,11 @@ from __future__ import annotations
 import numpy as np
 
 from meii_model.kinematics.serial import ACTUATED, PASSIVE, REVOLUTE
+from meii_model.params import GRAVITY
 from meii_model.validate.context import Context
 from meii_model.validate.report import CheckResult, Failure, count_check
 from meii_model.writers import mjcf as mjcf_writer
 from meii_model.writers._format import Z_UP_ROTATION
-from meii_model.writers.osim import GRAVITY
 
 GROUP = "coordinates"
 

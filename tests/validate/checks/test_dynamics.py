@@ -19,7 +19,8 @@ from meii_model.kinematics.serial import (
     JointSpec,
     chain_poses,
 )
-from meii_model.model import Inertial, build_model
+from meii_model.params import GRAVITY
+from meii_model.robot.model import Inertial, build_model
 from meii_model.validate import tolerances
 from meii_model.validate.checks.dynamics import (
     chosen,
@@ -29,7 +30,6 @@ from meii_model.validate.checks.dynamics import (
     relative_errors,
 )
 from meii_model.validate.sampling import sample_configurations
-from meii_model.writers.osim import GRAVITY
 
 STANDARD_G = 9.80665
 

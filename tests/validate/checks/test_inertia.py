@@ -10,8 +10,8 @@ from hypothesis import strategies as st
 from lxml import etree
 
 from meii_model.kinematics.rotations import rot_axis
-from meii_model.model import MIRROR, build_model
 from meii_model.params import MASS_PROPERTIES
+from meii_model.robot.model import MIRROR, build_model
 from meii_model.validate.checks.inertia import (
     MassData,
     expected_mass,
