@@ -6,6 +6,7 @@ import gzip
 import hashlib
 import io
 import os
+import shutil
 import tarfile
 import time
 from pathlib import Path
@@ -174,18 +175,23 @@ def test_cli_errors(tmp_path, capsys):
     assert "exactly one of" in capsys.readouterr().err
 
 
-def test_real_builds_give_the_same_archive_twice(tmp_path, monkeypatch):
-    """What `make artifacts` packs: both arms built and validated, twice from scratch in
-    different folders, give the same tarball bytes."""
+def test_real_builds_give_the_same_archive_twice(tmp_path, monkeypatch, default_builds):
+    """What `make artifacts` packs: both arms built and validated, once in this session's
+    shared builds (copied) and once from scratch in another folder, give the same tarball
+    bytes."""
     from meii_model.commands.build import build
     from meii_model.validate import validate_build
 
     monkeypatch.delenv("SOURCE_DATE_EPOCH", raising=False)
     archives = []
-    for run in ("first", "second"):
+    for run in ("shared", "fresh"):
         dirs = []
         for arm in ("right", "left"):
-            out = build(arm, out=tmp_path / run / "build" / arm).out_dir
+            out = tmp_path / run / "build" / arm
+            if run == "shared":
+                shutil.copytree(default_builds[arm].out_dir, out)
+            else:
+                build(arm, out=out)
             assert validate_build(out, samples=5, seed=0).passed
             dirs.append(out)
         archives.append(make_artifacts(dirs, tmp_path / run / "dist", __version__).read_bytes())
