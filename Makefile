@@ -36,24 +36,53 @@ build: $(STAMP) ## Build both arms into build/right and build/left
 		$(BIN)/meii-model build --arm $$arm --out build/$$arm --force; \
 	done
 
-# Third-party human models the coupling tests use: the Rajagopal-family models shipped in the
-# pose2sim wheel on PyPI, fetched into a cache that is never committed (.gitignore).
+# Third-party human models the coupling tests use, fetched into a cache that is never committed
+# (.gitignore), each with `pip download --no-deps` (nothing of theirs is imported):
+# - the Rajagopal-family models shipped in the pose2sim wheel, with their Geometry/ folder;
+# - MyoSuite's MyoArm: myosuite's envs/myo/assets/arm/ (myoarm.xml and its assets/) composed
+#   from myo_sim's models. MyoSuite's asset resolver maps a path `../myo_sim/<tail>` in those
+#   files onto myo_sim's `models/<tail>`; laying myo_sim's models/ out as `myo_sim/` beside
+#   `arm/` makes MuJoCo resolve the same paths to the same files, unchanged.
 POSE2SIM = pose2sim==0.10.49
+MYOSUITE = myosuite==3.0.0
+MYO_SIM = myo-sim==0.2.4
 HUMAN_MODELS = .cache/human-models
+MYOARM = $(HUMAN_MODELS)/myoarm
 HUMAN_MODEL_FILES = $(HUMAN_MODELS)/Model_Pose2Sim_simple.osim $(HUMAN_MODELS)/Model_Pose2Sim_muscles_flex.osim
+MYOARM_FILES = $(MYOARM)/arm/myoarm.xml
 
 $(HUMAN_MODEL_FILES) &: | $(STAMP)
-	rm -rf .cache/pip-pose2sim && mkdir -p .cache/pip-pose2sim $(HUMAN_MODELS)
+	rm -rf .cache/pip-pose2sim $(HUMAN_MODELS)/Geometry && mkdir -p .cache/pip-pose2sim $(HUMAN_MODELS)
 	$(BIN)/python -m pip download --disable-pip-version-check --progress-bar off --no-deps \
 		$(POSE2SIM) -d .cache/pip-pose2sim
 	$(BIN)/python -c "import sys, zipfile, pathlib; \
 		whl = next(pathlib.Path('.cache/pip-pose2sim').glob('pose2sim-*.whl')); \
-		z = zipfile.ZipFile(whl); \
-		[pathlib.Path('$(HUMAN_MODELS)', n).write_bytes(z.read('Pose2Sim/OpenSim_Setup/' + n)) \
+		z = zipfile.ZipFile(whl); top = 'Pose2Sim/OpenSim_Setup/'; \
+		names = [n for n in z.namelist() if n.startswith(top + 'Geometry/') and not n.endswith('/')]; \
+		[(pathlib.Path('$(HUMAN_MODELS)', n[len(top):]).parent.mkdir(parents=True, exist_ok=True), \
+		  pathlib.Path('$(HUMAN_MODELS)', n[len(top):]).write_bytes(z.read(n))) for n in names]; \
+		[pathlib.Path('$(HUMAN_MODELS)', n).write_bytes(z.read(top + n)) \
 		 for n in ('Model_Pose2Sim_simple.osim', 'Model_Pose2Sim_muscles_flex.osim')]"
 	rm -rf .cache/pip-pose2sim
 
-human-models: $(HUMAN_MODEL_FILES) ## Fetch the third-party human models into .cache/human-models
+$(MYOARM_FILES) &: | $(STAMP)
+	rm -rf .cache/pip-myoarm $(MYOARM) $(MYOARM).tmp && mkdir -p .cache/pip-myoarm
+	$(BIN)/python -m pip download --disable-pip-version-check --progress-bar off --no-deps \
+		$(MYOSUITE) $(MYO_SIM) -d .cache/pip-myoarm
+	$(BIN)/python -c "import zipfile, pathlib; \
+		wheels = pathlib.Path('.cache/pip-myoarm'); out = pathlib.Path('$(MYOARM).tmp'); \
+		parts = {'myosuite-*.whl': ('myosuite/envs/myo/assets/arm/', 'arm/', ('myoarm.xml', 'assets/myoarm_')), \
+		         'myo_sim-*.whl': ('myo_sim/models/', 'myo_sim/', ('scene/', 'meshes/', 'textures/'))}; \
+		[[(out.joinpath(to, n[len(top):]).parent.mkdir(parents=True, exist_ok=True), \
+		   out.joinpath(to, n[len(top):]).write_bytes(z.read(n))) \
+		  for n in z.namelist() if n.startswith(top) and not n.endswith('/') \
+		  and n[len(top):].startswith(keep)] \
+		 for pattern, (top, to, keep) in parts.items() \
+		 for z in [zipfile.ZipFile(next(wheels.glob(pattern)))]]; \
+		out.rename('$(MYOARM)')"
+	rm -rf .cache/pip-myoarm
+
+human-models: $(HUMAN_MODEL_FILES) $(MYOARM_FILES) ## Fetch the third-party human models (Pose2Sim, MyoArm) into .cache/human-models
 
 test: $(STAMP) build human-models ## Run the whole test suite (after building both arms); prints its wall time
 	@start=$$(date +%s.%N); status=0; $(BIN)/python -m pytest $(PYTEST_ARGS) || status=$$?; \

@@ -46,12 +46,15 @@ from meii_model_cli.commands._common import Choice
               help="Set the counterweight q7 to balance the forearm and hand about the elbow.")
 @click.option("--compatibility", is_flag=True,
               help="Add the kinematic compatibility analysis to coupling.json (a few seconds).")
+@click.option("--copy-meshes", is_flag=True,
+              help="Copy the human's meshes into the output (Geometry/) instead of referencing "
+              "them where the human model has them.")
 @click.option("--out", type=click.Path(path_type=Path), default=None, metavar="DIR",
               help="Output folder. Default: build/couple_<side>.")  # fmt: skip
 @click.option("--force", is_flag=True, help="Replace an existing output folder (a coupling).")
 def command(
     human: Path | None, side: str, config: Path | None, coupling: Path | None, elbow_deg: float,
-    counterweight: bool, compatibility: bool, out: Path | None, force: bool,
+    counterweight: bool, compatibility: bool, copy_meshes: bool, out: Path | None, force: bool,
 ) -> None:  # fmt: skip
     """Fit the exo's passive settings to a person's arm and write the coupled OpenSim model.
 
@@ -63,6 +66,6 @@ def command(
     """
     result = couple(human, side, config=config, out=out, coupling=coupling,
                     elbow_deg=elbow_deg, counterweight=counterweight, force=force,
-                    compatibility=compatibility)  # fmt: skip
+                    compatibility=compatibility, copy_meshes=copy_meshes)  # fmt: skip
     for line in summary(result):
         click.echo(line)

@@ -10,13 +10,16 @@
 - Cuffs are BushingForces between an offset frame on each side, both placed at the cuff's
   point with the human segment's axes at the reference pose: the straps are put on at the
   reference pose, so they start undeflected.
-- Human meshes: a mesh file found beside the human model (its folder or its ``Geometry/``) is
-  copied into the output's ``Geometry/``, where OpenSim looks; one that is not is dropped
-  from the model (OpenSim would only warn), and the report lists both.
+- Human meshes: a mesh file found where OpenSim finds it for the human model (beside the
+  file, or in its ``Geometry/`` folder) is referenced there, by its path relative to the
+  output folder; with ``copy_meshes`` it is copied into the output's ``Geometry/`` instead,
+  where OpenSim looks. One found nowhere is left out of the model (OpenSim would only warn,
+  and draw nothing), and the report and the summary name it.
 """
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -51,9 +54,68 @@ class CuffPlacement:
 class Coupled:
     root: etree._Element
     renamed: dict[str, str]
-    copied_meshes: tuple[tuple[Path, str], ...]  # (source, name in Geometry/)
-    dropped_meshes: tuple[str, ...]
+    meshes: HumanMeshes
     cuffs: tuple[CuffPlacement, ...]
+
+    @property
+    def copied_meshes(self) -> tuple[tuple[Path, str], ...]:
+        return self.meshes.copied
+
+    @property
+    def dropped_meshes(self) -> tuple[str, ...]:
+        return self.meshes.missing
+
+
+@dataclass(frozen=True)
+class HumanMeshes:
+    """The human model's mesh files: referenced where found (name in the model, path written),
+    copied (source, name in ``Geometry/``), or found nowhere (name in the model)."""
+
+    referenced: tuple[tuple[str, str], ...]
+    copied: tuple[tuple[Path, str], ...]
+    missing: tuple[str, ...]
+
+    def report(self) -> dict:
+        return {"meshes_referenced": [written for _, written in self.referenced],
+                "meshes_copied": [name for _, name in self.copied],
+                "meshes_dropped": list(self.missing)}  # fmt: skip
+
+
+def find_mesh(name: str, folders: tuple[Path, ...]) -> Path | None:
+    """The first existing file ``folder / name`` (an absolute name as it is)."""
+    if not name:
+        return None
+    if Path(name).is_absolute():
+        return Path(name) if Path(name).is_file() else None
+    return next((f / name for f in folders if (f / name).is_file()), None)
+
+
+def place_meshes(
+    names: list[str], folders: tuple[Path, ...], out_dir: Path, copy: bool,
+    copy_folder: str = GEOMETRY,
+) -> tuple[dict[str, str | None], HumanMeshes]:  # fmt: skip
+    """name -> the path to write into the coupled model (None: found nowhere), and the
+    record. ``out_dir``: the output folder the paths are relative to."""
+    written: dict[str, str | None] = {}
+    referenced, copied, missing, taken = [], [], [], {}
+    for name in names:
+        if name in written:
+            continue
+        found = find_mesh(name, folders)
+        if found is None:
+            written[name] = None
+            missing.append(name)
+        elif copy:
+            target = Path(name).name
+            while taken.get(target, found) != found:  # two files of one name: keep both
+                target = f"_{target}"
+            taken[target] = found
+            written[name] = f"{copy_folder}/{target}"
+            copied.append((found, target))
+        else:
+            written[name] = Path(os.path.relpath(os.path.abspath(found), out_dir)).as_posix()
+            referenced.append((name, written[name]))
+    return written, HumanMeshes(tuple(referenced), tuple(copied), tuple(missing))
 
 
 def cuff_placements(human: HumanArm, exo_poses: dict[str, np.ndarray], frame0: np.ndarray,
@@ -147,30 +209,27 @@ def _rename_exo(exo_model: etree._Element, taken: set[str]) -> dict[str, str]:
     return renamed
 
 
-def _human_meshes(model: etree._Element, source: Path):
-    folder = source.parent
-    copied, dropped = [], []
-    for mesh in list(model.iter("Mesh")):
-        element = mesh.find("mesh_file")
-        name = (element.text or "").strip() if element is not None else ""
-        found = next((c for c in (folder / name, folder / GEOMETRY / name) if name and
-                      c.is_file()), None)  # fmt: skip
-        if found is None:
-            dropped.append(name)
+def _human_meshes(model: etree._Element, source: Path, out_dir: Path, copy: bool) -> HumanMeshes:
+    folder = Path(os.path.abspath(source)).parent
+    meshes = list(model.iter("Mesh"))
+    names = [((m.find("mesh_file").text or "").strip() if m.find("mesh_file") is not None
+              else "") for m in meshes]  # fmt: skip
+    written, record = place_meshes(names, (folder, folder / GEOMETRY), out_dir, copy)
+    for mesh, name in zip(meshes, names, strict=True):
+        if written[name] is None:
             mesh.getparent().remove(mesh)
         else:
-            target = Path(name).name
-            copied.append((found, target))
-            element.text = target
-    return tuple(copied), tuple(dropped)
+            mesh.find("mesh_file").text = written[name]
+    return record
 
 
-def _bushing(objects, cuff: CuffPlacement, exo_paths: dict[str, str]) -> None:
+def _bushing(objects, cuff: CuffPlacement, exo_paths: dict[str, str], ground: str) -> None:
     element = _sub(objects, "BushingForce", name=f"{cuff.name}_cuff")
     components = _sub(element, "components")
     for frame_name, body_path, pose in (
         (f"{cuff.name}_cuff_on_exo", exo_paths[cuff.exo_body], cuff.in_exo),
-        (f"{cuff.name}_cuff_on_human", f"/bodyset/{cuff.human_body}", cuff.in_human),
+        (f"{cuff.name}_cuff_on_human", f"/{cuff.human_body}" if cuff.human_body == ground
+         else f"/bodyset/{cuff.human_body}", cuff.in_human),
     ):
         frame = _sub(components, "PhysicalOffsetFrame", name=frame_name)
         _sub(frame, "socket_parent", body_path)
@@ -186,12 +245,13 @@ def _bushing(objects, cuff: CuffPlacement, exo_paths: dict[str, str]) -> None:
 
 
 def coupled_element(human: HumanArm, exo: RobotModel, frame0: np.ndarray,
-                    cuffs: tuple[CuffPlacement, ...]) -> Coupled:  # fmt: skip
-    """The ``<OpenSimDocument>`` of the coupled model."""
+                    cuffs: tuple[CuffPlacement, ...], out_dir: Path,
+                    copy_meshes: bool = False) -> Coupled:  # fmt: skip
+    """The ``<OpenSimDocument>`` of the coupled model, to be written into ``out_dir``."""
     root = etree.fromstring(etree.tostring(human.xml.getroot()))
     model = root.find("Model")
     model.set("name", f"{human.model_name}_with_{exo.robot_name}")
-    copied, dropped = _human_meshes(model, human.path)
+    meshes = _human_meshes(model, human.path, Path(os.path.abspath(out_dir)), copy_meshes)
     exo_root = to_element(exo)
     exo_model = exo_root.find("Model")
     for mesh_file in exo_model.iter("mesh_file"):
@@ -207,13 +267,14 @@ def coupled_element(human: HumanArm, exo: RobotModel, frame0: np.ndarray,
     exo_paths = {body: f"/bodyset/{renamed.get(body, body)}" for body in CUFF_BODIES.values()}
     forces = _objects(model, "ForceSet")
     for cuff in cuffs:
-        _bushing(forces, cuff, exo_paths)
+        _bushing(forces, cuff, exo_paths, human.ground)
     credits = model.find("credits")
     if credits is None:
         credits = _sub(model, "credits")
     credits.text = ((credits.text or "").strip() + " | Coupled with the MAHI Exo-II by "
                     f"meii-model {exo.version} ({exo.robot_name}).").lstrip(" |")  # fmt: skip
-    return Coupled(root, renamed, copied, dropped, cuffs)
+    return Coupled(root, renamed, meshes, cuffs)
 
 
-__all__ = ["Coupled", "CuffPlacement", "coupled_element", "cuff_placements"]
+__all__ = ["Coupled", "CuffPlacement", "HumanMeshes", "coupled_element", "cuff_placements",
+           "find_mesh", "place_meshes"]  # fmt: skip

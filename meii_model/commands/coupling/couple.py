@@ -24,12 +24,14 @@ from pathlib import Path
 
 import numpy as np
 
+from meii_model.commands.coupling import assemble_mjcf
 from meii_model.commands.coupling.arm import write_arm
 from meii_model.commands.coupling.assemble import GEOMETRY, coupled_element, cuff_placements
 from meii_model.commands.coupling.compat import Pair, analyse
 from meii_model.commands.coupling.exo import exo_axes
 from meii_model.commands.coupling.fit import REACH_TOLERANCE, UNKNOWNS, fit, misalignment
 from meii_model.commands.coupling.human import HumanArm, quiet, read_human
+from meii_model.commands.coupling.human_mjcf import is_mjcf, read_human_mjcf
 from meii_model.commands.coupling.options import ROLES, CouplingOptions, load_options
 from meii_model.errors import InputError, MeiiError
 from meii_model.files import output_folder
@@ -193,10 +195,14 @@ def report(human: HumanArm, model, exo, values, frame0, fitted, coupled, options
             "shoulder_m": human.shoulder.tolist(), "elbow_centre_m": human.elbow_centre.tolist(),
             "wrist_centre_m": human.wrist_centre.tolist(), "grip_m": human.grip_point.tolist(),
             "grip_body": human.grip_body,
-            "meshes_copied": [name for _, name in coupled.copied_meshes],
-            "meshes_dropped": list(coupled.dropped_meshes),
+            **coupled.meshes.report(),
+            "shoulder_estimated": human.shoulder_estimated,
         },
+        "engine": human.engine,
+        "coupled_model": COUPLED_NAME if human.engine == "opensim" else (
+            assemble_mjcf.COUPLED_MJCF),
         "frame0_in_ground_m": frame0.tolist(),
+        "frame0_in_world": _frame0_in_world(human, frame0),
         "fitted": {
             "values": {k: (math.degrees(v) if k in ("cart_rotation", "shoulder_abduction",
                                                      "elbow_flexion", "forearm_pronation")
@@ -224,7 +230,19 @@ def report(human: HumanArm, model, exo, values, frame0, fitted, coupled, options
             for c in coupled.cuffs
         },
         "renamed": coupled.renamed,
+        "exo_prefix": getattr(coupled, "exo_prefix", None),
     }
+
+
+def _frame0_in_world(human: HumanArm, frame0: np.ndarray) -> dict:
+    """Frame 0 in the human model's world: its origin and its axes (x forward, y up, z to
+    the right) as a unit quaternion (w, x, y, z)."""
+    from meii_model.writers.mjcf import quaternion
+
+    pose = human.world_from_ground.copy()
+    pose[:3, 3] = pose[:3, :3] @ frame0
+    return {"position_m": pose[:3, 3].tolist(),
+            "quaternion_wxyz": quaternion(pose[:3, :3]).tolist()}  # fmt: skip
 
 
 def _check_reach(human: HumanArm, exo, values, frame0, fitted, source: str) -> None:
@@ -247,7 +265,7 @@ def couple(
     human_path: str | Path | None, side: str, config: str | Path | None = None,
     out: str | Path | None = None, coupling: str | Path | None = None,
     elbow_deg: float = 90.0, counterweight: bool = False, force: bool = False,
-    compatibility: bool = False,
+    compatibility: bool = False, copy_meshes: bool = False,
 ) -> CoupleResult:  # fmt: skip
     """Fit the exo for ``side`` to the human model at ``human_path`` (None: the embedded arm
     sized by the subject file's ``[body]``), and write the output folder (module text)."""
@@ -274,8 +292,9 @@ def couple(
         check_target(target, force, coupling_kind())  # again, under the lock
         work = output_folder.new_work_folder(target)
         try:
-            data, pair = _write(work, human_path, side, base, size, options, elbow_deg,
-                                counterweight, compatibility)  # fmt: skip
+            data, pair = _write(work, target, human_path, side, base, size, options,
+                                elbow_deg, counterweight, compatibility,
+                                copy_meshes)  # fmt: skip
             output_folder.move_into_place(work, target, replace=force, kind=kind)
         except BaseException:
             shutil.rmtree(work, ignore_errors=True)
@@ -283,8 +302,8 @@ def couple(
     return CoupleResult(target, data, pair)
 
 
-def _write(work: Path, human_path, side, base, size, options, elbow_deg, counterweight,
-           compatibility):  # fmt: skip
+def _write(work: Path, target: Path, human_path, side, base, size, options, elbow_deg,
+           counterweight, compatibility, copy_meshes):  # fmt: skip
     """Fit, couple and write every file of the output into ``work``: (report, pair)."""
     from meii_model.commands.build import build
 
@@ -293,7 +312,10 @@ def _write(work: Path, human_path, side, base, size, options, elbow_deg, counter
         write_arm(source, side, size)
     else:
         source = Path(human_path)
-    human = read_human(source, side, options, elbow_deg)
+    if human_path is not None and source.is_file() and is_mjcf(source):
+        human = read_human_mjcf(source, side, options, elbow_deg)
+    else:
+        human = read_human(source, side, options, elbow_deg)
     frame0 = human.shoulder.copy()
     exo = exo_axes(build_model(side, base))
     fitted = fit(exo, human, frame0)
@@ -317,17 +339,23 @@ def _write(work: Path, human_path, side, base, size, options, elbow_deg, counter
     values = {name: getattr(settings, name) for name in UNKNOWNS}
     poses = exo.poses({})
     cuffs = cuff_placements(human, poses, frame0, options.cuffs)
-    coupled = coupled_element(human, model, frame0, cuffs)
-    if coupled.copied_meshes:
-        (work / GEOMETRY).mkdir()
-        for src, name in coupled.copied_meshes:
-            shutil.copyfile(src, work / GEOMETRY / name)
-    (work / COUPLED_NAME).write_bytes(xml_bytes(coupled.root))
+    if human.engine == "mujoco":
+        coupled = assemble_mjcf.write_coupled(work, target, human, model, frame0, cuffs,
+                                              copy_meshes)  # fmt: skip
+        load_check = assemble_mjcf.check_loads(work / assemble_mjcf.COUPLED_MJCF)
+    else:
+        coupled = coupled_element(human, model, frame0, cuffs, target, copy_meshes)
+        if coupled.copied_meshes:
+            (work / GEOMETRY).mkdir()
+            for src, name in coupled.copied_meshes:
+                shutil.copyfile(src, work / GEOMETRY / name)
+        (work / COUPLED_NAME).write_bytes(xml_bytes(coupled.root))
+        load_check = check_loads(work / COUPLED_NAME)
     if human_path is None:
         source.unlink()
     data = report(human, model, exo, values, frame0, fitted, coupled, options)
     data["human"]["built_in"] = human_path is None  # the embedded arm (arm.py), no --human
-    data["load_check"] = check_loads(work / COUPLED_NAME)
+    data["load_check"] = load_check
     pair = Pair(exo, human, frame0, cuffs,
                 {role: m["sign"] for role, m in data["mapping"].items()})  # fmt: skip
     if compatibility:
@@ -390,5 +418,22 @@ def summary(result: CoupleResult) -> list[str]:
         force = max(c["max_force_n"] for c in block["cuffs"].values())
         lines.append(f"  {direction} ({block['driven']} driven): RMS/worst deg {worst}; "
                      f"largest cuff force {force:.1f} N")
-    lines.append(f"  files: {COUPLED_NAME}, {SUBJECT_NAME}, {EXO_FOLDER}/, {REPORT_NAME}")
+    lines += mesh_lines(r["human"])
+    coupled = r.get("coupled_model", COUPLED_NAME)
+    lines.append(f"  files: {coupled}, {SUBJECT_NAME}, {EXO_FOLDER}/, {REPORT_NAME}")
+    return lines
+
+
+def mesh_lines(human: dict) -> list[str]:
+    """The summary's lines on the human's meshes: how many are drawn, and each one that
+    could not be found."""
+    referenced, copied = human["meshes_referenced"], human["meshes_copied"]
+    missing = human["meshes_dropped"]
+    if not (referenced or copied or missing):
+        return ["  human meshes: none in the model"]
+    kept = (f"{len(referenced)} referenced where the human model has them" if referenced else
+            f"{len(copied)} copied into {GEOMETRY}/" if copied else "none found")  # fmt: skip
+    lines = [f"  human meshes: {kept}"]
+    if missing:
+        lines.append(f"  human meshes not found, left out ({len(missing)}): {', '.join(missing)}")
     return lines

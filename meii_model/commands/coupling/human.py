@@ -1,17 +1,21 @@
 """Reading a human OpenSim model: find its arm, and measure it at the reference pose.
 
-The arm is found by its coordinates' names (:data:`FAMILIES`: the Rajagopal/Hamner/Pose2Sim
-family with ``_r``/``_l`` suffixes, the MoBL-ARMS/Gonzalez-wrist family), or by the
-``[coordinates]`` table of a coupling file. The bodies follow from the joints: the elbow's
-parent is the upper arm, its child the forearm bone the exo's forearm cuff holds (the ulna,
-which does not turn with pronation), the pro/sup joint's child the radius, the wrist's child
-the hand.
+The arm is found in the model's joint graph (:mod:`.recognise`: by the coordinates' names, by
+the graph's order and by the axes), or by the ``[coordinates]`` table of a coupling file. The
+bodies follow from the joints: the elbow's parent is the upper arm (any body, ground
+included), its child the forearm bone the exo's forearm cuff holds (the ulna, which does not
+turn with pronation), the pro/sup joint's child the radius, the wrist's child the hand.
 
 The reference pose is the model's default pose with the elbow at ``elbow_deg`` of flexion
 (the exo's neutral, Table 4's 0, is 90 deg). There every arm axis is measured as a screw
 (:func:`~meii_model.commands.coupling.geometry.screw_axis`) from OpenSim's own body poses, so any
 joint type works; :meth:`HumanArm.body_poses` moves the arm by the product of exponentials of
 those screws, exact for revolute joints (tests compare it with OpenSim).
+
+When the elbow hangs from ground (a forearm-and-hand model) or from a body whose origin is no
+shoulder (closer to the elbow than :data:`SHOULDER_DISTANCE`), the shoulder - frame 0's origin,
+the upper-arm cuff's segment - is placed above the elbow centre, against gravity, at the
+upper arm's length for this forearm (de Leva's ratio, :data:`UPPER_TO_FOREARM`).
 """
 
 from __future__ import annotations
@@ -19,7 +23,7 @@ from __future__ import annotations
 import contextlib
 import math
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -27,9 +31,16 @@ from lxml import etree
 
 from meii_model.commands.coupling.geometry import Axis, rotation_about, screw_axis
 from meii_model.commands.coupling.options import ROLES, CouplingOptions
+from meii_model.commands.coupling.recognise import (
+    GraphCoordinate,
+    JointGraph,
+    axis_side,
+    find_arm,
+)
 from meii_model.errors import InputError
 
-#: family -> side -> role -> coordinate name.
+#: The name families the report names (family -> side -> role -> coordinate name); any other
+#: set of names the recogniser accepts is reported by how it was found.
 FAMILIES: dict[str, dict[str, dict[str, str]]] = {
     "Rajagopal/Hamner/Pose2Sim": {
         side: {"elbow": f"elbow_flex_{s}", "pro_sup": f"pro_sup_{s}",
@@ -55,6 +66,11 @@ STEP = 1e-5
 GRIP_FALLBACK = 0.07
 #: An arm's segments (bodies) and the roles whose motion moves each, base to tip.
 SEGMENTS = ("upper_arm", "forearm", "radius", "hand")
+#: An upper-arm body whose origin is closer than this to the elbow centre has no shoulder
+#: there (m); nor has ground.
+SHOULDER_DISTANCE = 0.1
+#: Upper arm over forearm length, de Leva (1996) Table 4, males: 281.7 / 268.9 mm.
+UPPER_TO_FOREARM = 0.2817 / 0.2689
 
 
 @dataclass(frozen=True)
@@ -91,6 +107,13 @@ class HumanArm:
     xml: etree._ElementTree  # the model as OpenSim 4.6 prints it, arm at the reference pose
     locked_elsewhere: tuple[str, ...]  # coordinates locked in the coupled model
     total_mass: float
+    ground: str = "ground"  # the model's ground body
+    shoulder_estimated: bool = False  # no shoulder in the model: placed above the elbow
+    engine: str = "opensim"
+    #: The ground frame of the measurements in the model's world (4x4): identity for OpenSim,
+    #: whose ground has frame 0's axes; for MuJoCo frame 0's axes in its world.
+    world_from_ground: np.ndarray = field(default_factory=lambda: np.eye(4))
+    source: object = None  # the engine's reader's own data (MJCF: human_mjcf.MjcfHuman)
 
     @property
     def upper_arm_length(self) -> float:
@@ -138,39 +161,66 @@ def _parse(path: Path) -> etree._ElementTree:
     return tree
 
 
-def recognise(names: set[str], side: str, options: CouplingOptions, path: Path):
-    """(family, role -> coordinate name) of the arm on ``side``; InputError naming what is
-    missing."""
-    if options.coordinates is not None:
-        missing = [n for n in options.coordinates.values() if n not in names]
-        if missing:
-            raise InputError(f"--human {path}: no coordinate {missing[0]!r} (from [coordinates] "
-                             "of the coupling file)")  # fmt: skip
-        return "mapped", dict(options.coordinates)
-    found_other_side = None
+def mapped_roles(names: set[str], options: CouplingOptions, source: str) -> dict[str, str]:
+    """The ``[coordinates]`` table of the coupling file, its names checked."""
+    missing = [n for n in options.coordinates.values() if n not in names]
+    if missing:
+        raise InputError(f"{source}: no coordinate {missing[0]!r} (from [coordinates] of the "
+                         "coupling file)")  # fmt: skip
+    return dict(options.coordinates)
+
+
+def family_of(roles: dict[str, str], how: str) -> str:
+    """The known family whose names these are, else how the arm was found."""
     for family, sides in FAMILIES.items():
-        for arm_side, roles in sides.items():
-            present = [n for n in roles.values() if n in names]
-            if len(present) == len(roles) and arm_side == side:
-                return family, dict(roles)
-            if present and arm_side == side:
-                missing = [n for n in roles.values() if n not in names]
-                raise InputError(
-                    f"--human {path}: the {side} arm ({family} names) lacks the coordinate "
-                    f"{missing[0]!r}; give the names in [coordinates] of a --coupling file"
-                )
-            if len(present) == len(roles):
-                found_other_side = arm_side
-    if found_other_side:
-        raise InputError(
-            f"--human {path}: no {side} arm (the model has a {found_other_side} arm); "
-            f"use --side {found_other_side}"
-        )
-    known = ", ".join(FAMILIES["Rajagopal/Hamner/Pose2Sim"][side].values())
-    raise InputError(
-        f"--human {path}: no {side} arm: none of the coordinates {known} (or elbow_flexion, "
-        "pro_sup, flexion, deviation); give the names in [coordinates] of a --coupling file"
-    )
+        if any(roles == dict(names) for names in sides.values()):
+            return family
+    return f"found {how}"
+
+
+def opensim_graph(model) -> JointGraph:
+    """The model's coordinates in its joint graph (:mod:`.recognise`), axes not measured."""
+    coords = model.getCoordinateSet()
+    dependents = _coupler_dependents(model)
+    out = []
+    for i in range(coords.getSize()):
+        coord = coords.get(i)
+        joint = coord.getJoint()
+        index = next(k for k in range(joint.numCoordinates())
+                     if joint.get_coordinates(k).getName() == coord.getName())  # fmt: skip
+        out.append(GraphCoordinate(
+            coord.getName(), joint.getName(), joint.getParentFrame().findBaseFrame().getName(),
+            joint.getChildFrame().findBaseFrame().getName(), index, coord.getMotionType() == 1,
+            coord.getRangeMin(), coord.getRangeMax(), coord.getName() in dependents))  # fmt: skip
+    return JointGraph(out, _parent_map(model))
+
+
+def _measure_opensim(model):
+    """A callable filling a graph's axes: every rotation's screw at the file's default pose."""
+
+    def measure(graph: JointGraph) -> None:
+        with quiet():
+            state = model.initSystem()
+        coords = model.getCoordinateSet()
+        for c in graph.coordinates:
+            if c.rotational and not c.dependent:
+                coord = coords.get(c.name)
+                frame = coord.getJoint().getChildFrame()
+                with contextlib.suppress(ValueError):  # a rotation that only translates here
+                    graph.axes[c.name] = _screw(model, state, coord, frame, coord.getValue(state))
+
+    return measure
+
+
+def _screw(model, state, coord, frame, value: float) -> Axis:
+    ends = []
+    for sign in (-1.0, 1.0):
+        coord.setValue(state, value + sign * STEP, False)
+        model.realizePosition(state)
+        ends.append(_pose(frame, state))
+    coord.setValue(state, value, False)
+    model.realizePosition(state)
+    return screw_axis(ends[0], ends[1])
 
 
 def _pose(frame, state) -> np.ndarray:
@@ -206,15 +256,22 @@ def read_human(
     options = options or CouplingOptions()
     tree = _parse(path)
     names = {c.get("name") for c in tree.iter("Coordinate") if c.get("name")}
-    family, roles = recognise(names, side, options, path)
     osim = opensim_module()
     with quiet():  # an older file's "Updating Model file", its missing meshes: handled here
         try:
             model = osim.Model(str(path))
+            model.finalizeConnections()
         except RuntimeError as exc:
             raise InputError(
                 f"--human {path}: OpenSim cannot load it ({_first_line(exc)})"
             ) from None
+    source = f"--human {path}"
+    if options.coordinates is not None:
+        family, roles, sided = "mapped", mapped_roles(names, options, source), True
+    else:
+        found = find_arm(opensim_graph(model), side, source, _measure_opensim(model))
+        family, roles, sided = family_of(found.roles, found.family), found.roles, (
+            found.side is not None)  # fmt: skip
     coords = model.getCoordinateSet()
     info: dict[str, CoordinateInfo] = {}
     for role, name in roles.items():
@@ -265,52 +322,76 @@ def read_human(
             raise InputError(f"--human {path}: OpenSim cannot initialise it "
                              f"({_first_line(exc)})") from None  # fmt: skip
     joints = {role: coords.get(name).getJoint() for role, name in roles.items()}
-    bodies = {
-        "upper_arm": joints["elbow"].getParentFrame().findBaseFrame().getName(),
-        "forearm": joints["elbow"].getChildFrame().findBaseFrame().getName(),
-        "radius": joints["pro_sup"].getChildFrame().findBaseFrame().getName(),
-        "hand": joints["wrist_deviation"].getChildFrame().findBaseFrame().getName(),
+    base_frames = {
+        "upper_arm": joints["elbow"].getParentFrame().findBaseFrame(),
+        "forearm": joints["elbow"].getChildFrame().findBaseFrame(),
+        "radius": joints["pro_sup"].getChildFrame().findBaseFrame(),
+        "hand": joints["wrist_deviation"].getChildFrame().findBaseFrame(),
     }
-    body_set = model.getBodySet()
-    frames = {segment: body_set.get(name) for segment, name in bodies.items()}
-    poses = {segment: _pose(frame, state) for segment, frame in frames.items()}
+    bodies = {segment: frame.getName() for segment, frame in base_frames.items()}
+    poses = {segment: _pose(frame, state) for segment, frame in base_frames.items()}
     axes = {}
     for role, name in roles.items():
-        coord = coords.get(name)
-        moved = frames["hand"] if role.startswith("wrist") else (
-            frames["forearm"] if role == "elbow" else frames["radius"])  # fmt: skip
-        value = info[role].reference
-        ends = []
-        for sign in (-1.0, 1.0):
-            coord.setValue(state, value + sign * STEP, False)
-            model.realizePosition(state)
-            ends.append(_pose(moved, state))
-        coord.setValue(state, value, False)
-        model.realizePosition(state)
-        axes[role] = screw_axis(ends[0], ends[1])
+        moved = base_frames["hand"] if role.startswith("wrist") else (
+            base_frames["forearm"] if role == "elbow" else base_frames["radius"])  # fmt: skip
+        try:
+            axes[role] = _screw(model, state, coords.get(name), moved, info[role].reference)
+        except ValueError:
+            raise InputError(f"{source}: {name} ({role}) does not turn the arm: it is no "
+                             "rotation") from None  # fmt: skip
+    if not sided and axis_side(axes) != side:
+        other = axis_side(axes)
+        raise InputError(f"{source}: no {side} arm (the model has a {other} arm); use "
+                         f"--side {other}")  # fmt: skip
     chain = _chain_order(model, roles)
+    body_set = model.getBodySet()
     grip_body = options.grip_body or bodies["hand"]
     if not body_set.contains(grip_body):
         raise InputError(f"--human {path}: no body {grip_body!r} (grip.body of the coupling file)")
     grip_pose = _pose(body_set.get(grip_body), state)
     local = (np.array(options.grip_point) if options.grip_point is not None
-             else body_set.get(grip_body).getMassCenter().to_numpy())  # fmt: skip
-    elbow_centre = axes["elbow"].closest_point(axes["pro_sup"])
-    wrist_centre = axes["wrist_flexion"].closest_point(axes["wrist_deviation"])
-    if options.grip_point is None and np.linalg.norm(local) < 1e-3:
-        grip = wrist_centre + GRIP_FALLBACK * _unit(wrist_centre - elbow_centre)
-    else:
-        grip = grip_pose[:3, :3] @ local + grip_pose[:3, 3]
+             else inverse_point(grip_pose, _subtree_mass(model, state, grip_body)[1]))
+    gravity = model.getGravity().to_numpy()
     distal_mass, distal_com = _subtree_mass(model, state, bodies["forearm"])
     total = sum(body_set.get(i).getMass() for i in range(body_set.getSize()))
-    xml = _printed(model)
-    return HumanArm(
+    ground = model.getGround().getName()
+    return measured_arm(
         path=path, model_name=model.getName(), side=side, family=family, coordinates=info,
         bodies=bodies, axes=axes, chain=chain, reference_poses=poses,
-        shoulder=poses["upper_arm"][:3, 3].copy(), elbow_centre=elbow_centre,
-        wrist_centre=wrist_centre, grip_point=grip, grip_body=grip_body,
-        distal_mass=distal_mass, distal_com=distal_com, xml=xml,
-        locked_elsewhere=tuple(locked), total_mass=float(total),
+        grip_pose=grip_pose, grip_local=local, grip_given=options.grip_point is not None,
+        grip_body=grip_body, distal_mass=distal_mass, distal_com=distal_com,
+        xml=_printed(model), locked_elsewhere=tuple(locked), total_mass=float(total),
+        ground=ground, up=-gravity / np.linalg.norm(gravity),
+    )  # fmt: skip
+
+
+def inverse_point(pose: np.ndarray, point: np.ndarray) -> np.ndarray:
+    """``point`` (ground) in the frame ``pose`` (4x4) places."""
+    return pose[:3, :3].T @ (np.asarray(point, float) - pose[:3, 3])
+
+
+def measured_arm(*, axes, reference_poses, bodies, ground, up, grip_pose, grip_local,
+                 grip_given, **fields) -> HumanArm:  # fmt: skip
+    """The HumanArm of the measurements (both engines): the joint centres from the axes, the
+    grip, and the shoulder (module text). ``grip_local``: the grip in the grip body's frame,
+    given or the centre of mass of the body and all it carries (the fingers of a hand of many
+    bones); within 1 mm of the body's origin it is taken as none (:data:`GRIP_FALLBACK`)."""
+    elbow_centre = axes["elbow"].closest_point(axes["pro_sup"])
+    wrist_centre = axes["wrist_flexion"].closest_point(axes["wrist_deviation"])
+    if not grip_given and np.linalg.norm(grip_local) < 1e-3:
+        grip = wrist_centre + GRIP_FALLBACK * _unit(wrist_centre - elbow_centre)
+    else:
+        grip = grip_pose[:3, :3] @ grip_local + grip_pose[:3, 3]
+    shoulder = reference_poses["upper_arm"][:3, 3].copy()
+    estimated = bodies["upper_arm"] == ground or bool(
+        np.linalg.norm(shoulder - elbow_centre) < SHOULDER_DISTANCE)  # fmt: skip
+    if estimated:
+        length = UPPER_TO_FOREARM * float(np.linalg.norm(wrist_centre - elbow_centre))
+        shoulder = elbow_centre + length * np.asarray(up, float)
+    return HumanArm(
+        axes=axes, reference_poses=reference_poses, bodies=bodies, ground=ground,
+        shoulder=shoulder, elbow_centre=elbow_centre, wrist_centre=wrist_centre,
+        grip_point=grip, shoulder_estimated=estimated, **fields,
     )  # fmt: skip
 
 
