@@ -70,9 +70,15 @@ def command(directory, arm, pose, size_text, frames, output):
         output_file(output, "-o", suffix=".png")
     view = {}
     if (Path(directory) / "coupling.json").is_file():  # meii-model couple's folder
-        from meii_model.commands.coupling.picture import arm_overlay, azimuth, exo_folder
+        from meii_model.commands.coupling.picture import (
+            arm_overlay,
+            azimuth,
+            exo_folder,
+            human_meshes,
+        )
 
-        view = {"overlay": arm_overlay(directory, values), "azimuth": azimuth(directory)}
+        view = {"overlay": arm_overlay(directory, values), "azimuth": azimuth(directory),
+                "extra": human_meshes(directory)}  # fmt: skip
         directory = exo_folder(directory)
     folder = Path(directory)
     inputs = [folder / "manifest.json", *sorted((folder / "meshes").glob("*.stl"))]

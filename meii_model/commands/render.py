@@ -147,7 +147,7 @@ def _shaded(colour, normals: np.ndarray) -> np.ndarray:
 
 
 def _scene(model, q: np.ndarray, meshes: dict[str, trimesh.Trimesh],
-           azimuth: float = CAMERA_AZIMUTH):  # fmt: skip
+           azimuth: float = CAMERA_AZIMUTH, extra=()):  # fmt: skip
     """World triangles (N, 3, 3) facing the camera, their face colours (N, 4), link poses.
 
     Faces turned away from the camera are dropped (every mesh is closed and outward) and long
@@ -166,6 +166,12 @@ def _scene(model, q: np.ndarray, meshes: dict[str, trimesh.Trimesh],
         visible = normals @ toward_camera > EDGE_ON  # edge-on faces draw as stray lines
         triangles.append(world[visible])
         colours.append(_shaded(BODY_COLOURS.get(name, OTHER_COLOUR), normals[visible]))
+    for world, colour in extra:  # drawn from both sides: their windings are not known
+        normals = np.cross(world[:, 1] - world[:, 0], world[:, 2] - world[:, 0])
+        normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-300)
+        normals *= np.where(normals @ toward_camera < 0, -1.0, 1.0)[:, None]
+        triangles.append(world)
+        colours.append(_shaded(colour, normals))
     return np.concatenate(triangles), np.concatenate(colours), poses
 
 
@@ -179,6 +185,7 @@ def render_pose(
     inputs: tuple = (),
     overlay: list[tuple[np.ndarray, str, float]] | None = None,
     azimuth: float = CAMERA_AZIMUTH,
+    extra: list[tuple[np.ndarray, tuple[float, float, float]]] | None = None,
 ) -> Path:
     """Draw ``model`` at ``pose`` into the PNG file ``out`` of ``size`` = (width, height) px.
 
@@ -187,10 +194,12 @@ def render_pose(
     with their labels. ``mesh_dir``: a folder of ``<link>.stl`` files (a build's ``meshes/``);
     None draws freshly generated meshes. ``overlay``: polylines drawn over the meshes, each
     (points (N, 3) in frame 0, colour, line width), e.g. a coupled arm's segments.
-    ``azimuth``: the camera's heading about the vertical (deg; 0 from the front)."""
+    ``azimuth``: the camera's heading about the vertical (deg; 0 from the front). ``extra``:
+    more meshes, each (triangles (N, 3, 3) in frame 0, colour), e.g. a coupled person's."""
     width, height = _check_size(size)
     q = pose_coordinates(model, pose)
-    triangles, colours, poses = _scene(model, q, load_meshes(model, mesh_dir), azimuth)
+    triangles, colours, poses = _scene(model, q, load_meshes(model, mesh_dir), azimuth,
+                                       extra or ())  # fmt: skip
     plot_triangles = triangles @ WORLD_TO_PLOT.T
 
     figure = Figure(figsize=(width / DPI, height / DPI), dpi=DPI, facecolor=BACKGROUND)

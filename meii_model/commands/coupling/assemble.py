@@ -11,8 +11,9 @@
   point with the human segment's axes at the reference pose: the straps are put on at the
   reference pose, so they start undeflected.
 - Human meshes: a mesh file found where OpenSim finds it for the human model (beside the
-  file, or in its ``Geometry/`` folder) is referenced there, by its path relative to the
-  output folder; with ``copy_meshes`` it is copied into the output's ``Geometry/`` instead,
+  file, or in its ``Geometry/`` folder) is referenced there by its absolute path (OpenSim
+  4.6 resolves a relative path with folders from the working directory, not from the model's
+  folder); with ``copy_meshes`` it is copied into the output's ``Geometry/`` instead,
   where OpenSim looks. One found nowhere is left out of the model (OpenSim would only warn,
   and draw nothing), and the report and the summary name it.
 """
@@ -92,10 +93,10 @@ def find_mesh(name: str, folders: tuple[Path, ...]) -> Path | None:
 
 def place_meshes(
     names: list[str], folders: tuple[Path, ...], out_dir: Path, copy: bool,
-    copy_folder: str = GEOMETRY,
+    copy_folder: str = GEOMETRY, absolute: bool = False,
 ) -> tuple[dict[str, str | None], HumanMeshes]:  # fmt: skip
     """name -> the path to write into the coupled model (None: found nowhere), and the
-    record. ``out_dir``: the output folder the paths are relative to."""
+    record. ``out_dir``: the output folder the paths are relative to (unless ``absolute``)."""
     written: dict[str, str | None] = {}
     referenced, copied, missing, taken = [], [], [], {}
     for name in names:
@@ -113,7 +114,8 @@ def place_meshes(
             written[name] = f"{copy_folder}/{target}"
             copied.append((found, target))
         else:
-            written[name] = Path(os.path.relpath(os.path.abspath(found), out_dir)).as_posix()
+            full = os.path.abspath(found)
+            written[name] = Path(full if absolute else os.path.relpath(full, out_dir)).as_posix()
             referenced.append((name, written[name]))
     return written, HumanMeshes(tuple(referenced), tuple(copied), tuple(missing))
 
@@ -214,7 +216,10 @@ def _human_meshes(model: etree._Element, source: Path, out_dir: Path, copy: bool
     meshes = list(model.iter("Mesh"))
     names = [((m.find("mesh_file").text or "").strip() if m.find("mesh_file") is not None
               else "") for m in meshes]  # fmt: skip
-    written, record = place_meshes(names, (folder, folder / GEOMETRY), out_dir, copy)
+    # Absolute: OpenSim 4.6 looks a path with folders in it up from the working directory,
+    # not from the model's (measured: tests/commands/coupling/test_couple.py).
+    written, record = place_meshes(names, (folder, folder / GEOMETRY), out_dir, copy,
+                                   absolute=True)  # fmt: skip
     for mesh, name in zip(meshes, names, strict=True):
         if written[name] is None:
             mesh.getparent().remove(mesh)

@@ -389,7 +389,8 @@ def check_loads(path: Path) -> dict:
         errors = np.array([state.getQErr().get(i) for i in range(state.getQErr().size())])
     return {"warnings": 0, "constraint_error_m": float(np.max(np.abs(errors), initial=0.0)),
             "bodies": model.getBodySet().getSize(), "coordinates":
-            model.getCoordinateSet().getSize()}  # fmt: skip
+            model.getCoordinateSet().getSize(), "degrees_of_freedom": int(state.getNU()),
+            "muscles": int(model.getMuscles().getSize())}  # fmt: skip
 
 
 def summary(result: CoupleResult) -> list[str]:

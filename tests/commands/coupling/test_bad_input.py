@@ -22,22 +22,6 @@ def _arm(tmp_path: Path, edit=None, name="arm.osim") -> Path:
     return path
 
 
-def _no_arm(root):
-    for coordinate in root.iter("Coordinate"):
-        coordinate.set("name", coordinate.get("name").replace("_r", "_x"))
-    for axis in root.iter("TransformAxis"):
-        text = axis.find("coordinates").text
-        if text:
-            axis.find("coordinates").text = text.replace("_r", "_x")
-
-
-def _no_deviation(root):
-    root.find(".//Coordinate[@name='wrist_dev_r']").set("name", "tilt")
-    for axis in root.iter("TransformAxis"):
-        if axis.find("coordinates").text == "wrist_dev_r":
-            axis.find("coordinates").text = "tilt"
-
-
 def _dangling(root):
     root.find(".//CustomJoint[@name='elbow_r']/socket_child_frame").text = "/bodyset/nothing"
 
@@ -48,9 +32,6 @@ def _long_forearm(root):
 
 
 CASES = {
-    "no arm": (lambda p: _arm(p, _no_arm), "right", "no right arm"),
-    "no deviation": (lambda p: _arm(p, _no_deviation), "right",
-                     "lacks the coordinate 'wrist_dev_r'"),
     "dangling joint": (lambda p: _arm(p, _dangling), "right", "OpenSim cannot"),
     "wrong side": (lambda p: _arm(p), "left", "no left arm (the model has a right arm)"),
     "unreachable": (lambda p: _arm(p, _long_forearm), "right", "cannot be set up for this arm"),

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -41,30 +42,86 @@ def test_the_coupled_model_loads_and_initialises_without_a_warning(
     assert result.report["human"]["bodies"]["hand"] in names
 
 
-def test_the_fetched_model_s_missing_meshes_are_dropped_and_listed(coupled_pose2sim):
-    report = coupled_pose2sim["right"].report
-    assert "humerus_rv.vtp" in report["human"]["meshes_dropped"]
-    text = (coupled_pose2sim["right"].out_dir / COUPLED_NAME).read_text(encoding="utf-8")
-    assert "humerus_rv.vtp" not in text
+def test_the_fetched_model_s_meshes_are_referenced_where_it_has_them(coupled_pose2sim,
+                                                                     simple_model):
+    result = coupled_pose2sim["right"]
+    human = result.report["human"]
+    assert len(human["meshes_referenced"]) == 79 and human["meshes_dropped"] == []
+    coupled = etree.parse(str(result.out_dir / COUPLED_NAME)).getroot()
+    files = [m.text for m in coupled.iter("mesh_file") if not m.text.startswith("exo/")]
+    assert len(files) == 79 and "humerus_rv.vtp" in {Path(f).name for f in files}
+    for name in files:  # where the human model has them
+        assert Path(name).is_absolute() and Path(name).is_file(), name
+        assert Path(name).parent == simple_model.parent / "Geometry"
+    assert not (result.out_dir / "Geometry").exists()
 
 
-def test_a_mesh_beside_the_human_model_is_copied_into_geometry(tmp_path):
+def _arm_with_meshes(tmp_path, names):
     root = arm_element("right", BodySize())
-    body = root.find(".//Body[@name='hand_r']")
-    geometry = etree.SubElement(body, "attached_geometry")
-    mesh = etree.SubElement(geometry, "Mesh", name="hand_mesh")
-    etree.SubElement(mesh, "socket_frame").text = ".."
-    etree.SubElement(mesh, "mesh_file").text = "hand.stl"
+    for body_name, mesh_name in names:
+        body = root.find(f".//Body[@name='{body_name}']")
+        geometry = etree.SubElement(body, "attached_geometry")
+        mesh = etree.SubElement(geometry, "Mesh", name=f"{body_name}_mesh")
+        etree.SubElement(mesh, "socket_frame").text = ".."
+        etree.SubElement(mesh, "mesh_file").text = mesh_name
     (tmp_path / "Geometry").mkdir()
     import trimesh
 
     trimesh.creation.box((0.08, 0.02, 0.08)).export(tmp_path / "Geometry" / "hand.stl")
     source = tmp_path / "arm.osim"
     source.write_bytes(etree.tostring(root))
-    result = couple(source, "right", out=tmp_path / "out")
-    assert (result.out_dir / "Geometry" / "hand.stl").is_file()
-    assert result.report["human"]["meshes_copied"] == ["hand.stl"]
-    assert _load(result.out_dir / COUPLED_NAME)[2] == ""
+    return source
+
+
+@pytest.fixture(scope="module")
+def with_meshes(tmp_path_factory):
+    """The embedded arm with a hand mesh in its Geometry/ and an ulna mesh nowhere, coupled
+    with its meshes referenced and copied: (folder of the arm, copy -> CoupleResult)."""
+    folder = tmp_path_factory.mktemp("with_meshes")
+    source = _arm_with_meshes(folder, [("hand_r", "hand.stl"), ("ulna_r", "ulna.vtp")])
+    return folder, {copy: couple(source, "right", out=folder / f"out_{copy}", copy_meshes=copy)
+                    for copy in (False, True)}  # fmt: skip
+
+
+@pytest.mark.parametrize("copy", [False, True])
+def test_meshes_are_referenced_or_copied_and_the_missing_ones_named(with_meshes, copy):
+    from meii_model.commands.coupling.couple import summary
+
+    folder, results = with_meshes
+    result = results[copy]
+    human = result.report["human"]
+    assert human["meshes_dropped"] == ["ulna.vtp"]
+    if copy:
+        assert human["meshes_copied"] == ["hand.stl"] and human["meshes_referenced"] == []
+        assert (result.out_dir / "Geometry" / "hand.stl").is_file()
+    else:
+        assert human["meshes_referenced"] == [(folder / "Geometry" / "hand.stl").as_posix()]
+        assert not (result.out_dir / "Geometry").exists()
+    assert "ulna.vtp" not in (result.out_dir / COUPLED_NAME).read_text(encoding="utf-8")
+    lines = summary(result)
+    assert "  human meshes not found, left out (1): ulna.vtp" in lines
+    assert _load(result.out_dir / COUPLED_NAME)[2] == ""  # OpenSim finds the hand's mesh
+
+
+def test_the_coupled_picture_shows_the_person(with_meshes, coupled_embedded, tmp_path):
+    from click.testing import CliRunner
+    from PIL import Image
+
+    from meii_model.commands.coupling.picture import HUMAN_COLOUR
+    from meii_model_cli.main import cli
+
+    pictures = {}
+    for label, out in (("with", with_meshes[1][False].out_dir),
+                       ("without", coupled_embedded["right"].out_dir)):  # fmt: skip
+        picture = tmp_path / f"{label}.png"
+        drawn = CliRunner().invoke(cli, ["render", str(out), "--size", "160x200", "-o",
+                                         str(picture)])  # fmt: skip
+        assert drawn.exit_code == 0, drawn.output
+        pixels = np.asarray(Image.open(picture).convert("RGB")).astype(float) / 255
+        hue = pixels / np.maximum(pixels.sum(axis=2, keepdims=True), 1e-9)
+        bone = np.asarray(HUMAN_COLOUR) / sum(HUMAN_COLOUR)
+        pictures[label] = int((np.abs(hue - bone).max(axis=2) < 0.012).sum())
+    assert pictures["with"] > 30 + pictures["without"]  # the hand's box is drawn
 
 
 @pytest.mark.parametrize("side", ["right", "left"])
