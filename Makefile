@@ -109,14 +109,17 @@ bench: $(STAMP) human-models ## Run the benchmarks in benchmarks/bench_*.py (ben
 lint: $(STAMP) ## Lint with ruff
 	$(BIN)/ruff check .
 
-render-readme: build ## Render the README pictures docs/img/right.png, left.png, coupled_right.png
+render-readme: build human-models ## Render the README pictures docs/img/right.png, left.png, coupled_right.png, coupled_myoarm.png
 	@set -e; mkdir -p docs/img; for arm in $(ARMS); do \
 		cmd="$(BIN)/meii-model render build/$$arm --pose elbow=-45,forearm=30,alpha=10,beta=0,xc=0.095 --size 560x700 -o docs/img/$$arm.png"; \
 		echo "$$cmd"; MPLBACKEND=Agg $$cmd; \
 	done; \
 	$(BIN)/meii-model couple --side right --out build/couple_right --force; \
 	MPLBACKEND=Agg $(BIN)/meii-model render build/couple_right --size 560x700 \
-		-o docs/img/coupled_right.png
+		-o docs/img/coupled_right.png; \
+	$(BIN)/meii-model couple --human $(MYOARM_FILES) --side right --out build/couple_myoarm --force; \
+	MPLBACKEND=Agg $(BIN)/meii-model render build/couple_myoarm --size 560x700 \
+		-o docs/img/coupled_myoarm.png
 
 clean: ## Remove build/, dist/ and caches (keeps .venv)
 	rm -rf build dist .setuptools-build .pytest_cache .ruff_cache .hypothesis *.egg-info opensim.log

@@ -17,10 +17,10 @@ from meii_model_cli.commands._common import Choice
     "--human",
     type=click.Path(path_type=Path, dir_okay=False),
     default=None,
-    metavar="MODEL.osim",
-    help="An OpenSim 4.x model with an arm (Rajagopal/Hamner/Pose2Sim or MoBL-ARMS names, or "
-    "any other with a --coupling file naming its coordinates). Default: the embedded arm, "
-    "sized by the [body] table of --config (de Leva 1996).",
+    metavar="MODEL.osim|MODEL.xml",
+    help="An OpenSim 4.x model or a MuJoCo MJCF model (e.g. MyoSuite's MyoArm) with an arm: "
+    "found by its coordinates' names and axes, or named in a --coupling file. Default: the "
+    "embedded arm, sized by the [body] table of --config (de Leva 1996).",
 )
 @click.option("--side", type=Choice(ARMS), default="right", show_default=True,
               help="Which arm wears the exo.")  # fmt: skip
@@ -56,9 +56,10 @@ def command(
     human: Path | None, side: str, config: Path | None, coupling: Path | None, elbow_deg: float,
     counterweight: bool, compatibility: bool, copy_meshes: bool, out: Path | None, force: bool,
 ) -> None:  # fmt: skip
-    """Fit the exo's passive settings to a person's arm and write the coupled OpenSim model.
+    """Fit the exo's passive settings to a person's arm and write the coupled model.
 
-    Writes exo_human.osim (exo and arm, cuffs as bushings), subject.toml (the fitted
+    Writes exo_human.osim (exo and arm, cuffs as bushings) or, for an MJCF human,
+    exo_human.xml (cuffs as springs, a neutral keyframe), subject.toml (the fitted
     settings: meii-model build --config reproduces the exo), exo/ (that build) and
     coupling.json (misalignment per joint pair, the grip offset, the coordinate mapping).
 
