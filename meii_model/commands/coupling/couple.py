@@ -419,21 +419,22 @@ def summary(result: CoupleResult) -> list[str]:
         force = max(c["max_force_n"] for c in block["cuffs"].values())
         lines.append(f"  {direction} ({block['driven']} driven): RMS/worst deg {worst}; "
                      f"largest cuff force {force:.1f} N")
-    lines += mesh_lines(r["human"])
+    lines += mesh_lines(r["human"], assemble_mjcf.HUMAN_MESHES if r.get("engine") == "mujoco"
+                        else GEOMETRY)  # fmt: skip
     coupled = r.get("coupled_model", COUPLED_NAME)
     lines.append(f"  files: {coupled}, {SUBJECT_NAME}, {EXO_FOLDER}/, {REPORT_NAME}")
     return lines
 
 
-def mesh_lines(human: dict) -> list[str]:
+def mesh_lines(human: dict, folder: str = GEOMETRY) -> list[str]:
     """The summary's lines on the human's meshes: how many are drawn, and each one that
-    could not be found."""
+    could not be found (``folder``: where copies go)."""
     referenced, copied = human["meshes_referenced"], human["meshes_copied"]
     missing = human["meshes_dropped"]
     if not (referenced or copied or missing):
         return ["  human meshes: none in the model"]
     kept = (f"{len(referenced)} referenced where the human model has them" if referenced else
-            f"{len(copied)} copied into {GEOMETRY}/" if copied else "none found")  # fmt: skip
+            f"{len(copied)} copied into {folder}/" if copied else "none found")  # fmt: skip
     lines = [f"  human meshes: {kept}"]
     if missing:
         lines.append(f"  human meshes not found, left out ({len(missing)}): {', '.join(missing)}")
