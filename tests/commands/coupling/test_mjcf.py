@@ -5,6 +5,7 @@ with every muscle, the cuffs holding, the loops closed, no warnings; short horiz
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -205,6 +206,64 @@ def test_an_mjcf_arm_without_a_wrist_is_refused_in_one_line(tmp_path):
     assert len(lines) == 1 and "no right wrist: no wrist flexion and no wrist deviation " \
         "coordinate beyond 'pro_sup'" in lines[0]  # fmt: skip
     assert not (tmp_path / "out").exists()
+
+
+def _forearm_on_world(tmp_path, side: str):
+    """A forearm-and-hand MJCF whose elbow hangs from the world, joints named as no family
+    names them, a hand mesh in ``meshes/``; the left one the right's mirror image through the
+    sagittal plane (world y = 0: a hinge axis a becomes -M a)."""
+    import trimesh
+
+    sign = 1 if side == "right" else -1
+    (tmp_path / "meshes").mkdir()
+    trimesh.creation.box((0.08, 0.02, 0.08)).export(tmp_path / "meshes" / "hand.stl")
+    root = etree.Element("mujoco", model=f"forearm_{side}")
+    etree.SubElement(root, "compiler", angle="radian", meshdir="meshes")
+    asset = etree.SubElement(root, "asset")
+    etree.SubElement(asset, "mesh", name="hand", file="hand.stl")
+    world = etree.SubElement(root, "worldbody")
+    fore = etree.SubElement(world, "body", name="ulna", pos="0 0 0.92")
+    etree.SubElement(fore, "joint", name="EL", axis="0 1 0", range="0 2.2")
+    etree.SubElement(fore, "geom", type="capsule", fromto="0 0 0 0 0 -0.26", size="0.02")
+    radius = etree.SubElement(fore, "body", name="radius")
+    etree.SubElement(radius, "joint", name="PS", axis=f"0 0 {sign}", range="-1.5 1.5")
+    etree.SubElement(radius, "geom", type="sphere", size="0.01")
+    hand = etree.SubElement(radius, "body", name="hand", pos="0 0 -0.26")
+    etree.SubElement(hand, "joint", name="WF", axis="0 1 0", range="-1 1")
+    etree.SubElement(hand, "joint", name="WD", axis=f"{sign} 0 0", range="-0.3 0.5")
+    etree.SubElement(hand, "geom", type="mesh", mesh="hand", pos="0 0 -0.05")
+    path = tmp_path / f"{side}.xml"
+    path.write_bytes(etree.tostring(root))
+    return path
+
+
+def test_a_mirrored_left_forearm_on_the_world_with_unknown_names_is_coupled(tmp_path):
+    import shutil
+
+    from meii_model.commands.coupling.couple import couple, summary
+
+    path = _forearm_on_world(tmp_path, "left")
+    refused = CliRunner().invoke(cli, ["couple", "--human", str(path), "--side", "right",
+                                       "--out", str(tmp_path / "no")])  # fmt: skip
+    assert refused.exit_code == 2 and len(refused.stderr.splitlines()) == 1
+    assert refused.stderr.strip().endswith("no right arm (the model has a left arm); use "
+                                           "--side left")  # fmt: skip
+    result = couple(path, "left", out=tmp_path / "out", copy_meshes=True)
+    report = result.report
+    assert report["human"]["family"] == "found by axes"
+    assert report["human"]["bodies"]["upper_arm"] == "world"
+    assert report["human"]["shoulder_estimated"] is True
+    assert report["human"]["meshes_copied"] == ["hand.stl"]
+    assert "  human meshes: 1 copied into human_meshes/" in summary(result)
+    assert max(m["angle_deg"] for m in report["misalignment"].values()) < 1e-6
+    moved = shutil.move(result.out_dir, tmp_path / "moved")  # the copy travels with it
+    model = compile_file(Path(moved) / COUPLED_MJCF, COUPLED_MJCF)
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("neutral").id)
+    mujoco.mj_forward(model, data)
+    rows = data.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY
+    assert np.abs(data.efc_pos[rows]).max() < 1e-9
+    assert model.body("cuff/upper_arm").id > 0  # held to the world, the elbow's parent
 
 
 def test_flattening_makes_every_asset_file_absolute_and_existing(myoarm_model):

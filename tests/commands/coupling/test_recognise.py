@@ -6,9 +6,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from meii_model.commands.coupling.human import read_human
 from meii_model.commands.coupling.recognise import name_role
+from meii_model.errors import InputError
 from meii_model_cli.main import cli
 from tests.commands.coupling.conftest import arm_file, elbow_on_ground, rename_coordinates
 
@@ -127,3 +130,51 @@ def test_a_model_without_a_wrist_or_forearm_is_refused_in_one_line(tmp_path, edi
     assert len(lines) == 1 and lines[0].startswith("meii-model: error: --human ")
     assert message in lines[0]
     assert not (tmp_path / "out").exists()
+
+
+_GRAPH = {}
+
+
+def _embedded_graph(tmp_path_factory):
+    """The embedded right arm's joint graph, names no family knows, axes measured."""
+    if "graph" not in _GRAPH:
+        from meii_model.commands.coupling.human import _measure_opensim, opensim_graph
+        from meii_model.engines.opensim_engine import opensim_module
+
+        new = {"elbow": "j1", "pro_sup": "j2", "wrist_flexion": "j3", "wrist_deviation": "j4"}
+        path = arm_file(tmp_path_factory.mktemp("graph"), edit=_names("right", new))
+        model = opensim_module().Model(str(path))
+        model.finalizeConnections()
+        graph = opensim_graph(model)
+        _measure_opensim(model)(graph)
+        _GRAPH["graph"] = graph
+    return _GRAPH["graph"]
+
+
+@settings(max_examples=25, deadline=None)
+@given(rotation=st.lists(st.floats(-3.0, 3.0), min_size=3, max_size=3),
+       shift=st.lists(st.floats(-2.0, 2.0), min_size=3, max_size=3), mirrored=st.booleans())
+def test_the_arm_found_by_axes_turns_and_mirrors_with_the_model(tmp_path_factory, rotation,
+                                                                shift, mirrored):  # fmt: skip
+    """Moving the whole model finds the same arm; mirroring it finds the other side's (an
+    axis is a pseudovector: under a reflection M it becomes -M a through M p)."""
+    from dataclasses import replace
+
+    from scipy.spatial.transform import Rotation
+
+    from meii_model.commands.coupling.geometry import Axis
+    from meii_model.commands.coupling.recognise import find_arm
+
+    graph = _embedded_graph(tmp_path_factory)
+    turn = Rotation.from_rotvec(rotation).as_matrix()
+    reflect = np.diag([1.0, 1.0, -1.0]) if mirrored else np.eye(3)
+    moved = replace(graph, axes={
+        name: Axis((-1 if mirrored else 1) * turn @ reflect @ a.direction,
+                   turn @ reflect @ a.point + np.array(shift))
+        for name, a in graph.axes.items()})  # fmt: skip
+    side = "left" if mirrored else "right"
+    found = find_arm(moved, side, "--human model")
+    assert found.roles == {"elbow": "j1", "pro_sup": "j2", "wrist_flexion": "j3",
+                           "wrist_deviation": "j4"}  # fmt: skip
+    with pytest.raises(InputError, match=f"the model has a {side} arm"):
+        find_arm(moved, "right" if mirrored else "left", "--human model")
