@@ -503,7 +503,9 @@ def exo_neutral(exo: RobotModel, prefix: str) -> dict[str, float]:
 
 def neutral_qpos(model, human: HumanArm, exo_values: dict[str, float]) -> np.ndarray:
     """qpos of the coupled model's ``neutral`` keyframe (module text)."""
-    mujoco = __import__("mujoco")
+    from meii_model.errors import require
+
+    mujoco = require("mujoco", "engines")
     qpos = np.array(model.qpos0, float)
     values = _held_values(human)
     values.update(exo_values)

@@ -191,6 +191,8 @@ def report(human: HumanArm, model, exo, values, frame0, fitted, coupled, options
                 for role, c in human.coordinates.items()
             },
             "locked_in_coupled_model": list(human.locked_elsewhere),
+            "held_still_by": ("OpenSim's coordinate locks" if human.engine == "opensim" else
+                              "their joints removed at the reference pose"),
             "segments_m": {"upper_arm": human.upper_arm_length, "forearm": human.forearm_length},
             "shoulder_m": human.shoulder.tolist(), "elbow_centre_m": human.elbow_centre.tolist(),
             "wrist_centre_m": human.wrist_centre.tolist(), "grip_m": human.grip_point.tolist(),

@@ -95,8 +95,9 @@ def _mujoco_triangles(path: Path, prefix: str, world: dict) -> np.ndarray:
     from scipy.spatial.transform import Rotation
 
     from meii_model.commands.coupling.human_mjcf import compile_file
+    from meii_model.errors import require
 
-    mujoco = __import__("mujoco")
+    mujoco = require("mujoco", "engines")
     model = compile_file(path, path.name)
     data = mujoco.MjData(model)
     key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "neutral")
