@@ -9,7 +9,7 @@ from pathlib import Path
 
 import click
 
-from meii_model.commands.build import build
+from meii_model.commands.build import build, default_up
 from meii_model.errors import InputError
 from meii_model.robot.model import ARMS
 from meii_model.validate.sampling import MAX_SAMPLES
@@ -20,7 +20,7 @@ from meii_model.writers import (
     WriteOptions,
     parse_formats,
 )
-from meii_model.writers._format import UP_AXES
+from meii_model.writers._format import DEFAULT_PACKAGE, UP_AXES
 from meii_model_cli.commands._common import Choice
 
 _DEFAULTS = WriteOptions()
@@ -76,7 +76,8 @@ class FormatList(click.ParamType):
     default=",".join(DEFAULT_FORMATS),
     show_default=True,
     help=f"Comma-separated formats to write, from {', '.join(ALL_FORMATS)}; ros2 writes the "
-    "ROS 2 description package meii_exo_<arm>_description/ (docs/ros.md). meshes/ and "
+    "ROS 2 description package meii_exo_<arm>_description/ (or --package-name; z-up unless "
+    "--up y; docs/ros.md). meshes/ and "
     "manifest.json are always written (meshes only when a format uses them).",
 )
 @click.option(
@@ -92,7 +93,8 @@ class FormatList(click.ParamType):
     "--package-name",
     default=None,
     metavar="NAME",
-    help=f"ROS package name for --mesh-uri package (default {_DEFAULTS.package_name}).",
+    help="ROS package name: of the ros2 format's package (default meii_exo_<arm>_description) "
+    f"and of the URIs of --mesh-uri package (default {DEFAULT_PACKAGE}).",
 )
 @click.option(
     "--mesh-dir",
@@ -100,15 +102,16 @@ class FormatList(click.ParamType):
     default=None,
     metavar="DIR",
     help="Use your own meshes from DIR (<link>.stl and <link>_collision.stl, in metres, in "
-    "each body's frame) instead of the ones generated from the paper's dimensions.",
+    "each body's frame): each file replaces the generated mesh of its name; the bodies you "
+    "give no file for keep the meshes generated from the paper's dimensions.",
 )
 @click.option(
     "--up",
     type=Choice(UP_AXES),
-    default=_DEFAULTS.up,
-    show_default=True,
+    default=None,
     help="Up axis of the URDF and the MJCF: 'y' (frame 0 as the paper and OpenSim have it) or "
-    "'z' (rooted in a frame turned so that +z is up, REP-103). The .osim stays y-up.",
+    "'z' (rooted in a frame turned so that +z is up, REP-103). Default: z when --formats has "
+    "ros2 (ROS is z-up), else y. The .osim stays y-up.",
 )
 @click.option("--force", is_flag=True, help="Replace an existing output folder (a previous build).")
 @click.option(
@@ -136,7 +139,8 @@ class FormatList(click.ParamType):
 )
 def command(
     arm: str, config: Path | None, out: Path | None, formats: tuple[str, ...], mesh_uri: str,
-    package_name: str, mesh_dir: Path | None, up: str, force: bool, human: Path | None,
+    package_name: str | None, mesh_dir: Path | None, up: str | None, force: bool,
+    human: Path | None,
     do_validate: bool, samples: int,
 ) -> None:  # fmt: skip
     """Write the model of one arm: URDF, xacro, SRDF, OpenSim .osim, MuJoCo MJCF, meshes and a
@@ -156,10 +160,11 @@ def command(
         for line in summary(couple(human, arm, config=config, out=out, force=force)):
             click.echo(line)
         return
-    if package_name is not None and mesh_uri != "package":
-        raise InputError(f"--package-name {package_name}: goes with --mesh-uri package")
-    options = WriteOptions(mesh_uri=mesh_uri, package_name=package_name or _DEFAULTS.package_name,
-                           up=up)  # fmt: skip
+    if package_name is not None and mesh_uri != "package" and "ros2" not in formats:
+        raise InputError(f"--package-name {package_name}: goes with --formats ...,ros2 (the "
+                         "package's name) or --mesh-uri package (the URIs' package)")
+    options = WriteOptions(mesh_uri=mesh_uri, package_name=package_name,
+                           up=up or default_up(formats))  # fmt: skip
     result = build(
         arm, subject_path=config, out=out,
         formats=formats, options=options, mesh_dir=mesh_dir, force=force,

@@ -57,13 +57,19 @@ def default_out(arm: str) -> Path:
     return Path("build") / arm
 
 
+def default_up(formats: Iterable[str]) -> str:
+    """The up axis when none is asked for: "z" (REP-103) when the ROS 2 package is among
+    ``formats``, else "y" (frame 0 as the paper and OpenSim have it)."""
+    return "z" if "ros2" in parse_formats(formats) else "y"
+
+
 def check_options(options: WriteOptions) -> None:
     """Reject mesh URI settings that no file could use."""
     if options.mesh_uri not in MESH_URIS:
         raise InputError(
             f"--mesh-uri {options.mesh_uri!r}: allowed values are {', '.join(MESH_URIS)}"
         )
-    if not _PACKAGE_NAME.match(options.package_name):
+    if options.package_name is not None and not _PACKAGE_NAME.match(options.package_name):
         raise InputError(
             f"--package-name {options.package_name!r}: a ROS package name is lower case "
             "letters, digits and underscores, starting with a letter"
@@ -142,17 +148,20 @@ def build(
     subject_path: str | Path | None = None,
     out: str | Path | None = None,
     formats: str | Iterable[str] = DEFAULT_FORMATS,
-    options: WriteOptions = DEFAULT_OPTIONS,
+    options: WriteOptions | None = None,
     mesh_dir: str | Path | None = None,
     force: bool = False,
 ) -> BuildResult:
     """Write ``arm``'s model (subject settings from the TOML file ``subject_path``) in the
     chosen ``formats`` with ``meshes/`` and ``manifest.json`` into ``out`` (default
-    ``build/<arm>``). An existing ``out`` is replaced only with ``force``. ``mesh_dir``: a
-    folder of the user's own meshes (``<link>.stl``, ``<link>_collision.stl``) to use instead
-    of the generated ones."""
+    ``build/<arm>``). An existing ``out`` is replaced only with ``force``. ``options``: how
+    the files refer to meshes and which way is up (default: relative meshes, up as
+    :func:`default_up`). ``mesh_dir``: a folder of the user's own meshes (``<link>.stl``,
+    ``<link>_collision.stl``) to use instead of the generated ones, body by body."""
     check_arm(arm)
     chosen = parse_formats(formats)
+    if options is None:
+        options = replace(DEFAULT_OPTIONS, up=default_up(chosen))
     check_options(options)
     options = arm_options(options, arm)
     mesh_dir = None if mesh_dir is None else Path(mesh_dir)
@@ -192,4 +201,4 @@ def build(
     return BuildResult(out_dir=target, files=files, manifest=data)
 
 
-__all__ = ["BuildResult", "build", "default_out"]
+__all__ = ["BuildResult", "build", "default_out", "default_up"]

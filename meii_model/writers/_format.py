@@ -39,6 +39,8 @@ def fmt_vec(values) -> str:
 
 #: How the files may refer to meshes (``WriteOptions.mesh_uri``, ``build --mesh-uri``).
 MESH_URIS: tuple[str, ...] = ("relative", "package")
+#: The package of ``--mesh-uri package`` URIs when ``--package-name`` is not given.
+DEFAULT_PACKAGE = "meii_exo_description"
 
 
 @dataclass(frozen=True)
@@ -47,12 +49,13 @@ class WriteOptions:
 
     ``mesh_uri`` "relative": ``meshes/<file>`` relative to the written file;
     "package": ``package://<package_name>/meshes/<file>`` (a build puts the meshes of each
-    arm in ``meshes/<arm>``, so that both arms can live in one package). ``up``: one of
-    :data:`UP_AXES`.
+    arm in ``meshes/<arm>``, so that both arms can live in one package). ``package_name``:
+    ``--package-name``, None when not given (then :data:`DEFAULT_PACKAGE` for the URIs, and
+    ``meii_exo_<arm>_description`` for the ROS 2 package). ``up``: one of :data:`UP_AXES`.
     """
 
     mesh_uri: str = "relative"
-    package_name: str = "meii_exo_description"
+    package_name: str | None = None
     mesh_dir: str = "meshes"
     up: str = "y"
 
@@ -62,7 +65,7 @@ class WriteOptions:
 
     def mesh_path(self, filename: str) -> str:
         if self.mesh_uri == "package":
-            return f"package://{self.package_name}/{self.mesh_dir}/{filename}"
+            return f"package://{self.package_name or DEFAULT_PACKAGE}/{self.mesh_dir}/{filename}"
         return f"{self.mesh_dir}/{filename}"
 
 

@@ -1,10 +1,13 @@
-"""The ROS 2 description package (writers/ros2.py) and its joint-state logic (joint_states.py).
+"""The ROS 2 description package (writers/ros2/package.py) and its joint-state logic
+(joint_states.py).
 
 What this machine can check without ROS: package.xml parsed and validated by catkin_pkg,
-CMakeLists.txt installing every share folder, the URDF loaded by yourdfpy with package://
-resolved to the package (every mesh found), the launch file and the node compiled and their
-logic run (the launch file against recording stand-ins for launch/launch_ros), and the
-published states keeping the wrist's loops closed in the package's own URDF.
+CMakeLists.txt installing every share folder, the node and its solver, the URDF loaded by
+yourdfpy with package:// resolved to the package (every mesh found), the launch file and the
+node compiled and their logic run (the launch file against recording stand-ins for
+launch/launch_ros and the ament index), the published states keeping the wrist's loops closed
+in the package's own URDF, one package name everywhere, and the up axis (REP-103). The node's
+solver without meii_model: tests/writers/test_ros2_solver.py.
 """
 
 from __future__ import annotations
@@ -19,7 +22,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 import yourdfpy
+from click.testing import CliRunner
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -28,6 +33,7 @@ from meii_model.commands.build import build
 from meii_model.engines import yourdfpy_engine
 from meii_model.kinematics.serial import COORDINATE_NAMES
 from meii_model.writers import ros2
+from meii_model.writers._format import Z_UP_ROTATION
 from meii_model.writers.manifest import file_sha256
 from meii_model.writers.ros2.joint_states import (
     ACTUATED,
@@ -35,6 +41,7 @@ from meii_model.writers.ros2.joint_states import (
     CommandState,
     JointStateSolver,
 )
+from meii_model_cli.main import cli
 from tests.conftest import ALPHA_BETA, REPO, XC
 
 catkin_package = pytest.importorskip("catkin_pkg.package")
@@ -82,7 +89,8 @@ def test_package_xml_is_a_valid_format_3_package(package):
     assert [d.name for d in parsed.buildtool_depends] == ["ament_cmake"]
     assert parsed.get_build_type() == "ament_cmake"
     runs = {d.name for d in parsed.exec_depends}
-    assert {"robot_state_publisher", "rviz2", "rclpy", "sensor_msgs", "launch_ros"} <= runs
+    assert {"robot_state_publisher", "rviz2", "rclpy", "sensor_msgs", "launch_ros",
+            "ament_index_python", "python3-numpy"} <= runs  # fmt: skip
     assert parsed.licenses == ["BSD-3-Clause"]
 
 
@@ -99,6 +107,10 @@ def test_cmakelists_installs_every_folder_and_the_node(package):
     programs = re.search(r"install\(PROGRAMS (\S+)\s+DESTINATION lib/\$\{PROJECT_NAME\}\)", text)
     node = package / programs.group(1)
     assert node.is_file() and node.stat().st_mode & 0o111
+    # The node loads its solver from beside itself: both go to lib/<package>/.
+    beside = re.findall(r"install\((?:PROGRAMS|FILES) (\S+)\s+DESTINATION lib/\$\{PROJECT_NAME\}\)",
+                        text)  # fmt: skip
+    assert sorted(beside) == sorted(f"scripts/{p.name}" for p in (package / "scripts").iterdir())
 
 
 def test_the_urdf_loads_with_package_uris_resolved_and_every_mesh(package, package_urdf, left):
@@ -135,10 +147,12 @@ class _Recorder:
         self.args, self.kwargs = args, kwargs
 
 
-def _fake_launch_modules(monkeypatch):
+def _fake_launch_modules(monkeypatch, shares: dict[str, Path]):
+    """Recording stand-ins for launch and launch_ros, and an ament index that knows the
+    packages of ``shares`` (name -> share folder) and no other."""
     modules = {name: types.ModuleType(name) for name in (
         "launch", "launch.actions", "launch.conditions", "launch.substitutions", "launch_ros",
-        "launch_ros.actions",
+        "launch_ros.actions", "ament_index_python", "ament_index_python.packages",
     )}  # fmt: skip
     classes = {"launch": ["LaunchDescription"], "launch.actions": ["DeclareLaunchArgument"],
                "launch.conditions": ["IfCondition"],
@@ -147,6 +161,18 @@ def _fake_launch_modules(monkeypatch):
     for module, names in classes.items():
         for name in names:
             setattr(modules[module], name, type(name, (_Recorder,), {}))
+
+    class PackageNotFoundError(KeyError):
+        pass
+
+    def get_package_share_directory(name: str) -> str:
+        if name not in shares:
+            raise PackageNotFoundError(name)
+        return str(shares[name])
+
+    index = modules["ament_index_python.packages"]
+    index.get_package_share_directory = get_package_share_directory
+    index.PackageNotFoundError = PackageNotFoundError
     for name, module in modules.items():
         monkeypatch.setitem(sys.modules, name, module)
 
@@ -160,34 +186,57 @@ def _load(path: Path, name: str):
     return module
 
 
-def test_the_launch_file_starts_the_three_nodes_on_the_package_files(package, monkeypatch):
+def _launch(launch_file: Path, shares: dict[str, Path], monkeypatch) -> tuple[dict, dict]:
+    """Run the launch file's generate_launch_description: (nodes by package, arguments)."""
+    _fake_launch_modules(monkeypatch, shares)
+    actions = _load(launch_file, "meii_display_launch").generate_launch_description().args[0]
+    nodes = {a.kwargs["package"]: a.kwargs for a in actions if type(a).__name__ == "Node"}
+    arguments = {a.args[0]: a.kwargs for a in actions
+                 if type(a).__name__ == "DeclareLaunchArgument"}  # fmt: skip
+    return nodes, arguments
+
+
+def test_the_launch_file_starts_the_three_nodes_on_the_package_files(package, monkeypatch,
+                                                                     tmp_path):  # fmt: skip
     launch_file = package / "launch" / ros2.LAUNCH
     py_compile.compile(str(launch_file), cfile=str(package.parent / "launch.pyc"), doraise=True)
-    _fake_launch_modules(monkeypatch)
-    module = _load(launch_file, "meii_display_launch")
-    description = module.generate_launch_description()
-    actions = description.args[0]
-    nodes = {a.kwargs["package"]: a.kwargs for a in actions if type(a).__name__ == "Node"}
+    # Installed as colcon does with --symlink-install, from a source folder of another name:
+    # the launch file (a link into the sources) finds the share folder by the ament index.
+    share = tmp_path / "install" / "share" / package.name
+    share.mkdir(parents=True)
+    for folder in ros2.SHARE_FOLDERS:
+        (share / folder).symlink_to(package / folder)
+    source = tmp_path / "src" / "exo_sources"
+    shutil.copytree(package / "launch", source / "launch")
+    nodes, arguments = _launch(source / "launch" / ros2.LAUNCH, {package.name: share},
+                               monkeypatch)  # fmt: skip
     # Our node, not joint_state_publisher (which would move the dependent joints on their own).
     assert set(nodes) == {"robot_state_publisher", package.name, "rviz2"}
     urdf_text = nodes["robot_state_publisher"]["parameters"][0]["robot_description"]
     assert urdf_text == (package / "urdf" / "meii_exo.urdf").read_text()
     ours = nodes[package.name]
     assert ours["executable"] == ros2.NODE and (package / "scripts" / ros2.NODE).is_file()
-    assert Path(ours["parameters"][0]["config"]) == package / "config" / "joint_states.json"
+    assert Path(ours["parameters"][0]["config"]) == share / "config" / "joint_states.json"
     rviz = nodes["rviz2"]["arguments"]
-    assert rviz[0] == "-d" and Path(rviz[1]) == package / "rviz" / "display.rviz"
+    assert rviz[0] == "-d" and Path(rviz[1]) == share / "rviz" / "display.rviz"
     assert Path(rviz[1]).is_file()
-    arguments = {a.args[0]: a.kwargs for a in actions
-                 if type(a).__name__ == "DeclareLaunchArgument"}  # fmt: skip
     assert arguments["mode"]["choices"] == ["actuated", "anatomical"]
+    # The package's name comes from the index lookup, never from a folder's name.
+    assert "__file__" not in launch_file.read_text()
+    with pytest.raises(KeyError):
+        _launch(launch_file, {"exo_sources": share}, monkeypatch)
 
 
-def test_the_rviz_configuration_shows_the_robot_in_the_world_frame(package):
-    text = (package / "rviz" / "display.rviz").read_text()
-    assert "rviz_default_plugins/RobotModel" in text
-    assert re.search(r"Description Topic:\s+Value: /robot_description", text)
-    assert re.search(r"Fixed Frame: world\b", text)
+def test_the_rviz_configuration_shows_the_robot_in_the_world_frame(package, left):
+    config = yaml.safe_load((package / "rviz" / "display.rviz").read_text())
+    manager = config["Visualization Manager"]
+    displays = {d["Class"]: d for d in manager["Displays"]}
+    assert displays["rviz_default_plugins/RobotModel"]["Description Topic"] == {
+        "Value": "/robot_description"}
+    assert manager["Global Options"]["Fixed Frame"] == "world"
+    # ROS is z-up (REP-103): a build with the package is z-up, and the grid is its floor.
+    assert json.loads((left / "manifest.json").read_text())["up"] == "z"
+    assert displays["rviz_default_plugins/Grid"]["Plane"] == "XY"
 
 
 @pytest.fixture(scope="module")
@@ -195,7 +244,9 @@ def node(package):
     path = package / "scripts" / ros2.NODE
     py_compile.compile(str(path), cfile=str(package.parent / "node.pyc"), doraise=True)
     assert "import rclpy" not in path.read_text().split("def main")[0]  # importable without ROS
-    return _load(path, "meii_joint_states_node")
+    module = _load(path, "meii_joint_states_node")
+    assert module.SOLVER == ros2.SOLVER  # the file the package holds beside it
+    return module
 
 
 def _closure_gaps(engine, names, positions, closures) -> float:
@@ -292,14 +343,71 @@ def test_the_package_is_reproducible(left, tmp_path):
 
 
 def test_the_package_takes_the_users_meshes(left, tmp_path):
+    """``build --mesh-dir`` with one part of the user's CAD: that mesh goes in, every other
+    body keeps its generated meshes."""
     import trimesh
 
     user = tmp_path / "cad"
-    shutil.copytree(left / "meshes", user)
-    mesh = trimesh.load_mesh(user / "forearm.stl")
+    user.mkdir()
+    mesh = trimesh.load_mesh(left / "meshes" / "forearm.stl")
     mesh.apply_scale(1.01)
     mesh.export(user / "forearm.stl")
     out = build("left", out=tmp_path / "b", formats="ros2", mesh_dir=user).out_dir
     package = out / "meii_exo_left_description" / "meshes"
     assert (package / "forearm.stl").read_bytes() == (user / "forearm.stl").read_bytes()
     assert (package / "forearm.stl").read_bytes() != (left / "meshes" / "forearm.stl").read_bytes()
+    kept = {p.name for p in (left / "meshes").iterdir()} - {"forearm.stl", "forearm_collision.stl"}
+    assert len(kept) == 28
+    for name in kept:
+        assert (package / name).read_bytes() == (left / "meshes" / name).read_bytes(), name
+
+
+@pytest.fixture(scope="module")
+def named(tmp_path_factory) -> Path:
+    """A right-arm package named by --package-name, built y-up on request."""
+    out = tmp_path_factory.mktemp("named") / "right"
+    result = CliRunner().invoke(cli, ["build", "--arm", "right", "--out", str(out), "--formats",
+                                      "ros2", "--package-name", "my_exo", "--up", "y"])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    return out
+
+
+def test_package_name_names_the_package_everywhere(named, monkeypatch):
+    package = named / "my_exo"
+    assert sorted(p.name for p in named.iterdir()) == ["manifest.json", "my_exo"]
+    parsed = catkin_package.parse_package(package / "package.xml")
+    assert parsed.name == "my_exo"
+    assert re.search(r"^project\(my_exo NONE\)$", (package / "CMakeLists.txt").read_text(), re.M)
+    uris = re.findall(r'filename="([^"]+)"', (package / "urdf" / "meii_exo.urdf").read_text())
+    assert uris and all(u.startswith("package://my_exo/meshes/") for u in uris)
+    nodes, _ = _launch(package / "launch" / ros2.LAUNCH, {"my_exo": package}, monkeypatch)
+    assert "my_exo" in nodes
+    # Neither default package name anywhere in the package's text files.
+    defaults = re.compile(r"meii_exo_(right_|left_)?description")
+    for path in package.rglob("*"):
+        if path.is_file() and path.suffix != ".stl":
+            assert not defaults.search(path.read_text(encoding="utf-8")), path
+
+
+def test_a_y_up_package_has_its_grid_in_the_xz_plane(named):
+    package = named / "my_exo"
+    assert json.loads((named / "manifest.json").read_text())["up"] == "y"
+    config = yaml.safe_load((package / "rviz" / "display.rviz").read_text())
+    grid = next(d for d in config["Visualization Manager"]["Displays"]
+                if d["Class"] == "rviz_default_plugins/Grid")  # fmt: skip
+    assert grid["Plane"] == "XZ"
+    # Frame 0 is the root (no z-up frame above it), and the view looks at the same point of
+    # frame 0 as the z-up package's view does of its world.
+    assert "world_y_up" not in (package / "urdf" / "meii_exo.urdf").read_text()
+    focal = config["Visualization Manager"]["Views"]["Current"]["Focal Point"]
+    z_up = yaml.safe_load(ros2.rviz_bytes("z"))["Visualization Manager"]["Views"]["Current"]
+    point = np.array([focal[a] for a in "XYZ"])
+    np.testing.assert_allclose(Z_UP_ROTATION @ point,
+                               [z_up["Focal Point"][a] for a in "XYZ"], atol=1e-15)
+
+
+def test_package_name_without_a_package_to_name_is_refused(tmp_path):
+    result = CliRunner().invoke(cli, ["build", "--out", str(tmp_path / "b"), "--formats", "urdf",
+                                      "--package-name", "my_exo"])  # fmt: skip
+    assert result.exit_code == 2 and "--formats ...,ros2" in result.output
+    assert not (tmp_path / "b").exists()

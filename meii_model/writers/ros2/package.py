@@ -7,30 +7,44 @@ The package holds::
     urdf/meii_exo.urdf     the URDF writer's file, meshes as package://<package>/meshes/...
     srdf/meii_exo.srdf     the SRDF writer's file
     meshes/                the build's meshes (generated, or the user's --mesh-dir)
-    launch/display.launch.py   robot_state_publisher, the joint-state node, rviz2
-    rviz/display.rviz
+    launch/display.launch.py   robot_state_publisher, the joint-state node, rviz2 (the
+                               package's files found through the ament index)
+    rviz/display.rviz          the grid in the plane normal to the build's up axis
     scripts/joint_states_node.py   five inputs in, all 18 joints out
-                                   (meii_model.writers.ros2.joint_states)
+    scripts/meii_joint_states.py   the node's solver: the project's own, generated with this
+                                   build's constants (numpy and the standard library only)
     config/joint_states.json       the build's coordinates and neutral pose, for the node
 
+The package is named ``--package-name`` (``WriteOptions.package_name``), else
+``meii_exo_<arm>_description``: its folder, package.xml, CMakeLists.txt, the URDF's
+``package://`` URIs and the launch file all carry that one name. ROS is z-up (REP-103), so a
+build with this format is z-up unless ``--up y`` is asked for (``commands.build``).
+
 The URDF, SRDF and meshes are those of the other writers (the same model, the same bytes but
-for the mesh URIs); the launch file, node and RViz configuration are static files of this
-package (``writers/ros2/package_files/``). Like every writer it only translates the model.
+for the mesh URIs); the node and the launch file are files of this package
+(``writers/ros2/package_files/``), the launch file with the package's name set, the RViz
+configuration that folder's with the grid's plane set, the solver written by
+:mod:`.solver_source`. Like every writer it only translates the model.
 """
 
 from __future__ import annotations
 
+import ast
+import json
 from dataclasses import replace
 from importlib import resources
 from pathlib import Path
 
+import numpy as np
+import yaml
 from lxml import etree
 
 from meii_model import __version__
 from meii_model.robot.model import RobotModel
 from meii_model.writers import srdf, urdf
-from meii_model.writers._format import WriteOptions, write_file, xml_bytes
+from meii_model.writers._format import Z_UP_ROTATION, WriteOptions, fmt, write_file, xml_bytes
 from meii_model.writers.ros2.joint_states import CONFIG_NAME, config_bytes
+from meii_model.writers.ros2.solver_source import SOLVER, solver_bytes
 
 #: No top-level file: everything is inside the package's folder, ``package_name(model)``
 #: (the manifest gives each of its files its path as its role).
@@ -45,8 +59,8 @@ LICENSE = "BSD-3-Clause"
 MAINTAINER = ("meii-model developers", "maintainer@meii-model.invalid")
 #: What the launch file and the node run on (exec_depend), and the build tool.
 EXEC_DEPENDS = (
-    "ament_index_python", "launch", "launch_ros", "rclpy", "robot_state_publisher", "rviz2",
-    "sensor_msgs",
+    "ament_index_python", "launch", "launch_ros", "python3-numpy", "rclpy",
+    "robot_state_publisher", "rviz2", "sensor_msgs",
 )  # fmt: skip
 #: The folders CMakeLists.txt installs into share/<package>/.
 SHARE_FOLDERS = ("config", "launch", "meshes", "rviz", "srdf", "urdf")
@@ -56,15 +70,21 @@ RVIZ = "display.rviz"
 _STATIC = resources.files("meii_model.writers.ros2.package_files")
 
 
-def package_name(model: RobotModel) -> str:
-    """``meii_exo_<arm>_description`` (REP 144: lower case, digits, underscores)."""
-    return f"{model.name}_{model.arm}_description"
+#: The RViz grid's plane for each up axis: the floor.
+GRID_PLANES = {"z": "XY", "y": "XZ"}
 
 
-def package_xml(model: RobotModel) -> bytes:
-    """package.xml, format 3."""
+def package_name(model: RobotModel, options: WriteOptions | None = None) -> str:
+    """``options.package_name`` if given, else ``meii_exo_<arm>_description`` (REP 144: lower
+    case, digits, underscores)."""
+    given = None if options is None else options.package_name
+    return given or f"{model.name}_{model.arm}_description"
+
+
+def package_xml(model: RobotModel, name: str | None = None) -> bytes:
+    """package.xml, format 3, of the package ``name`` (default :func:`package_name`)."""
     root = etree.Element("package", format="3")
-    etree.SubElement(root, "name").text = package_name(model)
+    etree.SubElement(root, "name").text = name or package_name(model)
     etree.SubElement(root, "version").text = __version__
     etree.SubElement(root, "description").text = (
         f"The MAHI Exo-II exoskeleton ({model.arm} arm) for ROS 2: URDF, SRDF, meshes, and a "
@@ -82,18 +102,21 @@ def package_xml(model: RobotModel) -> bytes:
     return xml_bytes(root)
 
 
-def cmake_lists(model: RobotModel) -> bytes:
-    """CMakeLists.txt: ament_cmake, installing the share folders and the node."""
+def cmake_lists(model: RobotModel, name: str | None = None) -> bytes:
+    """CMakeLists.txt: ament_cmake, installing the share folders, the node and its solver
+    (beside it in lib/<package>/, where the node loads it from)."""
     lines = [
         "# Generated by meii-model: installs the MAHI Exo-II description package.",
         "cmake_minimum_required(VERSION 3.8)",
-        f"project({package_name(model)} NONE)",
+        f"project({name or package_name(model)} NONE)",
         "",
         "find_package(ament_cmake REQUIRED)",
         "",
         f"install(DIRECTORY {' '.join(SHARE_FOLDERS)}",
         "  DESTINATION share/${PROJECT_NAME})",
         f"install(PROGRAMS scripts/{NODE}",
+        "  DESTINATION lib/${PROJECT_NAME})",
+        f"install(FILES scripts/{SOLVER}",
         "  DESTINATION lib/${PROJECT_NAME})",
         "",
         "ament_package()",
@@ -105,32 +128,83 @@ def _static(name: str) -> bytes:
     return _STATIC.joinpath(name).read_bytes()
 
 
+def with_constants(source: str, values: dict[str, str]) -> str:
+    """``source`` with the string of each top-level ``NAME = "..."`` of ``values`` replaced
+    (found in its syntax tree; the rest of the text, comments included, kept as it is)."""
+    lines = source.splitlines(keepends=True)
+    found = {}
+    for statement in ast.parse(source).body:
+        if (isinstance(statement, ast.Assign) and len(statement.targets) == 1
+                and isinstance(statement.targets[0], ast.Name)
+                and statement.targets[0].id in values
+                and isinstance(statement.value, ast.Constant)
+                and isinstance(statement.value.value, str)
+                and statement.value.lineno == statement.value.end_lineno):  # fmt: skip
+            found[statement.targets[0].id] = statement.value
+    missing = set(values) - set(found)
+    if missing:
+        raise RuntimeError(f"no string constant {sorted(missing)} to set")
+    for name, node in found.items():
+        # col offsets are in UTF-8 bytes.
+        line = lines[node.lineno - 1].encode("utf-8")
+        text = json.dumps(values[name]).encode("utf-8")  # a double-quoted Python literal
+        lines[node.lineno - 1] = (line[: node.col_offset] + text +
+                                  line[node.end_col_offset:]).decode("utf-8")  # fmt: skip
+    return "".join(lines)
+
+
+def launch_bytes(name: str) -> bytes:
+    """launch/display.launch.py of the package ``name``."""
+    source = _static(LAUNCH).decode("utf-8")
+    return with_constants(source, {"PACKAGE": name}).encode("utf-8")
+
+
+def rviz_bytes(up: str) -> bytes:
+    """rviz/display.rviz with the grid in the floor's plane (:data:`GRID_PLANES`) and the
+    view's focal point (given in frame 0, y up) in the build's world frame."""
+    config = yaml.safe_load(_static(RVIZ))
+    manager = config["Visualization Manager"]
+    for grid in (d for d in manager["Displays"] if d["Class"] == "rviz_default_plugins/Grid"):
+        grid["Plane"] = GRID_PLANES[up]
+    focal = manager["Views"]["Current"]["Focal Point"]
+    point = np.array([focal[axis] for axis in "XYZ"], dtype=float)
+    if up == "z":
+        point = Z_UP_ROTATION @ point
+    focal.update({axis: float(fmt(v)) for axis, v in zip("XYZ", point, strict=True)})
+    return yaml.safe_dump(config, sort_keys=False, default_flow_style=False,
+                          allow_unicode=True).encode("utf-8")  # fmt: skip
+
+
 def write(
     model: RobotModel, out_dir: Path, options: WriteOptions | None = None,
     mesh_dir: Path | None = None,
 ) -> list[Path]:  # fmt: skip
-    """Write ``out_dir/meii_exo_<arm>_description/``; every path written. ``mesh_dir``: the
-    user's own meshes (as ``build --mesh-dir``), else the generated ones."""
+    """Write ``out_dir/<package>/`` (:func:`package_name`); every path written. ``options``:
+    the build's (default z-up); ``mesh_dir``: the user's own meshes (as ``build --mesh-dir``),
+    else the generated ones."""
     from meii_model.robot import meshes  # trimesh: imported only when meshes are written
 
-    root = Path(out_dir) / package_name(model)
-    # The build's up axis (--up z: REP-103), the package's own mesh URIs and folder.
-    package = replace(options or WriteOptions(), mesh_uri="package",
-                      package_name=package_name(model), mesh_dir="meshes")  # fmt: skip
-    written = write_file(root, "package.xml", package_xml(model))
-    written += write_file(root, "CMakeLists.txt", cmake_lists(model))
+    options = options or WriteOptions(up="z")
+    name = package_name(model, options)
+    root = Path(out_dir) / name
+    # The build's up axis, the package's own mesh URIs and folder.
+    package = replace(options, mesh_uri="package", package_name=name, mesh_dir="meshes")
+    written = write_file(root, "package.xml", package_xml(model, name))
+    written += write_file(root, "CMakeLists.txt", cmake_lists(model, name))
     written += urdf.write(model, root / "urdf", package)
     written += srdf.write(model, root / "srdf", package)
     written += meshes.write_meshes(model, root / "meshes", mesh_dir)
-    written += write_file(root / "launch", LAUNCH, _static(LAUNCH))
-    written += write_file(root / "rviz", RVIZ, _static(RVIZ))
+    written += write_file(root / "launch", LAUNCH, launch_bytes(name))
+    written += write_file(root / "rviz", RVIZ, rviz_bytes(options.up))
     written += write_file(root / "config", CONFIG_NAME, config_bytes(model))
+    written += write_file(root / "scripts", SOLVER, solver_bytes(model))
     node = write_file(root / "scripts", NODE, _static(NODE))
     node[0].chmod(0o755)
     return written + node
 
 
 __all__ = [
-    "EXEC_DEPENDS", "FILENAME", "LAUNCH", "NODE", "RVIZ", "SHARE_FOLDERS", "cmake_lists",
-    "package_name", "package_xml", "write",
+    "EXEC_DEPENDS", "FILENAME", "GRID_PLANES", "LAUNCH", "NODE", "RVIZ", "SHARE_FOLDERS",
+    "SOLVER", "cmake_lists", "launch_bytes", "package_name", "package_xml", "rviz_bytes",
+    "with_constants", "write",
 ]  # fmt: skip

@@ -6,32 +6,38 @@ all 18 joints out through the wrist solver; never joint_state_publisher, which w
 dependent wrist joints independently) and rviz2 with rviz/display.rviz.
 
     ros2 launch <package> display.launch.py [mode:=actuated|anatomical] [rviz:=true|false]
+
+The package's files are found through the ament index (its share/ folder), whatever the
+folder the sources sit in.
 """
 
 from pathlib import Path
 
+from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument
 from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-#: This file is installed as share/<package>/launch/display.launch.py.
-PACKAGE_SHARE = Path(__file__).resolve().parents[1]
-PACKAGE = PACKAGE_SHARE.name
-URDF = PACKAGE_SHARE / "urdf" / "meii_exo.urdf"
-RVIZ = PACKAGE_SHARE / "rviz" / "display.rviz"
-CONFIG = PACKAGE_SHARE / "config" / "joint_states.json"
+#: The package's name, as its package.xml has it (meii-model writes it here).
+PACKAGE = "meii_exo_description"
 NODE = "joint_states_node.py"
 MODES = ("actuated", "anatomical")
 
 
-def robot_description(urdf: Path = URDF) -> str:
+def package_share(package: str = PACKAGE) -> Path:
+    """share/<package>/ of the installed package."""
+    return Path(get_package_share_directory(package))
+
+
+def robot_description(urdf: Path) -> str:
     """The URDF's text, the robot_description parameter of robot_state_publisher."""
     return urdf.read_text(encoding="utf-8")
 
 
 def generate_launch_description() -> LaunchDescription:
+    share = package_share()
     mode = LaunchConfiguration("mode")
     return LaunchDescription([
         DeclareLaunchArgument("mode", default_value=MODES[0], choices=list(MODES),
@@ -40,9 +46,12 @@ def generate_launch_description() -> LaunchDescription:
         DeclareLaunchArgument("rviz", default_value="true", choices=["true", "false"],
                               description="start rviz2 with rviz/display.rviz"),
         Node(package="robot_state_publisher", executable="robot_state_publisher",
-             parameters=[{"robot_description": robot_description()}]),
+             parameters=[{"robot_description": robot_description(
+                 share / "urdf" / "meii_exo.urdf")}]),
         Node(package=PACKAGE, executable=NODE, name="meii_joint_states",
-             parameters=[{"config": str(CONFIG), "mode": mode}]),
-        Node(package="rviz2", executable="rviz2", arguments=["-d", str(RVIZ)],
+             parameters=[{"config": str(share / "config" / "joint_states.json"),
+                          "mode": mode}]),
+        Node(package="rviz2", executable="rviz2",
+             arguments=["-d", str(share / "rviz" / "display.rviz")],
              condition=IfCondition(LaunchConfiguration("rviz"))),
     ])

@@ -3,36 +3,44 @@
 
 Written by meii-model (``build --formats ros2``) into the description package's scripts/.
 Every published sensor_msgs/JointState holds the 18 joints of the URDF, with the wrist
-solved from the inputs (meii_model.writers.ros2.joint_states: the rails l1-l3 by forward
-kinematics, or alpha, beta, xc in closed form), so that the loops stay closed. Commands arrive on
-``~/command`` (sensor_msgs/JointState naming some of the mode's inputs, SI units); a command
-the wrist cannot take is refused with a warning and the last consistent state stays.
+solved from the inputs (the rails l1-l3 by forward kinematics, or alpha, beta, xc in closed
+form), so that the loops stay closed. Commands arrive on ``~/command`` (sensor_msgs/JointState
+naming some of the mode's inputs, SI units); a command the wrist cannot take is refused with a
+warning and the last consistent state stays.
 
-Parameters: ``config`` (the package's config/joint_states.json), ``mode`` (actuated or
-anatomical), ``rate`` (Hz, default 30). Needs rclpy and sensor_msgs (ROS 2) and the meii-model
-Python package (``pip install meii-model``) in the same Python environment.
+The solver is the package's own ``meii_joint_states.py``, installed beside this file: it
+needs numpy and the standard library only (meii-model itself is not needed on the ROS
+machine). Parameters: ``config`` (the package's config/joint_states.json), ``mode``
+(actuated or anatomical), ``rate`` (Hz, default 30).
 """
 
+import functools
+import importlib.util
 import sys
+from pathlib import Path
 
 DEFAULT_RATE = 30.0
+SOLVER = "meii_joint_states.py"
 
 
-def _solver_module():
-    try:
-        from meii_model.writers.ros2 import joint_states
-    except ImportError as exc:  # the node runs under ROS's Python: name the missing package
-        raise SystemExit(
-            f"joint_states_node: cannot import meii_model ({exc}); install meii-model into "
-            "the Python environment that runs ROS 2 (pip install meii-model)"
-        ) from None
-    return joint_states
+@functools.lru_cache(maxsize=1)
+def solver_module():
+    """The package's solver, loaded once from the file beside this one (through a symbolic
+    link of a --symlink-install too)."""
+    path = Path(__file__).resolve().with_name(SOLVER)
+    spec = importlib.util.spec_from_file_location("meii_joint_states", path)
+    if spec is None or not path.is_file():
+        raise SystemExit(f"joint_states_node: {path} is missing; build the package again")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses look their module up by name
+    spec.loader.exec_module(module)
+    return module
 
 
 def make_state(config: str, mode: str):
     """The CommandState the node publishes (testable without ROS)."""
-    joint_states = _solver_module()
-    return joint_states.CommandState(joint_states.JointStateSolver.from_file(config), mode)
+    solver = solver_module()
+    return solver.CommandState(solver.JointStateSolver.from_file(config), mode)
 
 
 def main(argv=None) -> int:
