@@ -8,11 +8,15 @@ module (a missing one is an error of the installation, not hidden).
 A :class:`meii_model.errors.MeiiError` raised by a subcommand becomes one line
 ``meii-model: error: <message>`` on stderr and the exit code ``exc.exit_code``; with
 ``--debug`` (or ``MEII_MODEL_DEBUG=1``) the traceback is printed instead, with the same code.
+Standard output closed by its reader (``meii-model solve ... --output - | head -1``) stops
+the command quietly with exit code 141 (128 + SIGPIPE), as a shell reports for Unix tools.
+``meii-model`` alone prints the help, as ``--help`` does (exit code 0).
 """
 
 from __future__ import annotations
 
 import importlib
+import os
 import sys
 import traceback
 import warnings
@@ -21,7 +25,7 @@ from collections.abc import Sequence
 import click
 
 from meii_model import __version__
-from meii_model.errors import MeiiError
+from meii_model.errors import MeiiError, OutputClosed
 
 PROG = "meii-model"
 COMMANDS = ("build", "validate", "solve", "meshes", "render", "motion", "couple", "dynamics")
@@ -41,6 +45,19 @@ def one_line(exc: BaseException | str) -> str:
 #: Failures of the environment, not of the code: one line too (a full disk, a file that
 #: cannot be read, an input too deep or too large to hold).
 _ONE_LINE = (OSError, MemoryError, RecursionError)
+
+
+def _close_stdout_quietly() -> int:
+    """Point standard output at /dev/null (the reader is gone: nothing more can reach it, and
+    the interpreter's last flush must not complain); the exit code, 141 = 128 + SIGPIPE."""
+    try:
+        fd = sys.stdout.fileno()
+    except (AttributeError, OSError, ValueError):
+        return OutputClosed.exit_code  # not a real file (click's test runner)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, fd)
+    os.close(devnull)
+    return OutputClosed.exit_code
 
 
 def _message(exc: BaseException) -> str:
@@ -88,6 +105,8 @@ class LazyGroup(click.Group):
                 return super().invoke(ctx)
         except click.exceptions.ClickException:
             raise
+        except (OutputClosed, BrokenPipeError):
+            ctx.exit(_close_stdout_quietly())
         except (MeiiError, *_ONE_LINE) as exc:
             if debug:
                 click.echo(traceback.format_exc(), err=True, nl=False)
@@ -102,6 +121,14 @@ class LazyGroup(click.Group):
             return super().main(args, prog_name, complete_var, standalone_mode, **extra)
         try:
             result = super().main(args, prog_name, complete_var, False, **extra)
+        except click.exceptions.NoArgsIsHelpError as exc:  # the bare command: its help
+            try:
+                click.echo(exc.ctx.get_help())
+            except BrokenPipeError:
+                sys.exit(_close_stdout_quietly())
+            sys.exit(0)
+        except BrokenPipeError:  # the help or a summary line, to a closed pipe
+            sys.exit(_close_stdout_quietly())
         except click.exceptions.Abort:
             click.echo(f"{PROG}: error: aborted", err=True)
             sys.exit(1)

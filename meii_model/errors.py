@@ -29,6 +29,14 @@ class ValidationFailed(MeiiError):
     exit_code = 1
 
 
+class OutputClosed(MeiiError):
+    """Standard output was closed by its reader (``... | head -1``): not an error of the
+    input. The CLI stops quietly with exit code 141 = 128 + SIGPIPE, the status a shell
+    reports for a Unix tool that a closed pipe stops (``seq``, ``cat``)."""
+
+    exit_code = 141
+
+
 class MissingExtra(MeiiError):
     """An optional engine (opensim, pinocchio, mujoco) is not installed (exit code 2)."""
 

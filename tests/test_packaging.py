@@ -66,6 +66,17 @@ def test_help_mentions_units_and_debug():
     assert "--debug" in text and "--version" in text
 
 
+def test_the_bare_command_prints_the_help_as_pip_does():
+    """``meii-model`` alone: the whole help, line by line, on stdout, exit code 0 (as
+    ``pip``; not one folded error line)."""
+    bare = CliRunner().invoke(cli, [])
+    assert bare.exit_code == 0 and bare.stderr == ""
+    assert bare.stdout == CliRunner().invoke(cli, ["--help"]).stdout
+    lines = bare.stdout.splitlines()
+    assert lines[0].startswith("Usage: meii-model") and len(lines) > 10
+    assert any(line.split()[:1] == ["build"] for line in lines)  # one command per line
+
+
 def test_usage_error_exits_2():
     result = CliRunner().invoke(cli, ["no-such-command"])
     assert result.exit_code == 2

@@ -1,4 +1,4 @@
-"""``meii-model render``: a PNG picture of a built model at a pose."""
+"""``meii-model render``: a picture (PNG, JPEG, TIFF or WebP) of a built model at a pose."""
 
 from __future__ import annotations
 
@@ -54,20 +54,27 @@ def parse_size(text: str) -> tuple[int, int]:
     "output",
     required=True,
     type=click.Path(dir_okay=False, path_type=Path),
-    help="PNG file to write (- for standard output).",
+    help="Picture to write, in the format of its suffix: .png, .jpg/.jpeg, .tif/.tiff or "
+    ".webp (- for standard output, PNG).",
 )
 def command(directory, arm, pose, size_text, frames, output):
-    """Draw the model built in DIR at a pose into a PNG file (headless, orthographic).
+    """Draw the model built in DIR at a pose into a picture (headless, orthographic).
 
     The wrist is solved for alpha, beta and xc; passive coordinates stay at the build's
     settings. The view is from the front and above, so the left arm's picture is the right's
     mirror image."""
-    from meii_model.commands.render import POSE_KEYS, model_for_folder, render_pose
+    from meii_model.commands.render import (
+        POSE_KEYS,
+        model_for_folder,
+        picture_format,
+        render_pose,
+    )
 
     values = parse_key_floats(pose, "--pose", POSE_KEYS)
     size = parse_size(size_text)
+    picture_format(output)
     if str(output) != "-":
-        output_file(output, "-o", suffix=".png")
+        output_file(output, "-o")
     view = {}
     if (Path(directory) / "coupling.json").is_file():  # meii-model couple's folder
         from meii_model.commands.coupling.picture import arm_overlay, azimuth, exo_folder

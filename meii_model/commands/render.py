@@ -46,6 +46,10 @@ WORLD_TO_PLOT = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
 LIGHT = np.array([0.55, 0.835, 0.0]) / np.linalg.norm([0.55, 0.835, 0.0])
 AMBIENT = 0.38
 BACKGROUND = "white"
+#: The picture's format by the output's suffix (PNG by Agg, the others by Pillow); standard
+#: output (``-``) gets PNG.
+PICTURE_FORMATS = {".png": "png", ".jpg": "jpeg", ".jpeg": "jpeg", ".tif": "tiff",
+                   ".tiff": "tiff", ".webp": "webp"}  # fmt: skip
 MAX_EDGE = 0.03  # m: longer faces are split for the depth sort
 EDGE_ON = 1e-6  # cosine below which a face is taken as seen edge-on (or from behind)
 FILL = 0.94  # fraction of the image's width or height the scene spans
@@ -110,6 +114,17 @@ def _checked_angle(model, key: str, coordinate: str, degrees: float, option: str
             f"{math.degrees(spec.upper):g} deg"
         )
     return value
+
+
+def picture_format(out, option: str = "-o") -> str:
+    """The format written to ``out``, by its suffix (:data:`PICTURE_FORMATS`; ``-``: PNG)."""
+    if str(out) == "-":
+        return "png"
+    suffix = Path(out).suffix.lower()
+    if suffix not in PICTURE_FORMATS:
+        raise InputError(f"{option} {out}: the picture's format goes by its suffix; allowed: "
+                         f"{', '.join(PICTURE_FORMATS)}")  # fmt: skip
+    return PICTURE_FORMATS[suffix]
 
 
 def _check_size(size, option: str = "--size") -> tuple[int, int]:
@@ -180,7 +195,8 @@ def render_pose(
     overlay: list[tuple[np.ndarray, str, float]] | None = None,
     azimuth: float = CAMERA_AZIMUTH,
 ) -> Path:
-    """Draw ``model`` at ``pose`` into the PNG file ``out`` of ``size`` = (width, height) px.
+    """Draw ``model`` at ``pose`` into the picture ``out`` of ``size`` = (width, height) px,
+    in the format of its suffix (:func:`picture_format`).
 
     ``pose``: any of elbow, forearm, alpha, beta (deg) and xc (m); missing keys take the
     model's neutral pose. ``show_frames`` adds the Table 7 frames as small RGB axes (x, y, z)
@@ -189,6 +205,7 @@ def render_pose(
     (points (N, 3) in frame 0, colour, line width), e.g. a coupled arm's segments.
     ``azimuth``: the camera's heading about the vertical (deg; 0 from the front)."""
     width, height = _check_size(size)
+    kind = picture_format(out)
     q = pose_coordinates(model, pose)
     triangles, colours, poses = _scene(model, q, load_meshes(model, mesh_dir), azimuth)
     plot_triangles = triangles @ WORLD_TO_PLOT.T
@@ -213,10 +230,11 @@ def render_pose(
                   marker="o", markersize=line_width * 0.9, zorder=9)  # fmt: skip
     if show_frames:
         _draw_frames(axes, model, poses)
-    # No "Software" entry: the same picture gives the same bytes whatever matplotlib made it.
+    # No "Software" entry: the same picture gives the same bytes whatever matplotlib made it
+    # (Pillow's formats carry none).
     picture = io.BytesIO()
-    figure.savefig(picture, format="png", dpi=DPI, facecolor=BACKGROUND,
-                   metadata={"Software": None})  # fmt: skip
+    figure.savefig(picture, format=kind, dpi=DPI, facecolor=BACKGROUND,
+                   metadata={"Software": None} if kind == "png" else None)  # fmt: skip
     return atomic_write(out, picture.getvalue(), "-o", inputs=inputs)
 
 

@@ -4,7 +4,7 @@ the tool did not mean to write is touched.
 Every output of every command goes through :func:`atomic_write` (checked early, before any
 work, with :func:`check_output`):
 
-- ``-`` is standard output;
+- ``-`` is standard output (closed by its reader: :class:`~meii_model.errors.OutputClosed`);
 - the bytes go to a temporary file beside the target, named ``.<name>.meii-tmp-<pid>-<random>``,
   are flushed to disk (fsync) and renamed into place only when complete; on any failure the
   temporary file is removed, and one left by a killed run (its pid no longer running) is
@@ -28,7 +28,7 @@ import tempfile
 from collections.abc import Iterable
 from pathlib import Path
 
-from meii_model.errors import InputError
+from meii_model.errors import InputError, OutputClosed
 
 STDIO = "-"
 #: The tag in the name of every temporary file or folder this tool makes.
@@ -180,7 +180,7 @@ def _to_stdout(data: bytes | Iterable[bytes], option: str) -> Path:
             out.write(chunk)
         out.flush()
     except BrokenPipeError:
-        raise InputError(f"{option} -: standard output was closed") from None
+        raise OutputClosed(f"{option} -: standard output was closed") from None
     return Path(STDIO)
 
 

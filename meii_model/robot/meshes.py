@@ -473,46 +473,58 @@ def write_meshes(model, out_dir: Path, mesh_dir: Path | None = None) -> list[Pat
     """Write every body's visual and collision mesh into ``out_dir``; return the paths written.
 
     Without ``mesh_dir`` the generated meshes are written. With it, the user's own meshes
-    (CAD, in metres, in each body's Table 7 frame of this arm) are copied by file name: each
-    body's ``<link>.stl`` must be there; ``<link>_collision.stl`` is copied when present, else
-    the convex hull of the user's visual mesh is written.
+    (CAD, in metres, in each body's Table 7 frame of this arm) replace the generated ones of
+    the bodies they are given for, by file name: ``<link>.stl`` replaces that body's visual
+    mesh, ``<link>_collision.stl`` its collision mesh (when only the visual is given, the
+    collision mesh is the convex hull of the user's visual mesh). Every other body keeps its
+    generated meshes. A folder holding no body's mesh is refused (a wrong folder, not a
+    choice to replace nothing).
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     if mesh_dir is None:
-        written = []
-        for name, mesh in generate_meshes(model).items():
-            path = out_dir / name
-            path.write_bytes(stl_bytes(mesh))
-            written.append(path)
-        return written
+        return _write_generated(generate_meshes(model), out_dir)
     return _copy_user_meshes(model, Path(mesh_dir), out_dir)
+
+
+def _write_generated(meshes: dict[str, trimesh.Trimesh], out_dir: Path) -> list[Path]:
+    written = []
+    for name, mesh in meshes.items():
+        path = out_dir / name
+        path.write_bytes(stl_bytes(mesh))
+        written.append(path)
+    return written
 
 
 def _copy_user_meshes(model, mesh_dir: Path, out_dir: Path) -> list[Path]:
     if not mesh_dir.is_dir():
         raise InputError(f"--mesh-dir {str(mesh_dir)!r}: not a directory")
+    names = [n for body in model.bodies for n in (body.mesh, body.collision_mesh) if n]
+    given = {n for n in names if (mesh_dir / n).is_file()}
+    if not given:
+        raise InputError(f"--mesh-dir {str(mesh_dir)!r}: holds none of the bodies' meshes "
+                         f"(<link>.stl or <link>_collision.stl: {', '.join(names[:4])}, ...)")
     written = []
+    generated: dict[str, trimesh.Trimesh] = {}
     for body in model.bodies:
         if body.mesh is None:
             continue
-        source = mesh_dir / body.mesh
-        if not source.is_file():
-            raise InputError(
-                f"--mesh-dir {str(mesh_dir)!r}: body {body.name!r} needs the file {body.mesh!r}"
-            )
-        user = _load_user_mesh(source, body.name, model.params)
-        written.append(_copy(source, out_dir / body.mesh))
-        if body.collision_mesh is None:
-            continue
-        collision = mesh_dir / body.collision_mesh
-        if collision.is_file():
-            _load_user_mesh(collision, body.name, model.params)  # a garbage file is refused
-            written.append(_copy(collision, out_dir / body.collision_mesh))
-        else:
+        user = None
+        if body.mesh in given:
+            user = _load_user_mesh(mesh_dir / body.mesh, body.name, model.params)
+            written.append(_copy(mesh_dir / body.mesh, out_dir / body.mesh))
+        if body.collision_mesh is not None and body.collision_mesh in given:
+            _load_user_mesh(mesh_dir / body.collision_mesh, body.name, model.params)
+            written.append(_copy(mesh_dir / body.collision_mesh, out_dir / body.collision_mesh))
+        elif body.collision_mesh is not None and user is not None:
             path = out_dir / body.collision_mesh
             path.write_bytes(stl_bytes(collision_hull(user)))
             written.append(path)
+        missing = [n for n in (body.mesh, body.collision_mesh)
+                   if n is not None and out_dir / n not in written]  # fmt: skip
+        if missing:
+            generated = generated or generate_meshes(model)
+            written += _write_generated({n: generated[n] for n in missing}, out_dir)
     return written
 
 

@@ -38,8 +38,9 @@ def test_output_in_a_missing_folder(tmp_path, poses):
     assert not missing.exists()
 
 
-def test_render_wants_a_png_and_a_build_folder(tmp_path):
-    _one_line(run("render", tmp_path, "--arm", "right", "-o", tmp_path / "x.jpg"), ".png")
+def test_render_wants_a_picture_suffix_and_a_build_folder(tmp_path):
+    _one_line(run("render", tmp_path, "--arm", "right", "-o", tmp_path / "x.gif"), ".png",
+              ".jpg", "its suffix")  # fmt: skip
     _one_line(run("render", tmp_path, "-o", tmp_path / "x.png"), "no manifest.json", "--arm")
     assert not (tmp_path / "x.png").exists()
 

@@ -271,7 +271,7 @@ def test_a_bad_user_mesh_leaves_nothing(builds, tmp_path):
     """The mesh writer runs after the format writers: its InputError must clean up too."""
     user = tmp_path / "cad"
     shutil.copytree(builds["right"].out_dir / "meshes", user)
-    (user / "handle.stl").unlink()
+    (user / "handle.stl").write_bytes(b"solid nothing\nendsolid nothing\n")
     out = tmp_path / "out"
     out.mkdir()
     with pytest.raises(InputError, match="handle"):

@@ -254,3 +254,17 @@ def test_the_commands_messages_name_the_option_given(tmp_path, models, default_b
         assert result.exit_code == 2, result.output
         assert result.stderr == f"meii-model: error: {message}\n", args
     assert not out.exists()
+
+
+def test_the_picture_is_written_in_the_format_of_its_suffix(models, pictures, tmp_path):
+    from PIL import Image
+
+    jpeg = render_pose(models["right"], POSE, tmp_path / "p.JPG", size=SIZE)
+    with Image.open(jpeg) as picture:
+        assert picture.format == "JPEG" and picture.size == SIZE
+        pixels = np.asarray(picture.convert("RGB"), dtype=float) / 255.0
+    assert np.mean(np.abs(pixels - pictures["right"])) < 0.03  # the PNG's, up to JPEG's loss
+    result = _invoke([str(tmp_path), "--arm", "right", "-o", str(tmp_path / "x.bmp")])
+    assert isinstance(result.exception, InputError)
+    assert ".png, .jpg, .jpeg, .tif, .tiff, .webp" in str(result.exception)
+    assert not (tmp_path / "x.bmp").exists()

@@ -244,7 +244,7 @@ RENDER = {
     "output a symlink": (lambda s: (os.symlink(s.root / "user/thesis.tex", s.root / "user/l.png"),
                                     ["build", "-o", "user/l.png"])[-1], "symbolic link"),
     "output a device": (lambda s: ["build", "-o", "/dev/null"], ".png"),
-    "output not png": (lambda s: ["build", "-o", "user/p.jpg"], ".png"),
+    "output no picture": (lambda s: ["build", "-o", "user/p.gif"], ".png"),
     "subject cart_x NaN": (_render_manifest(lambda d: d["subject"].update(cart_x="__nan__")),
                            "NaN"),
     "arm middle": (_render_manifest(lambda d: d.update(arm="middle")), "middle"),

@@ -338,12 +338,36 @@ def test_a_missing_user_collision_mesh_becomes_the_hull_of_the_visual(models, tm
     assert np.allclose(hull.bounds, collision_hull(cad).bounds)
 
 
-def test_a_missing_user_mesh_names_the_body_and_the_file(models, tmp_path):
+def test_user_meshes_replace_only_the_bodies_they_are_given_for(models, tmp_path):
+    """One part replaced: the forearm's visual mesh alone (its collision mesh becomes its
+    hull); the wrist ring's collision mesh alone (its visual stays generated); every other
+    file is the generated one, byte for byte."""
     model = models["left"]
-    user = _user_folder(model, tmp_path / "cad")
-    (user / "wrist_ring.stl").unlink()
-    with pytest.raises(InputError, match="body 'wrist_ring' needs the file 'wrist_ring.stl'"):
-        write_meshes(model, tmp_path / "out", mesh_dir=user)
+    user = tmp_path / "cad"
+    user.mkdir()
+    forearm = trimesh.creation.box(extents=[0.2, 0.05, 0.05])
+    ring = trimesh.creation.cylinder(radius=0.06, height=0.01)
+    (user / "forearm.stl").write_bytes(stl_bytes(forearm))
+    (user / "wrist_ring_collision.stl").write_bytes(stl_bytes(ring))
+    out = tmp_path / "out"
+    written = write_meshes(model, out, mesh_dir=user)
+    generated = {name: stl_bytes(mesh) for name, mesh in generate_meshes(model).items()}
+    assert sorted(p.name for p in written) == sorted(generated)
+    users = {"forearm.stl", "wrist_ring_collision.stl"}
+    for name in users:
+        assert (out / name).read_bytes() == (user / name).read_bytes()
+    hull = _read((out / "forearm_collision.stl").read_bytes())
+    assert np.allclose(hull.bounds, collision_hull(forearm).bounds)
+    for name in set(generated) - users - {"forearm_collision.stl"}:
+        assert (out / name).read_bytes() == generated[name], name
+
+
+def test_a_mesh_folder_holding_no_bodys_mesh_is_refused(models, tmp_path):
+    user = tmp_path / "cad"
+    user.mkdir()
+    (user / "Forearm.STL").write_bytes(stl_bytes(trimesh.creation.box(extents=[0.2, 0.05, 0.05])))
+    with pytest.raises(InputError, match="holds none of the bodies' meshes"):
+        write_meshes(models["left"], tmp_path / "out", mesh_dir=user)
 
 
 def test_a_user_mesh_in_millimetres_is_refused(models, tmp_path):

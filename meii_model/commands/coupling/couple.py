@@ -31,6 +31,7 @@ from meii_model.commands.coupling.exo import exo_axes
 from meii_model.commands.coupling.fit import REACH_TOLERANCE, UNKNOWNS, fit, misalignment
 from meii_model.commands.coupling.human import HumanArm, quiet, read_human
 from meii_model.commands.coupling.options import ROLES, CouplingOptions, load_options
+from meii_model.commands.number_text import format_number
 from meii_model.errors import InputError, MeiiError
 from meii_model.files import output_folder
 from meii_model.robot.model import ARMS, build_model
@@ -364,6 +365,11 @@ def check_loads(path: Path) -> dict:
             model.getCoordinateSet().getSize()}  # fmt: skip
 
 
+#: The fitted settings' printed precision by unit: 0.01 deg and 0.01 mm, as the lines of
+#: the misalignment below (coupling.json holds the full values).
+SUMMARY_FORMATS = {"deg": ".2f", "m": ".5f"}
+
+
 def summary(result: CoupleResult) -> list[str]:
     """The printed summary: one line per joint pair, the grip, the cuffs."""
     r = result.report
@@ -373,7 +379,8 @@ def summary(result: CoupleResult) -> list[str]:
              f"({kind}) into {result.out_dir}:"]  # fmt: skip
     fitted = r["fitted"]
     lines.append("  fitted: " + ", ".join(
-        f"{k} {v:.4g} {fitted['units'][k]}" for k, v in fitted["values"].items()))  # fmt: skip
+        f"{k} {format_number(v, SUMMARY_FORMATS[fitted['units'][k]])} {fitted['units'][k]}"
+        for k, v in fitted["values"].items()))  # fmt: skip
     for role, pair in r["misalignment"].items():
         m = r["mapping"][role]
         lines.append(f"  {role:16s} axes {pair['angle_deg']:6.2f} deg apart, lines "

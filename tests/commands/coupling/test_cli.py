@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -94,3 +95,24 @@ def test_the_summary_names_a_human_models_family(coupled_pose2sim):
         first = summary(result)[0]
         assert f"({result.report['human']['family']}) into " in first
         assert "built-in" not in first and result.report["human"]["built_in"] is False
+
+
+def test_the_fitted_settings_print_at_their_stated_precision(coupled_embedded,
+                                                             coupled_pose2sim):  # fmt: skip
+    """0.01 deg and 0.01 mm, as the misalignment lines: no round-off such as
+    ``cart_rotation -5.332e-09 deg``, no ``-0.00``; each printed value is the fitted one."""
+    from meii_model.commands.coupling.couple import summary
+
+    item = re.compile(r"^(\w+) (-?\d+\.(\d+)) (deg|m)$")
+    for result in [*coupled_embedded.values(), *coupled_pose2sim.values()]:
+        fitted = result.report["fitted"]
+        (line,) = [x for x in summary(result) if x.startswith("  fitted: ")]
+        printed = line[len("  fitted: "):].split(", ")
+        assert len(printed) == len(fitted["values"])
+        for text in printed:
+            key, number, decimals, unit = item.match(text).groups()
+            assert unit == fitted["units"][key]
+            assert len(decimals) == {"deg": 2, "m": 5}[unit]
+            assert not re.fullmatch(r"-0\.0+", number), text
+            assert float(number) == pytest.approx(fitted["values"][key],
+                                                  abs=0.51 * 10 ** -len(decimals))  # fmt: skip
