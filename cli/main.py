@@ -28,7 +28,8 @@ from meii_model import __version__
 from meii_model.errors import MeiiError, OutputClosed
 
 PROG = "meii-model"
-COMMANDS = ("build", "validate", "solve", "meshes", "render", "motion", "couple", "dynamics")
+COMMANDS = ("build", "validate", "solve", "meshes", "render", "motion", "couple", "dynamics",
+            "example")  # fmt: skip
 _PACKAGE = "meii_model_cli.commands"
 
 

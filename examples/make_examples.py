@@ -1,5 +1,8 @@
 """Regenerate the example inputs: ``python examples/make_examples.py``.
 
+They are the package's data (``meii_model/files/examples/``, which ``meii-model example``
+prints for an installed user); the files of this folder are links to them.
+
 - ``poses.csv``: wrist poses for ``meii-model solve --input``;
 - ``trial_encoders.csv``: a 2 s recording at 100 Hz of what the robot's encoders measure
   (elbow, forearm in degrees, the three rails in metres), for ``meii-model motion``. The rails
@@ -14,7 +17,8 @@ import numpy as np
 
 from meii_model.kinematics.rps import Status, solve_rps
 
-HERE = Path(__file__).resolve().parent
+#: Where the examples live: the package data, one file each (examples/ links to them).
+DATA = Path(__file__).resolve().parents[1] / "meii_model" / "files" / "examples"
 
 
 def motion(t: np.ndarray) -> dict[str, np.ndarray]:
@@ -44,5 +48,5 @@ def texts() -> dict[str, str]:
 
 if __name__ == "__main__":
     for name, text in texts().items():
-        (HERE / name).write_text(text, encoding="utf-8")
-        print(HERE / name)
+        (DATA / name).write_text(text, encoding="utf-8")
+        print(DATA / name)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+import shlex
 import shutil
 import subprocess
 import sys
@@ -24,8 +25,10 @@ import pytest
 from meii_model import __version__
 from tests.conftest import REPO
 
-#: What a wheel is built from (pyproject.toml names them: readme, license-files, packages).
-SOURCES = ("pyproject.toml", "README.md", "LICENSE", "meii_model", "cli")
+#: What a wheel is built from (pyproject.toml names them: readme, license-files, packages;
+#: MANIFEST.in what the sdist leaves out), and the folders an sdist must not carry.
+SOURCES = ("pyproject.toml", "MANIFEST.in", "README.md", "LICENSE", "meii_model", "cli", "tests",
+           "benchmarks")  # fmt: skip
 _IGNORE = shutil.ignore_patterns("__pycache__", "*.pyc")
 
 
@@ -62,28 +65,42 @@ def source(tmp_path_factory) -> Path:
     return source
 
 
-def test_the_sdist_carries_the_package_data_and_the_licence(source, tmp_path):
-    script = ("import sys; from setuptools import build_meta; "
-              "print(build_meta.build_sdist(sys.argv[1]))")  # fmt: skip
-    name = _run([sys.executable, "-c", script, tmp_path], source, os.environ.copy()).stdout
-    with tarfile.open(tmp_path / name.strip().splitlines()[-1]) as archive:
-        names = {n.split("/", 1)[1] for n in archive.getnames() if "/" in n}
-    for data in ("LICENSE", "meii_model/files/schemas/manifest.schema.json",
-                 "meii_model/files/schemas/validation.schema.json",
-                 "meii_model/writers/ros2/package_files/display.rviz",
-                 "meii_model/writers/ros2/package_files/joint_states_node.py"):  # fmt: skip
-        assert data in names, data
+def _readme_build_line() -> str:
+    """The README's command that builds the sdist and the wheel in a checkout."""
+    text = (REPO / "README.md").read_text(encoding="utf-8")
+    (line,) = [x for x in text.splitlines() if x.startswith(".venv/bin/python -c ") and
+               "build_sdist" in x]  # fmt: skip
+    return line
 
 
 @pytest.fixture(scope="module")
-def wheel(source, tmp_path_factory) -> Path:
-    dist = tmp_path_factory.mktemp("dist")
-    _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation",
-          "--no-index", "--disable-pip-version-check", "-q", "-w", dist, source],
-         cwd=source, env=os.environ.copy())  # fmt: skip
+def dist(source) -> Path:
+    """dist/ of the source copy, built by the README's own command (the project
+    environment's python for .venv/bin/python; offline, in the source tree)."""
+    code = shlex.split(_readme_build_line())[2]
+    _run([sys.executable, "-c", code], source, os.environ.copy())
     # setuptools' own build folder is not build/: build/ holds only the user's builds.
     assert sorted(p.name for p in (source / "build").iterdir()) == ["right"]
     assert not any((source / "build" / "right").iterdir())
+    return source / "dist"
+
+
+def test_the_sdist_carries_the_package_data_and_the_licence_and_no_tests(dist):
+    (sdist,) = dist.glob(f"meii_model-{__version__}.tar.gz")
+    with tarfile.open(sdist) as archive:
+        names = {n.split("/", 1)[1] for n in archive.getnames() if "/" in n}
+    for data in ("LICENSE", "meii_model/files/schemas/manifest.schema.json",
+                 "meii_model/files/schemas/validation.schema.json",
+                 "meii_model/files/examples/subject.toml",
+                 "meii_model/writers/ros2/package_files/display.rviz",
+                 "meii_model/writers/ros2/package_files/joint_states_node.py"):  # fmt: skip
+        assert data in names, data
+    # No test suite that cannot run there (its conftest, benchmarks/ and a build are needed).
+    assert not any(n.startswith(("tests/", "benchmarks/")) for n in names)
+
+
+@pytest.fixture(scope="module")
+def wheel(dist) -> Path:
     (found,) = dist.glob("meii_model-*.whl")
     return found
 
@@ -115,6 +132,9 @@ def test_the_wheel_runs_every_command_outside_the_checkout(wheel, tmp_path):
     _run([cli, "build", "--arm", "left", "--out", "b", "--formats",
           "urdf,xacro,srdf,osim,ros2"], work, env)  # fmt: skip
     assert (work / "b" / "meii_exo_left_description" / "launch" / "display.launch.py").is_file()
+    # The example inputs ship with the package, the very files of the checkout's examples/.
+    subject = _run([cli, "example", "subject"], work, env).stdout
+    assert subject == (REPO / "examples" / "subject.toml").read_text(encoding="utf-8")
     validated = _run([cli, "validate", "b", "--samples", "5"], work, env)
     assert "PASSED" in validated.stdout
     _run([cli, "render", "b", "--size", "160x120", "-o", "pose.png"], work, env)

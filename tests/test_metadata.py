@@ -39,8 +39,21 @@ def test_the_metadata_names_authors_and_classifiers(project):
     assert project["authors"] and all(a.get("name") for a in project["authors"])
     assert "Programming Language :: Python :: 3.11" in project["classifiers"]
     assert "Intended Audience :: Science/Research" in project["classifiers"]
-    # No made-up project address: URLs appear only once the project has real ones.
-    assert "urls" not in project
+    urls = project["urls"]
+    assert urls["Repository"].startswith("https://github.com/")
+    assert all(url.startswith(urls["Repository"]) for url in urls.values())
+
+
+def test_the_readme_pictures_work_outside_the_repository(project, readme):
+    """On PyPI or in an unpacked sdist a relative picture is broken: each is the repository's
+    file, by the address of [project.urls] Repository."""
+    sources = re.findall(r'<img src="([^"]+)"', readme) + re.findall(r"!\[[^]]*\]\(([^)]+)\)",
+                                                                     readme)  # fmt: skip
+    prefix = project["urls"]["Repository"] + "/raw/main/"
+    assert len(sources) == 3
+    for source in sources:
+        assert source.startswith(prefix), source
+        assert (REPO / source[len(prefix):]).is_file(), source
 
 
 def test_the_citation_file_cites_the_paper_and_this_software(paper_text):

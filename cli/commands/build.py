@@ -61,7 +61,8 @@ class FormatList(click.ParamType):
     default=None,
     metavar="SUBJECT.toml",
     help="Subject settings: passive joints and neutral pose, keys with their unit in the name "
-    "(_deg, _m); see examples/subject.toml. Default: all passive joints at 0, the neutral pose.",
+    "(_deg, _m); see examples/subject.toml (meii-model example subject prints it). Default: all "
+    "passive joints at 0, the neutral pose.",
 )
 @click.option(
     "--out",

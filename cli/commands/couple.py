@@ -29,8 +29,9 @@ from meii_model_cli.commands._common import Choice
     type=click.Path(path_type=Path, dir_okay=False),
     default=None,
     metavar="SUBJECT.toml",
-    help="Subject settings (examples/subject.toml): the neutral wrist, the [body] size; the "
-    "passive settings are fitted and written to the output's subject.toml.",
+    help="Subject settings (examples/subject.toml; meii-model example subject prints it): the "
+    "neutral wrist, the [body] size; the passive settings are fitted and written to the "
+    "output's subject.toml.",
 )
 @click.option(
     "--coupling",

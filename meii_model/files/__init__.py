@@ -8,7 +8,8 @@
   kept inside their folder);
 - :mod:`.csv_input`: what the CSV readers share (decoding, header, units, one-line errors);
 - :mod:`.pipeline`: a producer of byte chunks run one step ahead of its writer;
-- :mod:`.resources`: the package's own data (the JSON Schemas in ``schemas/``).
+- :mod:`.resources`: the package's own data (the JSON Schemas in ``schemas/``, the example
+  inputs in ``examples/``).
 
 May import: ``meii_model.errors`` and the standard library (and numpy); nothing else of
 the project, so that every stage above can use it.

@@ -69,3 +69,27 @@ def test_readme_synopsis_lists_every_option_and_no_other(command):
             assert names & written, (command, sorted(names))
             known |= names
     assert written <= known, (command, sorted(written - known))
+
+
+def test_the_examples_are_one_copy_shipped_with_the_package(tmp_path):
+    """examples/ links to the package data, which an installed meii-model prints: there is
+    no second copy to drift (the install test prints it from the wheel)."""
+    from meii_model.files.resources import EXAMPLES as SHIPPED
+    from meii_model.files.resources import example_bytes
+
+    data = REPO / "meii_model" / "files" / "examples"
+    assert sorted(p.name for p in data.iterdir()) == sorted(SHIPPED.values())
+    for name, filename in SHIPPED.items():
+        link = EXAMPLES / filename
+        assert link.is_symlink() and link.resolve() == (data / filename).resolve()
+        printed = run("example", name)
+        assert printed.exit_code == 0 and printed.stdout_bytes == example_bytes(name)
+        assert printed.stdout_bytes == (data / filename).read_bytes()
+    out = tmp_path / "subject.toml"
+    assert run("example", "subject", "-o", out).exit_code == 0
+    assert out.read_bytes() == example_bytes("subject")
+    listing = run("example")
+    assert listing.exit_code == 0
+    assert [line.split()[0] for line in listing.stdout.splitlines()] == list(SHIPPED)
+    refused = run("example", "knee")
+    assert refused.exit_code == 2 and "subject, poses, trial_encoders" in refused.stderr
