@@ -9,6 +9,7 @@ folder behind.
 from __future__ import annotations
 
 import json
+import shlex
 from pathlib import Path
 
 import pytest
@@ -167,9 +168,16 @@ def test_samples_must_be_positive(tmp_path):
 
 
 @pytest.mark.slow
-def test_validate_passing_exits_0_and_prints_the_table(tmp_path):
-    out = tmp_path / "left"
-    result = run("build", "--arm", "left", "--out", str(out), "--validate", "--samples", "5")
+def test_validate_passing_exits_0_and_prints_the_table(tmp_path, monkeypatch):
+    """docs/validation.md's line, run where ``make build`` left its build/left (``--samples
+    5`` added to keep the test short)."""
+    text = (EXAMPLE.parents[1] / "docs" / "validation.md").read_text(encoding="utf-8")
+    (line,) = [x for x in text.splitlines() if x.startswith("meii-model build ")]
+    args = shlex.split(line.split("#")[0])[1:]
+    monkeypatch.chdir(tmp_path)
+    assert run("build", "--arm", "left", "--out", "build/left", "--formats", "srdf").exit_code == 0
+    result = run(*args, "--samples", "5")
+    out = tmp_path / "build" / "left"
     assert result.exit_code == 0, result.stderr
     assert "pass" in result.output and "tolerance" in result.output
     report = json.loads((out / "validation.json").read_text())

@@ -13,8 +13,10 @@ solver without meii_model: tests/writers/test_ros2_solver.py.
 from __future__ import annotations
 
 import json
+import os
 import py_compile
 import re
+import shlex
 import shutil
 import sys
 import types
@@ -51,12 +53,32 @@ CLOSURE_TOLERANCE = 1e-9
 SUBJECT = REPO / "examples" / "subject.toml"
 
 
+def _doc_build_line() -> list[str]:
+    """docs/ros.md's build command, as written there (its arguments)."""
+    text = (REPO / "docs" / "ros.md").read_text(encoding="utf-8")
+    (line,) = [x for x in text.splitlines() if x.startswith("meii-model build ")]
+    return shlex.split(line)[1:]
+
+
 @pytest.fixture(scope="module")
 def left(tmp_path_factory) -> Path:
-    """A left-arm build with the example subject: the ROS 2 package beside the plain URDF,
-    SRDF and meshes."""
-    out = tmp_path_factory.mktemp("ros2") / "left"
-    return build("left", subject_path=SUBJECT, out=out, formats="urdf,srdf,ros2").out_dir
+    """A left-arm build with the example subject, made by docs/ros.md's own line in a
+    checkout's layout after ``make build``: the ROS 2 package beside the plain URDF, SRDF
+    and meshes."""
+    checkout = tmp_path_factory.mktemp("checkout")
+    (checkout / "examples").mkdir()
+    shutil.copy(SUBJECT, checkout / "examples" / "subject.toml")
+    (checkout / "build" / "left").mkdir(parents=True)  # make build's
+    (checkout / "build" / "left" / "manifest.json").write_text("{}")
+    cwd = Path.cwd()
+    os.chdir(checkout)
+    try:
+        result = CliRunner().invoke(cli, _doc_build_line())
+    finally:
+        os.chdir(cwd)
+    assert result.exit_code == 0, result.output
+    (out,) = [p for p in (checkout / "build").iterdir() if p.name != "left"]
+    return out
 
 
 @pytest.fixture(scope="module")
