@@ -88,7 +88,7 @@ def test_package_data_is_listed_and_present():
 
 
 def _python_blocks(text: str) -> list[str]:
-    return re.findall(r"```python\n(.*?)```", text, re.S)
+    return re.findall(r"```python[^\n]*\n(.*?)```", text, re.S)
 
 
 def test_the_readme_python_example_runs_and_its_comments_hold(readme):
