@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib.util
 import re
+import shlex
 
 import click
 import pytest
@@ -35,11 +36,18 @@ def left_build(tmp_path_factory):
     return out
 
 
-def test_readme_motion_example(left_build, tmp_path):
-    out = tmp_path / "trial.mot"
-    result = run("motion", EXAMPLES / "trial_encoders.csv", "--model", left_build, "-o", out,
-                 "--from", "encoders")  # fmt: skip
+def test_readme_motion_example(left_build, tmp_path, monkeypatch):
+    """The README's motion line as written, in a checkout's layout (its build/left the one
+    built from examples/subject.toml)."""
+    readme = (REPO / "README.md").read_text(encoding="utf-8")
+    (line,) = [x for x in readme.splitlines() if x.startswith("meii-model motion examples/")]
+    (tmp_path / "build").mkdir()
+    (tmp_path / "build" / "left").symlink_to(left_build)
+    (tmp_path / "examples").symlink_to(EXAMPLES)
+    monkeypatch.chdir(tmp_path)
+    result = run(*shlex.split(line)[1:])
     assert result.exit_code == 0, result.output
+    out = tmp_path / "build" / "trial.mot"
     text = out.read_text()
     assert "inDegrees=no" in text and "elbow_flexion" in text
 

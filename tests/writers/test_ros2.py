@@ -354,6 +354,9 @@ def test_the_solver_rejects_a_configuration_that_is_not_table_6(package):
 
 
 def test_the_package_is_reproducible(left, tmp_path):
+    from meii_model.writers.ros2 import solver_source
+
+    solver_source.clear_caches()  # the solver written again from the sources, not a cache
     again = build("left", subject_path=SUBJECT, out=tmp_path / "x" / "left",
                   formats="ros2").out_dir  # fmt: skip
     name = "meii_exo_left_description"

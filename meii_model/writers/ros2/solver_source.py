@@ -247,4 +247,11 @@ def _solver_text(params: params_module.Params, robot_name: str, arm: str) -> byt
     return (ast.unparse(_solver_tree(params, robot_name, arm)) + "\n").encode("utf-8")
 
 
-__all__ = ["OLDEST_PYTHON", "SOLVER", "literal", "solver_bytes", "solver_module"]
+def clear_caches() -> None:
+    """Forget the parsed sources and the files written from them (a process whose sources
+    changed writes them afresh)."""
+    for cached in (_copy, _solver_tree, _solver_text):
+        cached.cache_clear()
+
+
+__all__ = ["OLDEST_PYTHON", "SOLVER", "clear_caches", "literal", "solver_bytes", "solver_module"]
