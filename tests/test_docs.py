@@ -118,3 +118,40 @@ def test_the_readme_usage_writes_under_build():
     assert {"build/solved.csv", "build/pose.png", "build/trial.mot", "build/forces.sto",
             "build/coupled"} <= set(written)  # fmt: skip
     assert "build/" in (REPO / ".gitignore").read_text().splitlines()
+
+
+def _test_names() -> set[str]:
+    names = set()
+    for path in (REPO / "tests").rglob("*.py"):
+        names |= set(re.findall(r"^\s*def (test_\w+)", path.read_text(encoding="utf-8"), re.M))
+    return names
+
+
+def test_every_test_the_docs_cite_exists():
+    """"Held by `test_...`" names a test of the suite (a name cut short ends in ``...``)."""
+    names = _test_names()
+    cited = 0
+    for page in PAGES:
+        text = page.read_text(encoding="utf-8")
+        for name, cut in re.findall(r"`(?:[\w/]+\.py::)?(test_\w+)(\.\.\.)?`", text):
+            cited += 1
+            found = any(n.startswith(name) for n in names) if cut else name in names
+            assert found, f"{page.name}: {name}{cut}"
+    assert cited > 100
+
+
+#: Shorthand a reader is never told the meaning of, and words about how the project is run
+#: rather than about it.
+_UNEXPLAINED = (
+    re.compile(r"(?<![\w`])[PEWB]\s+`test_"),   # a letter tagging a test: P `test_...`
+    re.compile(r"\(B[,;)]"),                    # (B), (B, ...): a benchmark, unnamed
+    re.compile(r"\bthe (lead|brief)\b|\bissue \d+"),
+)
+
+
+def test_the_docs_speak_to_their_readers_in_words():
+    for page in PAGES:
+        text = page.read_text(encoding="utf-8")
+        for pattern in _UNEXPLAINED:
+            found = pattern.search(text)
+            assert found is None, f"{page.name}: {text[found.start() - 40:found.end() + 40]!r}"

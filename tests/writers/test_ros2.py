@@ -436,3 +436,22 @@ def test_package_name_without_a_package_to_name_is_refused(tmp_path):
                                       "--package-name", "my_exo"])  # fmt: skip
     assert result.exit_code == 2 and "--formats ...,ros2" in result.output
     assert not (tmp_path / "b").exists()
+
+
+def test_the_packages_python_is_the_node_its_solver_and_the_launch_file(package):
+    """Every .py the writer puts in the package parses as Python 3.10 (ROS 2 Humble); the
+    scripts are the node and the solver that tests/writers/test_ros2_solver.py runs."""
+    import ast
+
+    from meii_model.robot.model import build_model
+    from meii_model.robot.subject import load_subject
+    from meii_model.writers.ros2.solver_source import OLDEST_PYTHON, solver_bytes
+
+    files = sorted(p.relative_to(package).as_posix() for p in package.rglob("*.py"))
+    assert files == [f"launch/{ros2.LAUNCH}", f"scripts/{ros2.NODE}", f"scripts/{ros2.SOLVER}"]
+    for name in files:
+        ast.parse((package / name).read_text(encoding="utf-8"), name, feature_version=OLDEST_PYTHON)
+    static = Path(ros2.package.__file__).parent / "package_files" / ros2.NODE
+    assert (package / "scripts" / ros2.NODE).read_bytes() == static.read_bytes()
+    model = build_model("left", load_subject(SUBJECT))
+    assert (package / "scripts" / ros2.SOLVER).read_bytes() == solver_bytes(model)
