@@ -11,8 +11,11 @@ the build's settings. SI units: rad and m.
 
 The ROS 2 node of the description package (``scripts/joint_states_node.py``) is a thin
 rclpy shell around :class:`CommandState`; everything it computes is here, testable without
-ROS. The package's ``config/joint_states.json`` (:func:`config_dict`) carries the build's
-coordinates, so that the node publishes the subject's passive settings.
+ROS. The package carries this module's definitions, and the solver's under them, in its
+``scripts/meii_joint_states.py`` (:mod:`.solver_source`), so that it runs without
+meii_model: the definitions here must keep to numpy and the standard library. The package's
+``config/joint_states.json`` (:func:`config_dict`) carries the build's coordinates, so that
+the node publishes the subject's passive settings.
 """
 
 from __future__ import annotations
