@@ -9,7 +9,6 @@ module loaded already.)
 
 from __future__ import annotations
 
-import io
 import os
 import signal
 import sys
@@ -38,8 +37,10 @@ def _into_head(args: list[str], read_all: bool = False) -> tuple[int, bytes, byt
             os.close(err_r)
             os.dup2(out_w, 1)
             os.dup2(err_w, 2)
-            sys.stdout = io.TextIOWrapper(io.FileIO(1, "w", closefd=False), write_through=True)
-            sys.stderr = io.TextIOWrapper(io.FileIO(2, "w", closefd=False), write_through=True)
+            # As the interpreter opens them: text over a buffered writer, which writes a chunk
+            # whole (a raw file's write may stop short when the reader goes).
+            sys.stdout = open(1, "w", closefd=False)  # noqa: SIM115 - the child's own stdout
+            sys.stderr = open(2, "w", closefd=False, buffering=1)  # noqa: SIM115
             cli_main.main(args)
         except SystemExit as exc:
             code = exc.code if isinstance(exc.code, int) else 98
