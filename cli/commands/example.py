@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from meii_model.files.output import atomic_write, check_output
+from meii_model.files.output import atomic_write
 from meii_model.files.resources import EXAMPLES, example_bytes
 from meii_model_cli.commands._common import Choice
 
@@ -40,7 +40,6 @@ def command(name: str | None, output: Path) -> None:
         for key, filename in EXAMPLES.items():
             click.echo(f"{key:15s} {filename:19s} {USES[key]}")
         return
-    check_output(output, "-o")
-    atomic_write(output, example_bytes(name), "-o")
+    atomic_write(output, example_bytes(name), "-o")  # a file: beside it, then renamed
     if str(output) != "-":
-        click.echo(f"wrote {output}", err=False)
+        click.echo(f"wrote {output}")
