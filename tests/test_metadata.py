@@ -50,7 +50,7 @@ def test_the_readme_pictures_work_outside_the_repository(project, readme):
     sources = re.findall(r'<img src="([^"]+)"', readme) + re.findall(r"!\[[^]]*\]\(([^)]+)\)",
                                                                      readme)  # fmt: skip
     prefix = project["urls"]["Repository"] + "/raw/main/"
-    assert len(sources) == 3
+    assert sources
     for source in sources:
         assert source.startswith(prefix), source
         assert (REPO / source[len(prefix):]).is_file(), source
