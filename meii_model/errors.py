@@ -46,3 +46,39 @@ def require(module: str, extra: str):
             f"the '{module}' package is needed here; install it with "
             f"pip install 'meii-model[{extra}]'"
         ) from exc
+
+
+class Interrupted(BaseException):
+    """The process was asked to stop (SIGTERM; SIGINT is ``KeyboardInterrupt``). A
+    BaseException, like KeyboardInterrupt, so that no ``except Exception`` keeps working
+    through it: every ``finally`` and ``except BaseException`` cleanup runs on the way out,
+    as for a failure. ``exit_code`` is 128 + the signal's number, as a shell reports it."""
+
+    def __init__(self, signal_name: str, exit_code: int) -> None:
+        super().__init__(f"interrupted by {signal_name}")
+        self.signal_name = signal_name
+        self.exit_code = exit_code
+
+
+#: The most characters of one offending value a message shows.
+SHOWN_CHARS = 80
+
+
+def printable(text: str) -> str:
+    """``text`` with every character a terminal would act on (ESC, BEL, CR, a bidirectional
+    override: anything not printable but the space) written as its Python escape, so that
+    a message never moves the cursor, rings or recolours the terminal."""
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else c.encode("unicode_escape").decode("ascii")
+                   for c in text)  # fmt: skip
+
+
+def shown(value, limit: int = SHOWN_CHARS) -> str:
+    """A value as a message shows it: its ``repr`` (a string quoted), non-printable
+    characters escaped (:func:`printable`), and cut to ``limit`` characters, saying how
+    many more there were: a 900 kB value is one readable line."""
+    text = printable(repr(value))
+    if len(text) <= limit:
+        return text
+    return f"{text[:limit]}... ({len(text) - limit} more characters)"

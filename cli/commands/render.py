@@ -2,25 +2,36 @@
 
 from __future__ import annotations
 
+import os
 import re
 from pathlib import Path
 
 import click
 
-from meii_model.errors import InputError
+from meii_model.errors import InputError, shown
 from meii_model.files.output import check_output
 from meii_model.robot.model import ARMS
 from meii_model_cli.commands._common import Choice, output_file, parse_key_floats
 
-_SIZE = re.compile(r"^\s*(\d+)\s*[xX]\s*(\d+)\s*$")
+_SIZE = re.compile(r"^\s*([0-9]+)\s*[xX]\s*([0-9]+)\s*$")
+#: Digits a side may have: more is beyond any picture (and int() of 5,000 digits raises).
+_SIDE_DIGITS = 6
 
 
 def parse_size(text: str) -> tuple[int, int]:
-    """``"800x600"`` -> (800, 600)."""
+    """``"800x600"`` -> (800, 600): ASCII digits only, each side at most six of them (the
+    range itself is checked by the renderer)."""
     match = _SIZE.match(text)
     if not match:
-        raise InputError(f"--size {text!r}: expected WIDTHxHEIGHT in pixels, e.g. 800x600")
-    return int(match.group(1)), int(match.group(2))
+        raise InputError(f"--size {shown(text)}: expected WIDTHxHEIGHT in pixels (digits "
+                         "0-9), e.g. 800x600")  # fmt: skip
+    sides = match.group(1, 2)
+    if any(len(side.lstrip("0")) > _SIDE_DIGITS for side in sides):
+        from meii_model.commands.render import SIZE_LIMITS
+
+        lo, hi = SIZE_LIMITS
+        raise InputError(f"--size {shown(text)}: each side must be {lo} .. {hi} pixels")
+    return int(sides[0]), int(sides[1])
 
 
 @click.command(name="render")
@@ -68,16 +79,16 @@ def command(directory, arm, pose, size_text, frames, output):
     size = parse_size(size_text)
     if str(output) != "-":
         output_file(output, "-o", suffix=".png")
-    view = {}
-    if (Path(directory) / "coupling.json").is_file():  # meii-model couple's folder
+    view, given = {}, Path(directory)
+    if os.path.lexists(given / "coupling.json"):  # meii-model couple's folder
         from meii_model.commands.coupling.picture import arm_overlay, azimuth, exo_folder
 
-        view = {"overlay": arm_overlay(directory, values), "azimuth": azimuth(directory)}
-        directory = exo_folder(directory)
+        view = {"overlay": arm_overlay(given, values), "azimuth": azimuth(given)}
+        directory = exo_folder(given)
     folder = Path(directory)
-    inputs = [folder / "manifest.json", *sorted((folder / "meshes").glob("*.stl"))]
-    check_output(output, "-o", inputs=inputs)
+    inputs = [folder / "manifest.json"]
+    check_output(output, "-o", inputs=inputs, folders=[given])
     model, mesh_dir = model_for_folder(directory, arm)
     render_pose(model, values, output, size=size, show_frames=frames, mesh_dir=mesh_dir,
-                inputs=tuple(inputs), **view)  # fmt: skip
+                inputs=tuple(inputs), folder=given, **view)  # fmt: skip
     click.echo(f"{model.robot_name} -> {output}", err=str(output) == "-")

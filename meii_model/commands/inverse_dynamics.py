@@ -24,6 +24,7 @@ import numpy as np
 from meii_model import __version__
 from meii_model.commands.motion.derivatives import (
     DEFAULT_WINDOW_SECONDS,
+    check_window,
     differentiate,
     window_samples,
 )
@@ -51,6 +52,12 @@ ACTUATED_INDEX = [COORDINATE_INDEX[name] for name in ACTUATED_COORDINATES]
 def force_column(name: str) -> str:
     """InverseDynamicsTool's column name: ``<coordinate>_moment`` or ``<coordinate>_force``."""
     return f"{name}_{'moment' if UNITS[name] == 'rad' else 'force'}"
+
+
+def _folder_of(model_dir) -> Path:
+    """The build folder of ``--model`` (a folder, or its ``manifest.json``)."""
+    path = Path(model_dir)
+    return path.parent if path.name == "manifest.json" and path.is_file() else path
 
 
 def model_for_build(directory) -> object:
@@ -83,9 +90,12 @@ def recording_forces(
 ) -> RecordingForces:  # fmt: skip
     """Inverse dynamics of a recording CSV for the model of a build folder, written to
     ``out_path`` (.sto). A bad row raises InputError naming its row, line and reason,
-    unless ``skip_bad`` (then it is left out)."""
-    csv_input.check_output(out_path, OUTPUT_OPTION, inputs=(csv_path,))
+    unless ``skip_bad`` (then it is left out). Nothing is written inside the build folder."""
+    check_window(window)
     model = model_for_build(model_dir)
+    folders = [_folder_of(model_dir)]
+    inputs = (csv_path, folders[0] / "manifest.json")
+    csv_input.check_output(out_path, OUTPUT_OPTION, inputs=inputs, folders=folders)
     info = model_info(model)
     recording = read_recording(csv_path, source)
     motion = solve_motion(recording, info, model.params)
@@ -122,7 +132,7 @@ def recording_forces(
     }  # fmt: skip
     names = [force_column(name) for name in ACTUATED_COORDINATES]
     path = write_mot(out_path, time, tau, names, metadata, None, OUTPUT_OPTION,
-                     inputs=(csv_path,))
+                     inputs=inputs, folders=folders)
     return RecordingForces(path, motion, frames, window)
 
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import io
 import math
+import os
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -123,19 +124,42 @@ def _check_size(size, option: str = "--size") -> tuple[int, int]:
     return width, height
 
 
-def load_meshes(model, mesh_dir: Path | None) -> dict[str, trimesh.Trimesh]:
-    """Body name -> visual mesh: from ``mesh_dir`` by the body's file name, else generated."""
+def mesh_reader(folder: Path, mesh_dir: Path):
+    """``name -> bytes`` (None when absent) of the meshes in ``mesh_dir``, read from inside
+    the input ``folder`` (:func:`meii_model.files.reading.open_inside`: never through a
+    symbolic link, a regular file within the mesh size limit)."""
+    from meii_model.files.reading import read_inside
+
+    relative = Path(mesh_dir).relative_to(folder).as_posix()
+
+    def read(name: str) -> bytes | None:
+        where = f"mesh {Path(mesh_dir) / name}"
+        try:
+            return read_inside(folder, f"{relative}/{name}", where, "mesh")
+        except InputError as exc:
+            if str(exc).endswith("no such file"):
+                return None
+            raise
+
+    return read
+
+
+def load_meshes(model, mesh_dir: Path | None, folder: Path | None = None
+                ) -> dict[str, trimesh.Trimesh]:  # fmt: skip
+    """Body name -> visual mesh: from ``mesh_dir`` by the body's file name (read from inside
+    the input ``folder`` when given: :func:`mesh_reader`), else generated."""
     if mesh_dir is None:
         generated = generate_meshes(model)
         return {b.name: generated[b.mesh] for b in model.bodies if b.mesh is not None}
+    read = mesh_reader(Path(folder) if folder is not None else Path(mesh_dir).parent, mesh_dir)
     meshes = {}
     for body in model.bodies:
         if body.mesh is None:
             continue
-        path = Path(mesh_dir) / body.mesh
-        if not path.is_file():
+        data = read(body.mesh)
+        if data is None:
             raise InputError(f"mesh folder {mesh_dir}: body {body.name!r} needs {body.mesh!r}")
-        meshes[body.name] = load_stl(path, "mesh")
+        meshes[body.name] = load_stl(Path(mesh_dir) / body.mesh, "mesh", data)
     return meshes
 
 
@@ -179,6 +203,7 @@ def render_pose(
     inputs: tuple = (),
     overlay: list[tuple[np.ndarray, str, float]] | None = None,
     azimuth: float = CAMERA_AZIMUTH,
+    folder: Path | None = None,
 ) -> Path:
     """Draw ``model`` at ``pose`` into the PNG file ``out`` of ``size`` = (width, height) px.
 
@@ -187,10 +212,12 @@ def render_pose(
     with their labels. ``mesh_dir``: a folder of ``<link>.stl`` files (a build's ``meshes/``);
     None draws freshly generated meshes. ``overlay``: polylines drawn over the meshes, each
     (points (N, 3) in frame 0, colour, line width), e.g. a coupled arm's segments.
-    ``azimuth``: the camera's heading about the vertical (deg; 0 from the front)."""
+    ``azimuth``: the camera's heading about the vertical (deg; 0 from the front). ``folder``:
+    the input folder the meshes are read from (never through a link; nothing is written
+    inside it)."""
     width, height = _check_size(size)
     q = pose_coordinates(model, pose)
-    triangles, colours, poses = _scene(model, q, load_meshes(model, mesh_dir), azimuth)
+    triangles, colours, poses = _scene(model, q, load_meshes(model, mesh_dir, folder), azimuth)
     plot_triangles = triangles @ WORLD_TO_PLOT.T
 
     figure = Figure(figsize=(width / DPI, height / DPI), dpi=DPI, facecolor=BACKGROUND)
@@ -217,7 +244,8 @@ def render_pose(
     picture = io.BytesIO()
     figure.savefig(picture, format="png", dpi=DPI, facecolor=BACKGROUND,
                    metadata={"Software": None})  # fmt: skip
-    return atomic_write(out, picture.getvalue(), "-o", inputs=inputs)
+    folders = [] if folder is None else [folder]
+    return atomic_write(out, picture.getvalue(), "-o", inputs=inputs, folders=folders)
 
 
 def _screen_axes(azimuth: float = CAMERA_AZIMUTH) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -301,7 +329,7 @@ def model_for_folder(directory: Path, arm: str | None = None):
     directory = Path(directory)
     if not directory.is_dir():
         raise InputError(f"DIR {str(directory)!r}: not found or not a folder")
-    if not BuildFolder.is_build(directory):
+    if not os.path.lexists(directory / MANIFEST_NAME):  # a link or a FIFO there is refused
         if arm is None:  # a mistyped build folder must not draw the default model silently
             raise InputError(
                 f"DIR {str(directory)!r}: no {MANIFEST_NAME}; give a build folder (meii-model "
@@ -309,8 +337,11 @@ def model_for_folder(directory: Path, arm: str | None = None):
             )
         mesh_dir = directory / "meshes"
         model = build_model(arm)
+        if mesh_dir.is_symlink():
+            raise InputError(f"{mesh_dir}: is a symbolic link; an input folder is read only "
+                             "from inside it, never through a link")  # fmt: skip
         if mesh_dir.is_dir():
-            check_arm_meshes(model, mesh_dir)
+            check_arm_meshes(model, mesh_dir, mesh_reader(directory, mesh_dir))
         return model, (mesh_dir if mesh_dir.is_dir() else None)
     folder = BuildFolder.open(directory)
     if arm is not None and arm != folder.arm:

@@ -136,8 +136,16 @@ def read_table(path: str | Path) -> tuple[list[str], np.ndarray]:
 
 
 def analysis_model_element(osim_path: Path) -> etree._Element:
-    """The build's ``.osim`` without its PointConstraints and attached meshes."""
-    root = etree.parse(str(osim_path), SAFE_PARSER).getroot()
+    """The build's ``.osim`` without its PointConstraints and attached meshes (read as a
+    regular file within the size limit of a model file, never through a link)."""
+    from meii_model.errors import InputError
+    from meii_model.files.reading import read_regular
+
+    data = read_regular(osim_path, str(osim_path), "model file", follow=False)
+    try:
+        root = etree.fromstring(data, SAFE_PARSER)
+    except etree.XMLSyntaxError as exc:
+        raise InputError(f"{osim_path}: not well-formed XML ({exc})") from None
     for tag in ("PointConstraint", "attached_geometry"):
         for element in list(root.iter(tag)):
             element.getparent().remove(element)

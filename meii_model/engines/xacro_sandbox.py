@@ -1,14 +1,15 @@
-"""Expanding a xacro file that came with a build folder: confined, with limits.
+"""Expanding a xacro file that came with a build folder: checked first, then run with limits.
 
-A xacro file is a program: ``${'x' * 10**10}`` asks for 10 GB, ``<xacro:include
-filename="/etc/passwd"/>`` reads a file anywhere, ``load_yaml`` too. Before expanding the
-xacro copy of a build, :func:`check_confined` refuses (one line) an include that is not a
-plain relative path inside the build folder (no substitution, no ``..``, no symbolic link)
-and an expression that reaches for files or Python internals (``load_yaml``,
-``abs_filename``, ``__``). :func:`expand_untrusted` then runs the expansion
-(:func:`meii_model.engines.xacro_engine.expand`) in a child process whose address space and
-CPU time are limited (:data:`MEMORY_LIMIT`, :data:`CPU_SECONDS`); hitting a limit is an
-InputError saying which.
+A xacro file is a program: ``$(eval ...)`` runs Python, ``<xacro:include filename="/etc/passwd"/>``
+reads a file anywhere, ``${'x' * 10**10}`` asks for 10 GB. :func:`expand_untrusted` first
+refuses (one line, the line and the construct named) anything outside the xacro this
+project writes (:func:`meii_model.engines.xacro_subset.check_subset`: properties, arguments,
+arithmetic on them, the file's own macros; no include, no substitution but ``$(arg)``, no
+Python name), and the manifest's argument values that are not plain text. Only then is the
+expansion (:func:`meii_model.engines.xacro_engine.expand`) run, by :func:`expand_limited`,
+in a child process whose address space and CPU time are limited (:data:`MEMORY_LIMIT`,
+:data:`CPU_SECONDS`): a second wall, for what the check lets through; hitting a limit is
+an InputError saying which.
 """
 
 from __future__ import annotations
@@ -20,9 +21,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from lxml import etree
-
-from meii_model.errors import InputError
+from meii_model.errors import InputError, shown
 
 #: Address space of the child (bytes): the expansion of the model's xacro needs ~60 MB.
 MEMORY_LIMIT = 1 << 30
@@ -31,44 +30,18 @@ CPU_SECONDS = 20
 #: Wall time (s) before the child is killed (a child that sleeps uses no CPU).
 WALL_SECONDS = 60
 XACRO_NS = "http://www.ros.org/wiki/xacro"
-_EXPRESSION = re.compile(r"\$\{([^}]*)\}")
-_FORBIDDEN = ("load_yaml", "abs_filename", "__", "import")
+#: What a xacro argument's value may be: a number, a name, a relative path or a
+#: ``package://`` prefix (the writer's mesh_prefix), at most 200 characters.
+ARG_VALUE = re.compile(r"^[A-Za-z0-9_.:/+-]{0,200}$")
 
 
-def _strings(root: etree._Element):
-    for element in root.iter():
-        if isinstance(element.tag, str):
-            yield from element.attrib.values()
-        if element.text:
-            yield element.text
-        if element.tail:
-            yield element.tail
-
-
-def check_confined(root: etree._Element, template_path: Path, build_dir: Path) -> None:
-    """Refuse what would make the expansion read outside ``build_dir`` (module docstring)."""
-    from meii_model.writers.manifest_check import inside
-
-    name = template_path.name
-    for text in _strings(root):
-        for expression in _EXPRESSION.findall(text):
-            found = next((word for word in _FORBIDDEN if word in expression), None)
-            if found is not None:
-                raise InputError(f"xacro {name}: expression ${{{expression[:60]}}} uses "
-                                 f"{found!r}; not allowed in a build's xacro (it could read "
-                                 "files outside the build folder)")  # fmt: skip
-    for include in root.iter(f"{{{XACRO_NS}}}include"):
-        filename = include.get("filename", "")
-        if "$" in filename or not filename:
-            raise InputError(f"xacro {name}: include filename={filename!r}: only a plain "
-                             "relative path inside the build folder is allowed")  # fmt: skip
-        base = template_path.parent.resolve()
-        target = Path(os.path.normpath(base / filename))
-        root_dir = Path(build_dir).resolve()
-        if Path(filename).is_absolute() or not target.is_relative_to(root_dir):
-            raise InputError(f"xacro {name}: include filename={filename!r}: outside the build "
-                             "folder; validate reads nothing outside it")  # fmt: skip
-        inside(root_dir, target.relative_to(root_dir).as_posix(), f"xacro include {filename}")
+def check_args(args: dict | None, name: str) -> None:
+    """Refuse argument values (the manifest's ``xacro_args``) that are not plain text."""
+    for key, value in (args or {}).items():
+        if not isinstance(value, str | int | float) or isinstance(value, bool) or (
+                isinstance(value, str) and not ARG_VALUE.match(value)):  # fmt: skip
+            raise InputError(f"xacro {name}: argument {shown(key, 40)} = {shown(value)}: a "
+                             "number, a name or a relative path is allowed")  # fmt: skip
 
 
 def _limits() -> None:  # pragma: no cover - runs in the child
@@ -80,8 +53,19 @@ def _limits() -> None:  # pragma: no cover - runs in the child
 
 def expand_untrusted(template, args: dict | None, build_dir: Path) -> bytes:
     """The URDF bytes of a build's xacro :class:`~meii_model.engines.xacro_engine.Template`
-    expanded with ``args``, checked by :func:`check_confined` and run in a limited child."""
-    check_confined(template.root, template.path, build_dir)
+    expanded with ``args``: checked (:func:`check_subset`, :func:`check_args`), then run in
+    a limited child (:func:`expand_limited`). ``build_dir``: the folder it came from."""
+    from meii_model.engines.xacro_subset import check_subset
+
+    del build_dir  # nothing outside the file is read: no include survives the check
+    check_subset(template.root, template.path.name)
+    check_args(args, template.path.name)
+    return expand_limited(template, args)
+
+
+def expand_limited(template, args: dict | None) -> bytes:
+    """The expansion of ``template`` with ``args`` in a child process limited in memory and
+    CPU time (module docstring); InputError naming the limit hit."""
     request = json.dumps({"path": str(template.path), "args": args or {}})
     env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
     name = template.path.name

@@ -216,9 +216,10 @@ def wrong_width(values: int, columns: int) -> str:
     return f"{values} values; the header has {columns} columns"
 
 
-def check_output(path: str | Path, option: str, inputs=()) -> Path:
+def check_output(path: str | Path, option: str, inputs=(), folders=()) -> Path:
     """Refuse a file to write before any work is done (:func:`meii_model.files.output.check_output`:
-    a folder, a folder that does not exist, a symbolic link, a device, one of ``inputs``)."""
+    a folder, a folder that does not exist, a symbolic link, a device, one of ``inputs``, a
+    place inside one of the input ``folders``)."""
     from meii_model.files.output import check_output as check
 
-    return check(path, option, inputs)
+    return check(path, option, inputs, folders=folders)

@@ -12,33 +12,36 @@ work, with :func:`check_output`):
 - the target must be absent or a regular file: a symbolic link (never followed), a device, a
   FIFO, a socket or a folder is refused;
 - the target must not be one of the command's inputs (same resolved path, or the same file by
-  device and inode, a hard link included).
+  device and inode, a hard link included), nor lie inside one of its input folders (a build
+  given as ``--model`` or ``DIR``, a coupled folder): an input folder is never written into;
+- the target's folder is opened once, and the temporary file is created in it through that
+  descriptor with ``O_CREAT | O_EXCL | O_NOFOLLOW`` and renamed there: nothing is ever
+  written into a file that was there before, nor through a link put in its place.
 
-Inputs named ``-`` are standard input (:func:`read_input_bytes`). Refusals are
+Inputs named ``-`` are standard input (:func:`read_input_bytes`; reading is
+:mod:`meii_model.files.reading`'s). Refusals are
 :class:`~meii_model.errors.InputError` (one line, exit 2), naming the option and the path.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
+import secrets
 import stat
 import sys
-import tempfile
 from collections.abc import Iterable
 from pathlib import Path
 
 from meii_model.errors import InputError
+from meii_model.files.reading import STDIO, describe, is_stdio, open_folder, open_regular
+from meii_model.files.reading import read_input as _read_input
 
-STDIO = "-"
 #: The tag in the name of every temporary file or folder this tool makes.
 TEMP_TAG = ".meii-tmp-"
 _STALE = re.compile(r"\.meii-tmp-(\d+)-")
-
-
-def is_stdio(path) -> bool:
-    """Whether ``path`` names standard input or output (``-``)."""
-    return path is not None and str(path) == STDIO
+_NOFOLLOW = getattr(os, "O_NOFOLLOW", 0)
 
 
 def pid_alive(pid: int) -> bool:
@@ -51,6 +54,8 @@ def pid_alive(pid: int) -> bool:
         return False
     except PermissionError:
         return True
+    except OverflowError:  # beyond any pid the system can have
+        return False
     return True
 
 
@@ -63,25 +68,20 @@ def _same_file(a: os.stat_result, b: os.stat_result) -> bool:
     return (a.st_dev, a.st_ino) == (b.st_dev, b.st_ino)
 
 
-def _describe(mode: int) -> str:
-    if stat.S_ISDIR(mode):
-        return "a folder"
-    if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
-        return "a device"
-    if stat.S_ISFIFO(mode):
-        return "a FIFO"
-    if stat.S_ISSOCK(mode):
-        return "a socket"
-    return "not a regular file"
+def inside_folder(path, folder) -> bool:
+    """Whether ``path`` (existing or not) resolves to a place inside ``folder`` (or is it)."""
+    target = Path(os.path.realpath(Path(path).parent)) / Path(path).name
+    return target.is_relative_to(Path(os.path.realpath(folder)))
 
 
 def check_output(
-    path, option: str = "output", inputs: Iterable = (), suffix: str | None = None
-) -> Path:
+    path, option: str = "output", inputs: Iterable = (), suffix: str | None = None,
+    folders: Iterable = (),
+) -> Path:  # fmt: skip
     """Refuse a file to write before any work is done (see the module docstring): its
     folder must exist, the target must be absent or a regular file (not a symbolic link),
-    must not be one of ``inputs`` and, when ``suffix`` is given, must end with it. ``-`` is
-    standard output and passes."""
+    must not be one of ``inputs`` nor lie inside one of the input ``folders`` and, when
+    ``suffix`` is given, must end with it. ``-`` is standard output and passes."""
     if is_stdio(path):
         return Path(STDIO)
     path = Path(path)
@@ -108,9 +108,13 @@ def check_output(
         if stat.S_ISDIR(info.st_mode):
             raise InputError(f"{where}: is a folder; give the file to write")
         if not stat.S_ISREG(info.st_mode):
-            raise InputError(f"{where}: is {_describe(info.st_mode)}, not a regular file; "
+            raise InputError(f"{where}: is {describe(info.st_mode)}, not a regular file; "
                              "not replacing it")  # fmt: skip
     _check_not_input(path, info, where, inputs)
+    for folder in folders:
+        if folder is not None and not is_stdio(folder) and inside_folder(path, folder):
+            raise InputError(f"{where}: inside the input folder {folder}; an input folder is "
+                             "never written into: write the output elsewhere")  # fmt: skip
     return path
 
 
@@ -130,12 +134,13 @@ def _check_not_input(path: Path, info, where: str, inputs: Iterable) -> None:
             raise InputError(f"{where}: is the input {source}; write the output elsewhere")
 
 
-def remove_stale_temporaries(folder: Path, name: str) -> list[Path]:
-    """Remove the temporary files ``.<name>.meii-tmp-<pid>-*`` in ``folder`` whose process
-    is no longer running (left by a killed run); return them."""
+def remove_stale_temporaries(folder: Path, name: str, dir_fd: int | None = None) -> list[Path]:
+    """Remove the temporary files ``.<name>.meii-tmp-<pid>-*`` in ``folder`` (or the folder
+    open as ``dir_fd``) whose process is no longer running (left by a killed run), regular
+    files only; return them."""
     removed = []
     try:
-        entries = list(os.scandir(folder))
+        entries = list(os.scandir(folder if dir_fd is None else dir_fd))
     except OSError:
         return removed
     prefix = f".{name}{TEMP_TAG}"
@@ -147,24 +152,26 @@ def remove_stale_temporaries(folder: Path, name: str) -> list[Path]:
             continue
         try:
             if entry.is_file(follow_symlinks=False):
-                os.unlink(entry.path)
-                removed.append(Path(entry.path))
+                os.unlink(entry.name, dir_fd=dir_fd) if dir_fd is not None else os.unlink(
+                    entry.path)  # fmt: skip
+                removed.append(Path(folder) / entry.name)
         except OSError:
             pass
     return removed
 
 
-def _fsync_folder(folder: Path) -> None:
-    try:
-        fd = os.open(folder, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
+def create_temporary(dir_fd: int, name: str, mode: int = 0o600) -> tuple[int, str]:
+    """A new temporary file for the target ``name`` in the folder ``dir_fd``: (descriptor,
+    its name), created with ``O_CREAT | O_EXCL | O_NOFOLLOW`` (never a file or a link that
+    was there before)."""
+    flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | _NOFOLLOW | getattr(os, "O_CLOEXEC", 0)
+    for _ in range(100):
+        temp = temp_prefix(name) + secrets.token_hex(4)
+        try:
+            return os.open(temp, flags, mode, dir_fd=dir_fd), temp
+        except FileExistsError:
+            continue
+    raise FileExistsError(f"no free temporary name for {name}")  # pragma: no cover
 
 
 def _chunks(data: bytes | Iterable[bytes]) -> Iterable[bytes]:
@@ -181,28 +188,44 @@ def _to_stdout(data: bytes | Iterable[bytes], option: str) -> Path:
         out.flush()
     except BrokenPipeError:
         raise InputError(f"{option} -: standard output was closed") from None
+    except OSError as exc:
+        raise InputError(f"{option} -: cannot write to standard output "
+                         f"({exc.strerror})") from None  # fmt: skip
     return Path(STDIO)
 
 
 def atomic_write(
     path: str | Path, data: bytes | Iterable[bytes], option: str = "output",
-    inputs: Iterable = (), mode: int = 0o644,
+    inputs: Iterable = (), mode: int = 0o644, folders: Iterable = (),
 ) -> Path:  # fmt: skip
     """Write ``data`` (bytes, or an iterable of byte chunks) to ``path`` atomically.
 
-    ``path`` is checked by :func:`check_output` (also against ``inputs``), the bytes go to a
-    temporary file beside it, are fsynced, and the file is renamed into place only when
-    complete (the target checked again just before); on any failure it is removed. An
-    unwritable destination is an :class:`InputError` naming ``option`` and the path.
-    ``-`` writes to standard output.
+    ``path`` is checked by :func:`check_output` (against ``inputs`` and the input
+    ``folders`` too), the bytes go to a new temporary file beside it (:func:`create_temporary`,
+    in the folder's descriptor), are fsynced, and the file is renamed into place only when
+    complete (the target checked again just before); on any failure, an interruption
+    included, it is removed. An unwritable destination is an :class:`InputError` naming
+    ``option`` and the path. ``-`` writes to standard output.
     """
-    inputs = tuple(inputs)
-    path = check_output(path, option, inputs)
+    inputs, folders = tuple(inputs), tuple(folders)
+    path = check_output(path, option, inputs, folders=folders)
     if is_stdio(path):
         return _to_stdout(data, option)
-    remove_stale_temporaries(path.parent, path.name)
     try:
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=temp_prefix(path.name), suffix="")
+        dir_fd = open_folder(path.parent, f"{option} {path}")
+    except InputError:
+        raise InputError(f"{option} {path}: the folder {path.parent} does not exist") from None
+    try:
+        _write_in(dir_fd, path, data, option, inputs, mode, folders)
+    finally:
+        os.close(dir_fd)
+    return path
+
+
+def _write_in(dir_fd: int, path: Path, data, option: str, inputs, mode: int, folders) -> None:
+    remove_stale_temporaries(path.parent, path.name, dir_fd)
+    try:
+        fd, tmp = create_temporary(dir_fd, path.name)
     except OSError as exc:
         raise InputError(f"{option} {path}: cannot write there ({exc.strerror})") from None
     try:
@@ -210,60 +233,34 @@ def atomic_write(
             for chunk in _chunks(data):
                 fh.write(chunk)
             fh.flush()
+            os.fchmod(fh.fileno(), mode)
             os.fsync(fh.fileno())
-        os.chmod(tmp, mode)
-        check_output(path, option, inputs)  # nothing may have appeared there meanwhile
-        os.replace(tmp, path)  # rename(2): replaces the name, never writes through it
+        check_output(path, option, inputs, folders=folders)  # nothing appeared meanwhile
+        # rename(2) within the folder's descriptor: replaces the name, never writes through it
+        os.replace(tmp, path.name, src_dir_fd=dir_fd, dst_dir_fd=dir_fd)
     except OSError as exc:
-        Path(tmp).unlink(missing_ok=True)
+        _unlink_quietly(tmp, dir_fd)
         raise InputError(f"{option} {path}: cannot write there ({exc.strerror})") from None
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        _unlink_quietly(tmp, dir_fd)
         raise
-    _fsync_folder(path.parent)
-    return path
+    with contextlib.suppress(OSError):
+        os.fsync(dir_fd)
+
+
+def _unlink_quietly(name: str, dir_fd: int) -> None:
+    with contextlib.suppress(OSError):
+        os.unlink(name, dir_fd=dir_fd)
 
 
 def read_input_bytes(path, where: str, limit: int | None = None) -> bytes:
-    """The bytes of an input file (``-``: standard input). Only a regular file is read (a
-    FIFO or a device would hang or never end); ``limit`` caps the size in bytes."""
-    if is_stdio(path):
-        data = sys.stdin.buffer.read() if limit is None else sys.stdin.buffer.read(limit + 1)
-    else:
-        with open_regular(path, where) as fh:
-            data = fh.read() if limit is None else fh.read(limit + 1)
-    if limit is not None and len(data) > limit:
-        raise InputError(f"{where}: larger than {limit} bytes; not a file this tool reads")
-    return data
-
-
-def open_regular(path, where: str):
-    """``path`` opened for binary reading, if it is a regular file (InputError otherwise:
-    not found, a folder, a FIFO, a device). Opened without blocking, so that a FIFO is
-    refused instead of waited on."""
-    try:
-        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
-    except FileNotFoundError:
-        raise InputError(f"{where}: no such file") from None
-    except IsADirectoryError:
-        raise InputError(f"{where}: is a folder, not a file") from None
-    except OSError as exc:
-        raise InputError(f"{where}: cannot read it ({exc.strerror})") from None
-    try:
-        info = os.fstat(fd)
-        if stat.S_ISDIR(info.st_mode):
-            raise InputError(f"{where}: is a folder, not a file")
-        if not stat.S_ISREG(info.st_mode):
-            raise InputError(f"{where}: is {_describe(info.st_mode)}, not a regular file")
-        if hasattr(os, "set_blocking"):
-            os.set_blocking(fd, True)
-    except BaseException:
-        os.close(fd)
-        raise
-    return os.fdopen(fd, "rb")
+    """The bytes of an input file (``-``: standard input; a regular file only, at most
+    ``limit`` bytes): :func:`meii_model.files.reading.read_input`."""
+    return _read_input(path, where, limit=limit)
 
 
 __all__ = [
-    "STDIO", "TEMP_TAG", "atomic_write", "check_output", "is_stdio", "open_regular",
-    "pid_alive", "read_input_bytes", "remove_stale_temporaries", "temp_prefix",
+    "STDIO", "TEMP_TAG", "atomic_write", "check_output", "create_temporary", "inside_folder",
+    "is_stdio", "open_regular", "pid_alive", "read_input_bytes", "remove_stale_temporaries",
+    "temp_prefix",
 ]  # fmt: skip

@@ -3,7 +3,10 @@
 A build into ``--out DIR`` (the folder ``P/N``) works like this (:func:`build_into`):
 
 1. it takes the lock ``P/.N.meii-lock`` (``flock``, released by the kernel when the process
-   dies), so that two builds into one folder cannot both win: the second is refused at once;
+   dies), so that two builds into one folder cannot both win: the second is refused at once.
+   The lock file is created with ``O_CREAT | O_EXCL | O_NOFOLLOW`` (never a file that was
+   there: a hard link or a symbolic link put at its name is refused, not written into); one
+   a killed run left is recognised (no holder, a dead pid inside) and replaced;
 2. under the lock it recovers from a run that was killed (:func:`recover`): a backup
    ``P/.N.meii-old-<pid>`` is put back when ``DIR`` is missing (a kill between the two final
    renames) or removed when ``DIR`` is there (a kill before the backup was deleted), and
@@ -84,16 +87,13 @@ def checkpoint(step: str) -> None:
 def _listed_paths(folder: Path) -> set[str] | None:
     """The relative paths a folder's manifest lists (with the manifest), or None when the
     folder holds no manifest this tool wrote."""
-    path = folder / MANIFEST_NAME
+    from meii_model.files.reading import read_regular
+
     try:
-        info = os.lstat(path)
-    except OSError:
-        return None
-    if not stat.S_ISREG(info.st_mode) or info.st_size > MANIFEST_LIMIT:
-        return None
-    try:
-        data = json.loads(path.read_bytes().decode("utf-8"))
-    except (OSError, UnicodeDecodeError, ValueError, RecursionError):
+        raw = read_regular(folder / MANIFEST_NAME, MANIFEST_NAME, limit=MANIFEST_LIMIT,
+                           follow=False)  # fmt: skip
+        data = json.loads(raw.decode("utf-8"))
+    except (InputError, UnicodeDecodeError, ValueError, RecursionError):
         return None
     if not isinstance(data, dict) or data.get("tool") != "meii-model":
         return None
@@ -190,40 +190,103 @@ def check_replaceable(target: Path, option: str = "--out", kind: OutputKind = BU
 @contextlib.contextmanager
 def build_lock(target: Path, option: str = "--out", kind: OutputKind = BUILD) -> Iterator[None]:
     """Hold ``.<name>.meii-lock`` beside ``target`` for the whole build; refuse when another
-    process holds it. The kernel releases it when the holder dies (kill -9 included)."""
+    process holds it. The kernel releases the ``flock`` when the holder dies (kill -9
+    included).
+
+    The lock file is only ever created, with ``O_CREAT | O_EXCL | O_NOFOLLOW`` in a
+    descriptor of the folder: no existing file is written into (a hard link to someone's
+    file, a symbolic link). One left by a killed run (no process holds it, it holds the pid
+    of a process that is gone) is removed and created anew; any other file of that name is
+    refused, naming it."""
     import fcntl
 
     path = target.parent / f".{target.name}{LOCK_TAG}"
+    try:
+        dir_fd = os.open(target.parent, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+    except OSError as exc:
+        raise InputError(f"{option} {target}: cannot lock {path} ({exc.strerror})") from None
+    try:
+        fd = _take_lock(dir_fd, path, target, option, kind, fcntl)
+        try:
+            os.write(fd, f"{os.getpid()}\n".encode())
+            yield
+        finally:
+            with contextlib.suppress(OSError):
+                if _same_file(os.fstat(fd), os.lstat(path.name, dir_fd=dir_fd)):
+                    os.unlink(path.name, dir_fd=dir_fd)
+            os.close(fd)
+    finally:
+        os.close(dir_fd)
+
+
+def _same_file(a: os.stat_result, b: os.stat_result) -> bool:
+    return (a.st_dev, a.st_ino) == (b.st_dev, b.st_ino)
+
+
+_CREATE = os.O_RDWR | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0)
+#: A lock file this tool left holds its pid and a line end: a few bytes.
+_LOCK_BYTES = 32
+
+
+def _take_lock(dir_fd: int, path: Path, target: Path, option: str, kind: OutputKind,
+               fcntl) -> int:  # fmt: skip
+    """The descriptor of a lock file this process created and holds (see build_lock)."""
+    name = path.name
     for _ in range(5):
         try:
-            fd = os.open(path, os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o644)
+            fd = os.open(name, _CREATE, 0o644, dir_fd=dir_fd)
+        except FileExistsError:
+            _remove_stale_lock(dir_fd, path, target, option, kind, fcntl)
+            continue
         except OSError as exc:
             raise InputError(f"{option} {target}: cannot lock {path} ({exc.strerror})") from None
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
-            os.close(fd)
-            raise InputError(
-                f"{option} {target}: another meii-model {kind.noun} into it is running (it holds "
-                f"{path.name}); try again when it has finished"
-            ) from None
+            os.close(fd)  # another run created it after ours was removed: it holds it
+            raise _busy(option, target, kind, path) from None
         try:
-            same = (os.fstat(fd).st_ino, os.fstat(fd).st_dev) == (
-                os.lstat(path).st_ino, os.lstat(path).st_dev)  # fmt: skip
+            if _same_file(os.fstat(fd), os.lstat(name, dir_fd=dir_fd)):
+                return fd
         except OSError:
-            same = False
-        if same:
-            break
-        os.close(fd)  # the holder before us removed it as we opened it: take the new one
-    else:  # pragma: no cover - five lost races in a row
-        raise InputError(f"{option} {target}: cannot take the lock {path}")
+            pass
+        os.close(fd)  # removed (as stale) by another run between our create and flock
+    raise InputError(f"{option} {target}: cannot take the lock {path}")  # pragma: no cover
+
+
+def _busy(option: str, target: Path, kind: OutputKind, path: Path) -> InputError:
+    return InputError(f"{option} {target}: another meii-model {kind.noun} into it is running "
+                      f"(it holds {path.name}); try again when it has finished")  # fmt: skip
+
+
+def _remove_stale_lock(dir_fd: int, path: Path, target: Path, option: str, kind: OutputKind,
+                       fcntl) -> None:  # fmt: skip
+    """Remove the lock file at ``path`` if a killed run left it; refuse otherwise."""
+    foreign = InputError(f"{option} {target}: {path} exists and is not a lock this tool "
+                         "left (a link, or not its content); not touching it: remove it if "
+                         "it is not yours")  # fmt: skip
     try:
-        os.ftruncate(fd, 0)
-        os.write(fd, f"{os.getpid()}\n".encode())
-        yield
+        fd = os.open(path.name, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0)
+                     | getattr(os, "O_NONBLOCK", 0), dir_fd=dir_fd)  # fmt: skip
+    except FileNotFoundError:
+        return  # gone meanwhile: create it again
+    except OSError:
+        raise foreign from None  # a symbolic link (ELOOP) or unreadable
+    try:
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode) or info.st_nlink != 1 or info.st_size > _LOCK_BYTES:
+            raise foreign
+        try:
+            fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        except OSError:
+            raise _busy(option, target, kind, path) from None
+        content = os.read(fd, _LOCK_BYTES + 1).decode("ascii", "replace").strip()
+        if content and (not content.isdigit() or pid_alive(int(content))):
+            raise foreign
+        with contextlib.suppress(FileNotFoundError):
+            if _same_file(info, os.lstat(path.name, dir_fd=dir_fd)):
+                os.unlink(path.name, dir_fd=dir_fd)
     finally:
-        with contextlib.suppress(OSError):
-            os.unlink(path)
         os.close(fd)
 
 

@@ -537,13 +537,20 @@ def _load_user_mesh(path: Path, body: str, params: Params) -> trimesh.Trimesh:
     return mesh
 
 
-def load_stl(path: Path, what: str):
-    """The triangle mesh of the STL file ``path`` (InputError when it is not a usable one)."""
+def load_stl(path: Path, what: str, data: bytes | None = None):
+    """The triangle mesh of the STL file ``path`` (InputError when it is not a usable one):
+    its bytes ``data``, or read from ``path`` (a regular file within the mesh size limit)."""
+    import io
+
+    from meii_model.files.reading import read_regular
+
     path = Path(path)
+    if data is None:
+        data = read_regular(path, f"{what} {path}", "mesh")
     try:
-        if path.stat().st_size == 0:
+        if not data:
             raise InputError(f"{what} {path}: empty file, not an STL mesh")
-        mesh = trimesh.load_mesh(path, file_type="stl")
+        mesh = trimesh.load_mesh(io.BytesIO(data), file_type="stl")
     except InputError:
         raise
     except Exception as exc:  # noqa: BLE001 - trimesh raises many kinds for a bad file
@@ -555,14 +562,24 @@ def load_stl(path: Path, what: str):
     return mesh
 
 
-def check_arm_meshes(model, mesh_dir: Path) -> None:
-    """Refuse a mesh of ``mesh_dir`` that is the other arm's generated mesh."""
+def check_arm_meshes(model, mesh_dir: Path, read=None) -> None:
+    """Refuse a mesh of ``mesh_dir`` that is the other arm's generated mesh. ``read(name)``
+    gives a mesh file's bytes (None when it is absent); default: read from ``mesh_dir``."""
+    from meii_model.files.reading import read_regular
+
     mesh_dir = Path(mesh_dir)
+    if read is None:
+        def read(name: str) -> bytes | None:
+            path = mesh_dir / name
+            return read_regular(path, f"mesh {path}", "mesh") if path.is_file() else None
+
     own = None
     for body in model.bodies:
-        if body.mesh is None or not (mesh_dir / body.mesh).is_file():
+        if body.mesh is None:
             continue
-        data = (mesh_dir / body.mesh).read_bytes()
+        data = read(body.mesh)
+        if data is None:
+            continue
         if own is None:
             own = {k: stl_bytes(m) for k, m in generate_meshes(model).items()}
             other_arm = next(a for a in ARMS if a != model.arm)

@@ -177,9 +177,11 @@ def _subject(model: RobotModel) -> dict[str, float]:
 
 
 def file_sha256(path: str | Path) -> str:
-    """Hex SHA-256 of a file's bytes."""
+    """Hex SHA-256 of a file's bytes (a regular file only: a FIFO is refused, not waited on)."""
+    from meii_model.files.reading import open_regular
+
     digest = hashlib.sha256()
-    with open(path, "rb") as fh:
+    with open_regular(path, str(path)) as fh:
         for block in iter(lambda: fh.read(1 << 20), b""):
             digest.update(block)
     return digest.hexdigest()

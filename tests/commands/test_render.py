@@ -169,7 +169,8 @@ def test_render_command_on_a_folder_without_manifest(tmp_path):
     out = tmp_path / "pose.png"
     pose = "elbow=-45,forearm=30,alpha=10,beta=0,xc=0.095"
     args = ["--arm", "left", "--pose", pose, "--size", "200x150", "--frames", "-o", str(out)]
-    result = _invoke([str(tmp_path), *args])
+    (tmp_path / "no_meshes").mkdir()
+    result = _invoke([str(tmp_path / "no_meshes"), *args])
     assert result.exit_code == 0, result.output
     assert _pixels(out).shape == (150, 200, 3)
     assert "meii_exo_left" in result.output

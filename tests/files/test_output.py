@@ -98,9 +98,9 @@ def test_the_temporary_file_has_a_recognisable_name(tmp_path, monkeypatch):
     seen = []
     real = os.replace
 
-    def replace(src, dst):
+    def replace(src, dst, **at):
         seen.append(os.path.basename(src))
-        return real(src, dst)
+        return real(src, dst, **at)
 
     monkeypatch.setattr(os, "replace", replace)
     atomic_write(tmp_path / "a.txt", b"x")

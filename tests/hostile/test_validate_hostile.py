@@ -149,14 +149,14 @@ CASES = {
     "manifest a list": (_raw_manifest(b"[]"), "expected a JSON object"),
     "manifest missing keys": (_raw_manifest(b'{"tool": "meii-model"}'), "missing keys"),
     "xacro include absolute": (_xacro('<xacro:include filename="/etc/hostname"/>'),
-                               "outside the build"),
+                               "xacro:include"),
     "xacro include ../": (_xacro('<xacro:include filename="../user/thesis.tex"/>'),
-                          "outside the build"),
+                          "xacro:include"),
     "xacro include substitution": (_xacro('<xacro:include filename="$(find x)/a.xacro"/>'),
-                                   "plain relative path"),
+                                   "xacro:include"),
     "xacro load_yaml": (_xacro('<xacro:property name="y" value="${load_yaml(\'/etc/x\')}"/>'),
                         "load_yaml"),
-    "xacro dunder": (_xacro('<xacro:property name="y" value="${().__class__}"/>'), "'__'"),
+    "xacro dunder": (_xacro('<xacro:property name="y" value="${().__class__}"/>'), "__class__"),
     "report a symlink": (_report_link, "symbolic link"),
     "json onto the manifest": (_json_to("build/manifest.json"), "is the input"),
     "json onto the urdf": (_json_to("build/meii_exo.urdf"), "is the input"),
@@ -183,8 +183,8 @@ def test_validate_refuses(sandbox, case):
 
 
 def test_a_xacro_bomb_is_stopped_by_the_memory_limit(small_build, tmp_path):
-    """${'x' * 10**10} would take 10 GB: the child's address space limit stops it, and the
-    error says so."""
+    """${'x' * 10**10} would take 10 GB: the subset check refuses ``**`` first; behind it,
+    the child's address space limit stops the expansion, and the error says so."""
     from meii_model.engines import xacro_engine, xacro_sandbox
     from meii_model.errors import InputError
 
@@ -194,8 +194,10 @@ def test_a_xacro_bomb_is_stopped_by_the_memory_limit(small_build, tmp_path):
         "</robot>", '<xacro:property name="b" value="${\'x\' * (10**10)}"/><link name="${b}"/>'
         "</robot>"))  # fmt: skip
     template = xacro_engine.read_template(path)
-    with pytest.raises(InputError, match=r"needs more than \d+ MB of memory"):
+    with pytest.raises(InputError, match=r"line \d+: the operator Pow"):
         xacro_sandbox.expand_untrusted(template, {}, tmp_path)
+    with pytest.raises(InputError, match=r"needs more than \d+ MB of memory"):
+        xacro_sandbox.expand_limited(template, {})
 
 
 @pytest.mark.slow
@@ -210,8 +212,10 @@ def test_a_xacro_busy_loop_is_stopped_by_the_cpu_limit(small_build, tmp_path, mo
         "</robot>", '<xacro:property name="b" value="${len(str(9**(9**9)))}"/><link name="${b}"/>'
         "</robot>"))  # fmt: skip
     template = xacro_engine.read_template(path)
-    with pytest.raises(InputError, match=r"more than 1 s of CPU time"):
+    with pytest.raises(InputError, match=r"the call 'len"):
         xacro_sandbox.expand_untrusted(template, {}, tmp_path)
+    with pytest.raises(InputError, match=r"more than 1 s of CPU time"):
+        xacro_sandbox.expand_limited(template, {})
 
 
 def test_the_confined_expansion_equals_the_plain_one(small_build):

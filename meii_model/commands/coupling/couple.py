@@ -18,7 +18,6 @@ import json
 import math
 import os
 import shutil
-import stat
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -74,14 +73,12 @@ def _listed_paths(folder: Path) -> set[str] | None:
     what ``meii-model validate`` may add to its exo build), or None when the folder holds no
     report this tool wrote."""
     from meii_model.files.output_folder import TOOL_EXTRAS
+    from meii_model.files.reading import read_regular
 
-    path = folder / REPORT_NAME
     try:
-        info = os.lstat(path)
-        if not stat.S_ISREG(info.st_mode) or info.st_size > REPORT_LIMIT:
-            return None
-        data = json.loads(path.read_bytes().decode("utf-8"))
-    except (OSError, UnicodeDecodeError, ValueError, RecursionError):
+        raw = read_regular(folder / REPORT_NAME, REPORT_NAME, limit=REPORT_LIMIT, follow=False)
+        data = json.loads(raw.decode("utf-8"))
+    except (InputError, UnicodeDecodeError, ValueError, RecursionError):
         return None
     if not isinstance(data, dict) or data.get("tool") != TOOL:
         return None

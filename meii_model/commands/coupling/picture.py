@@ -8,7 +8,6 @@ pose only, so the exo must be too.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
@@ -24,18 +23,52 @@ HAND_WIDTH = 6.0
 AZIMUTH = {"right": -45.0, "left": 45.0}
 
 
+REPORT = "coupling.json"
+
+
+def read_report(directory: str | Path) -> dict:
+    """The coupled folder's ``coupling.json``: read from inside the folder (not through a
+    link, a regular file within the report's size limit), JSON bounded in depth and digits."""
+    from meii_model.files.reading import read_inside
+    from meii_model.writers.manifest_check import loads_bounded
+
+    where = f"{Path(directory) / REPORT}"
+    raw = read_inside(directory, REPORT, where, "coupling report")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{where}: not a coupling report (not UTF-8: {exc.reason})") from None
+    report = loads_bounded(text, where)
+    if not isinstance(report, dict):
+        raise InputError(f"{where}: not a coupling report (not a JSON object)")
+    return report
+
+
 def azimuth(directory: str | Path) -> float:
     """The camera heading for the coupled folder's arm."""
     try:
-        side = json.loads((Path(directory) / "coupling.json").read_text(encoding="utf-8"))[
-            "human"]["side"]  # fmt: skip
-        return AZIMUTH[side]
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise InputError(f"{directory}/coupling.json: not a coupling report ({exc})") from None
+        return AZIMUTH[read_report(directory)["human"]["side"]]
+    except (KeyError, TypeError) as exc:
+        raise InputError(f"{directory}/{REPORT}: not a coupling report ({exc!r})") from None
 
 
 def exo_folder(directory: str | Path) -> Path:
-    return Path(directory) / "exo"
+    """The coupled folder's exo build, ``exo/``: a plain folder inside it (a symbolic link to
+    another build is refused, never followed)."""
+    import os
+    import stat
+
+    exo = Path(directory) / "exo"
+    try:
+        mode = os.lstat(exo).st_mode
+    except OSError:
+        raise InputError(f"{exo}: missing; a coupled folder holds its exo build") from None
+    if stat.S_ISLNK(mode):
+        raise InputError(f"{exo}: is a symbolic link; a coupled folder is read only from "
+                         "inside it, never through a link")  # fmt: skip
+    if not stat.S_ISDIR(mode):
+        raise InputError(f"{exo}: not a folder; a coupled folder holds its exo build")
+    return exo
 
 
 def arm_overlay(directory: str | Path, pose: dict) -> list[tuple[np.ndarray, str, float]]:
@@ -43,13 +76,15 @@ def arm_overlay(directory: str | Path, pose: dict) -> list[tuple[np.ndarray, str
     if pose:
         raise InputError(f"--pose: a coupled folder ({directory}) is drawn at its reference "
                          "pose; give no --pose")  # fmt: skip
-    path = Path(directory) / "coupling.json"
+    path = Path(directory) / REPORT
+    report = read_report(directory)
     try:
-        report = json.loads(path.read_text(encoding="utf-8"))
         human = report["human"]
         frame0 = np.array(report["frame0_in_ground_m"], float)
         points = {k: np.array(human[k], float) - frame0
                   for k in ("shoulder_m", "elbow_centre_m", "wrist_centre_m", "grip_m")}
+        if any(p.shape != (3,) or not np.all(np.isfinite(p)) for p in points.values()):
+            raise ValueError("a point is not three finite numbers (m)")
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise InputError(f"{path}: not a coupling report ({exc})") from None
     arm = np.stack([points["shoulder_m"], points["elbow_centre_m"], points["wrist_centre_m"]])

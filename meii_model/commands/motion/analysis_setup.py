@@ -104,14 +104,19 @@ def build_osim(build_dir: Path) -> Path:
 def write_analysis_files(build_dir: Path, mot_path: Path, states_path: Path,
                          time: np.ndarray) -> tuple[Path, Path]:  # fmt: skip
     """Write the analysis model and the AnalyzeTool setup beside ``mot_path``."""
+    from meii_model.validate.confine import check_osim
+
     model_path, setup_path = analysis_paths(mot_path)
-    atomic_write(model_path, xml_bytes(analysis_model_element(build_osim(build_dir))), "-o")
+    osim = build_osim(build_dir)
+    model = analysis_model_element(osim)
+    check_osim(model, osim.name)  # the analysis model names no file outside the build either
+    atomic_write(model_path, xml_bytes(model), "-o", folders=[build_dir])
     folder = setup_path.parent
     setup = analyze_setup_element(
         mot_path.stem, model_path.name, _relative(states_path, folder),
         f"{mot_path.stem}_analyze", float(time[0]), float(time[-1]),
     )  # fmt: skip
-    atomic_write(setup_path, xml_bytes(setup), "-o")
+    atomic_write(setup_path, xml_bytes(setup), "-o", folders=[build_dir])
     return model_path, setup_path
 
 

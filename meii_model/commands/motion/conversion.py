@@ -13,6 +13,7 @@ from meii_model import __version__
 from meii_model.commands.motion.derivatives import (
     DEFAULT_WINDOW_SECONDS,
     MIN_SAMPLES,
+    check_window,
     window_samples,
 )
 from meii_model.commands.motion.model_info import ModelInfo, load_model_info
@@ -21,8 +22,9 @@ from meii_model.commands.motion.recording import read_recording_blocks
 from meii_model.commands.motion.solve import REPORT_ROWS, BadRow, Motion, Problem, solve_motion
 from meii_model.errors import InputError
 from meii_model.files import csv_input
-from meii_model.files.output import temp_prefix
+from meii_model.files.output import create_temporary, remove_stale_temporaries
 from meii_model.files.pipeline import ahead
+from meii_model.files.reading import open_folder
 from meii_model.params import DEFAULT, Params
 
 #: The option that names the output in messages (``meii-model motion -o``).
@@ -107,6 +109,30 @@ def _add_block(motion: Motion, tally: _Tally, store, skip_bad: bool, where) -> N
     tally.bad += int(bad_index.size)
 
 
+#: The name of the frame store in the temporary folder when the .mot goes to standard output.
+STDOUT_STORE = "meii-model-motion-stdout"
+
+
+def _frame_store(out: Path) -> tuple[int, str]:
+    """A new temporary file for the frames kept: beside the output (``-``: in the temporary
+    folder, under :data:`STDOUT_STORE`), named ``.<name>.meii-tmp-<pid>-*`` and created with
+    ``O_EXCL | O_NOFOLLOW``; one a killed run left under that name is removed first."""
+    if str(out) == "-":
+        folder, name = Path(tempfile.gettempdir()), STDOUT_STORE
+    else:
+        folder, name = out.parent, out.name
+    where = f"{OUTPUT_OPTION} {out}"
+    dir_fd = open_folder(folder, where)
+    try:
+        remove_stale_temporaries(folder, name, dir_fd)
+        fd, temp = create_temporary(dir_fd, name)
+    except OSError as exc:
+        raise InputError(f"{where}: cannot write there ({exc.strerror})") from None
+    finally:
+        os.close(dir_fd)
+    return fd, str(folder / temp)
+
+
 def _count_rows(csv_path, source) -> int | None:
     """The rows of a recording (a first pass, for the progress bar); None for stdin."""
     if str(csv_path) == "-":
@@ -114,11 +140,13 @@ def _count_rows(csv_path, source) -> int | None:
     return sum(len(block) for block in read_recording_blocks(csv_path, source, BLOCK_BYTES))
 
 
-def _check_states_paths(csv_path: Path, out_path: Path, states_path: Path, setup: bool) -> None:
-    """The states file and the analysis files may replace neither an input nor each other."""
+def _check_states_paths(csv_path: Path, out_path: Path, states_path: Path, setup: bool,
+                        folders=()) -> None:  # fmt: skip
+    """The states file and the analysis files may replace neither an input nor each other,
+    nor lie inside the model's folder."""
     from meii_model.commands.motion.analysis_setup import check_analysis_paths
 
-    csv_input.check_output(states_path, STATES_OPTION)
+    csv_input.check_output(states_path, STATES_OPTION, folders=folders)
     if states_path.resolve() in {csv_path.resolve(), out_path.resolve()}:
         raise InputError(f"{STATES_OPTION} {states_path}: is the input or the -o file")
     if setup:
@@ -144,15 +172,17 @@ def convert(
     and the .mot is written from it (its header needs the number of frames first). The file
     is the one the whole recording solved at once gives.
     """
-    inputs = [csv_path]
+    inputs, folders = [csv_path], []
     if not isinstance(model, ModelInfo):
-        inputs.append(Path(model) if Path(model).name == "manifest.json"
-                      else Path(model) / "manifest.json")  # fmt: skip
-    out = csv_input.check_output(out_path, OUTPUT_OPTION, inputs=inputs)
-    if states_path is not None:
-        _check_states_paths(Path(csv_path), Path(out_path), Path(states_path),
-                            not isinstance(model, ModelInfo))  # fmt: skip
+        folder = Path(model).parent if Path(model).name == "manifest.json" else Path(model)
+        inputs.append(folder / "manifest.json")
+        folders.append(folder)  # the build is an input: nothing is written inside it
     info = model if isinstance(model, ModelInfo) else load_model_info(model)
+    out = csv_input.check_output(out_path, OUTPUT_OPTION, inputs=inputs, folders=folders)
+    if states_path is not None:
+        check_window(window)
+        _check_states_paths(Path(csv_path), Path(out_path), Path(states_path),
+                            not isinstance(model, ModelInfo), folders)  # fmt: skip
     if states_path is not None and not isinstance(model, ModelInfo):
         from meii_model.commands.motion.analysis_setup import build_osim
 
@@ -162,11 +192,7 @@ def convert(
             raise InputError(f"--states needs the build's .osim: {exc}") from None
     total = _count_rows(csv_path, source) if progress is not None else None
     tally = _Tally(first_bad=[])
-    folder = Path(tempfile.gettempdir()) if str(out) == "-" else out.parent
-    try:
-        fd, store_path = tempfile.mkstemp(dir=folder, prefix=temp_prefix(out.name))
-    except OSError as exc:
-        raise InputError(f"{OUTPUT_OPTION} {out}: cannot write there ({exc.strerror})") from None
+    fd, store_path = _frame_store(out)
     recording = None
     try:
         with os.fdopen(fd, "wb") as store:
@@ -179,9 +205,14 @@ def convert(
                     progress("solving", tally.rows, max(total or 0, tally.rows))
         if tally.frames == 0:
             raise InputError(f"{csv_path}: every row is bad; first: {tally.first_bad[0]}")
-        if states_path is not None and tally.frames < MIN_SAMPLES:  # before the .mot is written
-            raise InputError(f"{STATES_OPTION} {states_path}: {tally.frames} frames: at least "
-                             f"{MIN_SAMPLES} are needed to differentiate")  # fmt: skip
+        samples = None
+        if states_path is not None:  # the differentiator's window, before the .mot is written
+            if tally.frames < MIN_SAMPLES:
+                raise InputError(f"{STATES_OPTION} {states_path}: {tally.frames} frames: at "
+                                 f"least {MIN_SAMPLES} are needed to differentiate")  # fmt: skip
+            times = np.memmap(store_path, dtype=float, mode="r",
+                              shape=(tally.frames, 1 + len(info.names)))[:, 0].copy()
+            samples = window_samples(times, window)
         metadata = {
             "model": info.robot_name or "unknown",
             "arm": info.arm or "unknown",
@@ -203,10 +234,12 @@ def convert(
 
         ranges = list(zip(tally.lowest.tolist(), tally.highest.tolist(), strict=True))
         path = write_mot_blocks(out_path, blocks, tally.frames, ranges, info.names, metadata,
-                                progress, OUTPUT_OPTION, inputs=inputs)  # fmt: skip
+                                progress, OUTPUT_OPTION, inputs=inputs,
+                                folders=folders)  # fmt: skip
         if states_path is not None:  # streamed too: the speeds of a frame need its window
             _write_states(store_path, tally.frames, width, recording.source, info, params,
-                          metadata, model, path, Path(states_path), window)  # fmt: skip
+                          metadata, model, path, Path(states_path), samples,
+                          folders)  # fmt: skip
     finally:
         Path(store_path).unlink(missing_ok=True)
     return Conversion(path, tally.frames, tally.rows, tally.bad, tuple(tally.first_bad), info,
@@ -214,10 +247,10 @@ def convert(
 
 
 def _write_states(store_path, frames, width, source, info, params, metadata, model, path,
-                  states_path, window: float) -> None:  # fmt: skip
+                  states_path, samples: int, folders) -> None:  # fmt: skip
     """Values and speeds (an OpenSim states file), and an AnalyzeTool setup beside the .mot,
     from the frames in the temporary binary file, block by block; the differentiator's window
-    is ``window`` seconds, as in ``meii-model dynamics``."""
+    is ``samples`` frames (``--window`` seconds, as in ``meii-model dynamics``)."""
     from meii_model.commands.motion.analysis_setup import write_analysis_files
     from meii_model.commands.motion.solve import GIVEN
     from meii_model.commands.motion.states import speed_blocks, write_states_blocks
@@ -226,9 +259,6 @@ def _write_states(store_path, frames, width, source, info, params, metadata, mod
         with open(store_path, "rb") as fh:
             fh.seek(start * width * 8)
             return np.fromfile(fh, dtype=float, count=(stop - start) * width).reshape(-1, width)
-
-    times = np.memmap(store_path, dtype=float, mode="r", shape=(frames, width))[:, 0].copy()
-    samples = window_samples(times, window)
 
     def blocks():
         yield from speed_blocks(frames_from, frames, GIVEN[source], info, params, ROWS_PER_WRITE,
@@ -243,7 +273,7 @@ def _write_states(store_path, frames, width, source, info, params, metadata, mod
     except ValueError as exc:  # e.g. time not increasing: no speed to differentiate
         raise InputError(f"{STATES_OPTION} {states_path}: {exc}") from None
     ranges = list(zip(lowest.tolist(), highest.tolist(), strict=True))
-    write_states_blocks(states_path, blocks, frames, ranges, info, metadata)
+    write_states_blocks(states_path, blocks, frames, ranges, info, metadata, folders=folders)
     if not isinstance(model, ModelInfo):
         first, last = frames_from(0, 1)[0, 0], frames_from(frames - 1, frames)[0, 0]
         write_analysis_files(Path(model), path, states_path, np.array([first, last]))

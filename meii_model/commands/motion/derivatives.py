@@ -39,21 +39,36 @@ def differentiate(time, values, window: int = DEFAULT_WINDOW) -> tuple[np.ndarra
     if not np.all(np.diff(t) > 0):
         raise ValueError("time must be strictly increasing")
     w = min(window, n if n % 2 else n - 1)
-    half = w // 2
-    start = np.clip(np.arange(n) - half, 0, n - w)
-    index = start[:, None] + np.arange(w)  # (N, w)
-    dt = t[index] - t[:, None]  # times relative to the sample: derivatives at dt = 0
-    scale = np.max(np.abs(dt), axis=1, keepdims=True)
-    x = dt / scale
-    vander = np.stack([np.ones_like(x), x, x * x], axis=-1)  # (N, w, 3)
-    normal = np.einsum("nwi,nwj->nij", vander, vander)
-    rhs = np.einsum("nwi,nwk->nik", vander, y2[index])  # (N, 3, k)
-    coef = np.linalg.solve(normal, rhs)
-    velocity = coef[:, 1, :] / scale
-    acceleration = 2.0 * coef[:, 2, :] / scale**2
+    velocity = np.empty((n, y2.shape[1]))
+    acceleration = np.empty((n, y2.shape[1]))
+    step = max(1, FIT_ELEMENTS // w)  # frames fitted at a time: memory ~ step * w, bounded
+    for first in range(0, n, step):
+        rows = np.arange(first, min(n, first + step))
+        velocity[rows], acceleration[rows] = _fits(t, y2, rows, w)
     if flat:
         return velocity[:, 0], acceleration[:, 0]
     return velocity, acceleration
+
+
+#: Samples of all the fits computed at once (frames times the window): about 100 MB of work
+#: arrays, whatever the window.
+FIT_ELEMENTS = 1 << 20
+
+
+def _fits(t: np.ndarray, y2: np.ndarray, rows: np.ndarray, w: int):
+    """Velocity and acceleration at the frames ``rows``, each by the quadratic fitted to its
+    ``w`` samples (centred where it can be)."""
+    n = t.shape[0]
+    start = np.clip(rows - w // 2, 0, n - w)
+    index = start[:, None] + np.arange(w)  # (rows, w)
+    dt = t[index] - t[rows, None]  # times relative to the sample: derivatives at dt = 0
+    scale = np.max(np.abs(dt), axis=1, keepdims=True)
+    x = dt / scale
+    vander = np.stack([np.ones_like(x), x, x * x], axis=-1)  # (rows, w, 3)
+    normal = np.einsum("nwi,nwj->nij", vander, vander)
+    rhs = np.einsum("nwi,nwk->nik", vander, y2[index])  # (rows, 3, k)
+    coef = np.linalg.solve(normal, rhs)
+    return coef[:, 1, :] / scale, 2.0 * coef[:, 2, :] / scale**2
 
 
 #: A window in seconds (``meii-model dynamics --window``): 0.05 s is 50 samples at the
@@ -61,22 +76,49 @@ def differentiate(time, values, window: int = DEFAULT_WINDOW) -> tuple[np.ndarra
 DEFAULT_WINDOW_SECONDS = 0.05
 
 
+#: The longest window (s): ten times the longest period of Table 3's bandwidths; a longer
+#: one would average the motion away.
+MAX_WINDOW_SECONDS = 10.0
+#: The most samples one fit may span: each fit costs its samples, for every frame.
+MAX_WINDOW_SAMPLES = 1001
+
+
+def check_window(seconds) -> float:
+    """A window in seconds: finite, positive, at most :data:`MAX_WINDOW_SECONDS`
+    (InputError otherwise, before any work)."""
+    from meii_model.errors import InputError
+
+    try:
+        value = float(seconds)
+    except (TypeError, ValueError, OverflowError):
+        value = float("nan")
+    if not (np.isfinite(value) and 0 < value <= MAX_WINDOW_SECONDS):
+        raise InputError(f"--window {seconds!r}: must be a positive number of seconds, at "
+                         f"most {MAX_WINDOW_SECONDS:g}")  # fmt: skip
+    return value
+
+
 def window_samples(time, seconds: float = DEFAULT_WINDOW_SECONDS) -> int:
     """The odd number of samples (at least 3) spanning ``seconds`` at the median step of
-    ``time`` (s): ``seconds / dt`` rounded to the nearest integer, made odd by one more."""
+    ``time`` (s): ``seconds / dt`` rounded to the nearest integer, made odd by one more; at
+    most :data:`MAX_WINDOW_SAMPLES` (InputError beyond)."""
     from meii_model.errors import InputError
 
     t = np.asarray(time, dtype=float)
-    if not (np.isfinite(seconds) and seconds > 0):
-        raise InputError(f"--window {seconds!r}: must be a positive number of seconds")
+    seconds = check_window(seconds)
     steps = np.diff(t)
     if t.size < 3 or not np.all(steps > 0):
         raise InputError(f"time: {t.size} samples, strictly increasing and at least 3, are "
                          "needed to differentiate")  # fmt: skip
-    samples = int(round(seconds / float(np.median(steps))))
+    ratio = seconds / float(np.median(steps))
+    if not ratio <= MAX_WINDOW_SAMPLES:
+        raise InputError(f"--window {seconds:g}: {ratio:.3g} samples at this recording's "
+                         f"median step of {float(np.median(steps)):.3g} s; at most "
+                         f"{MAX_WINDOW_SAMPLES} samples per fit")  # fmt: skip
+    samples = int(round(ratio))
     samples += 1 - samples % 2
     return max(samples, 3)
 
 
-__all__ = ["DEFAULT_WINDOW", "DEFAULT_WINDOW_SECONDS", "MIN_SAMPLES", "differentiate",
-           "window_samples"]
+__all__ = ["DEFAULT_WINDOW", "DEFAULT_WINDOW_SECONDS", "MAX_WINDOW_SAMPLES", "MAX_WINDOW_SECONDS",
+           "MIN_SAMPLES", "check_window", "differentiate", "window_samples"]

@@ -209,7 +209,7 @@ def mot_header(name: str, rows: int, columns: int, metadata: dict[str, str]) -> 
 def write_mot(
     path: str | Path, time: np.ndarray, q: np.ndarray, names: Sequence[str],
     metadata: dict[str, str] | None = None, progress: Progress | None = None,
-    option: str = "-o", inputs=(),
+    option: str = "-o", inputs=(), folders=(),
 ) -> Path:  # fmt: skip
     """Write ``time`` (N,) and the coordinates ``q`` (N, len(names)) as a .mot file, in SI
     units (``inDegrees=no``), tab separated, by :func:`meii_model.files.output.atomic_write`: no
@@ -229,14 +229,14 @@ def write_mot(
             if progress is not None:
                 progress("writing", min(n, (block + 1) * BLOCK), n)
 
-    return atomic_write(path, chunks(), option, inputs=inputs)
+    return atomic_write(path, chunks(), option, inputs=inputs, folders=folders)
 
 
 def write_mot_blocks(
     path: str | Path, blocks: Callable[[], Iterator[np.ndarray]], rows: int,
     ranges: Sequence[tuple[float, float]], names: Sequence[str],
     metadata: dict[str, str] | None = None, progress: Progress | None = None,
-    option: str = "-o", inputs=(),
+    option: str = "-o", inputs=(), folders=(),
 ) -> Path:  # fmt: skip
     """:func:`write_mot` for a table too long to hold: ``blocks()`` yields consecutive
     (rows, 1 + len(names)) arrays of time and coordinates, ``rows`` in all, whose columns
@@ -255,4 +255,5 @@ def write_mot_blocks(
             if progress is not None:
                 progress("writing", done, rows)
 
-    return atomic_write(path, ahead(chunks()), option, inputs=inputs)  # formatted while written
+    return atomic_write(path, ahead(chunks()), option, inputs=inputs,
+                        folders=folders)  # formatted while written

@@ -103,11 +103,14 @@ def auxiliary_states() -> list[str]:
 
 
 def write_states_blocks(path: str | Path, blocks, rows: int, ranges, info: ModelInfo,
-                        metadata: dict[str, str] | None = None, option: str = "--states") -> Path:
+                        metadata: dict[str, str] | None = None, option: str = "--states",
+                        folders=()) -> Path:  # fmt: skip
     """:func:`write_states` of the tables :func:`speed_blocks` yields (``blocks()``), ``rows``
-    in all, whose columns span ``ranges``: the same bytes, in bounded memory."""
+    in all, whose columns span ``ranges``: the same bytes, in bounded memory (never inside
+    one of the input ``folders``)."""
     labels = state_labels(info, osim_joint_names()) + auxiliary_states()
-    return write_mot_blocks(path, blocks, rows, ranges, labels, metadata, None, option)
+    return write_mot_blocks(path, blocks, rows, ranges, labels, metadata, None, option,
+                            folders=folders)  # fmt: skip
 
 
 def write_states(
