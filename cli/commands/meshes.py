@@ -6,15 +6,10 @@ from pathlib import Path
 
 import click
 
-from meii_model.errors import InputError
-from meii_model.files.output import atomic_write, check_output
+from meii_model.commands.meshes import write_arm_meshes
 from meii_model.files.resources import require_checkout
-from meii_model.robot.meshes import committed_mesh_dir, generate_meshes, stl_bytes
-from meii_model.robot.model import ARMS, build_model
+from meii_model.robot.meshes import committed_mesh_dir
 from meii_model_cli.commands._common import output_folder
-
-#: The most conflicting file names a refusal lists.
-SHOWN = 5
 
 
 @click.command(name="meshes")
@@ -42,28 +37,5 @@ def command(out: Path | None, force: bool) -> None:
     if out is None:  # never into an installed package: its meshes/ is a checkout's only
         require_checkout("meii-model meshes without --out")
     root = output_folder(out, "--out") if out is not None else committed_mesh_dir("right").parent
-    plans = {}
-    for arm in ARMS:
-        folder = root / arm
-        plans[arm] = {folder / name: stl_bytes(mesh)
-                      for name, mesh in generate_meshes(build_model(arm)).items()}  # fmt: skip
-    conflicts = []
-    for files in plans.values():
-        for path, data in files.items():
-            if path.parent.exists():
-                check_output(path, "--out")
-            if out is not None and not force and path.is_file() and path.read_bytes() != data:
-                conflicts.append(str(path))
-    if conflicts:
-        more = f" and {len(conflicts) - SHOWN} more" if len(conflicts) > SHOWN else ""
-        raise InputError(f"--out {out}: {', '.join(conflicts[:SHOWN])}{more} already exist with "
-                         "other content; not replacing them (pass --force)")  # fmt: skip
-    for arm, files in plans.items():
-        folder = root / arm
-        try:
-            folder.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise InputError(f"--out {folder}: cannot create it ({exc.strerror})") from None
-        for path, data in files.items():
-            atomic_write(path, data, "--out")
-        click.echo(f"{len(files)} meshes -> {folder}")
+    for _arm, folder, count in write_arm_meshes(root, keep=out is not None and not force):
+        click.echo(f"{count} meshes -> {folder}")

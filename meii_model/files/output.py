@@ -215,14 +215,53 @@ def atomic_write(
         dir_fd = open_folder(path.parent, f"{option} {path}")
     except InputError:
         raise InputError(f"{option} {path}: the folder {path.parent} does not exist") from None
+    def check() -> None:
+        check_output(path, option, inputs, folders=folders)
+
     try:
-        _write_in(dir_fd, path, data, option, inputs, mode, folders)
+        _write_in(dir_fd, path, data, option, check, mode)
     finally:
         os.close(dir_fd)
     return path
 
 
-def _write_in(dir_fd: int, path: Path, data, option: str, inputs, mode: int, folders) -> None:
+def check_in_folder(dir_fd: int, name: str, where: str) -> bool:
+    """Refuse the target ``name`` of the folder open as ``dir_fd`` unless it is absent or a
+    regular file (a symbolic link is never followed); whether it exists."""
+    try:
+        info = os.lstat(name, dir_fd=dir_fd)
+    except FileNotFoundError:
+        return False
+    except OSError as exc:
+        raise InputError(f"{where}: cannot write there ({exc.strerror})") from None
+    if stat.S_ISLNK(info.st_mode):
+        raise InputError(f"{where}: is a symbolic link; not writing through it")
+    if not stat.S_ISREG(info.st_mode):
+        raise InputError(f"{where}: is {describe(info.st_mode)}, not a regular file; not "
+                         "replacing it")  # fmt: skip
+    return True
+
+
+def write_in_folder(dir_fd: int, folder: Path, name: str, data: bytes | Iterable[bytes],
+                    option: str = "output", mode: int = 0o644) -> Path:  # fmt: skip
+    """:func:`atomic_write` of ``name`` into the folder open as ``dir_fd`` (``folder`` is its
+    path, for messages): for a folder the command opened itself without following links
+    (``meii-model meshes``' arm folders), so that nothing is written through a link put in
+    its place. The target is checked through the descriptor (:func:`check_in_folder`)."""
+    path = Path(folder) / name
+    where = f"{option} {path}"
+
+    def check() -> None:
+        check_in_folder(dir_fd, name, where)
+
+    check()
+    _write_in(dir_fd, path, data, option, check, mode)
+    return path
+
+
+def _write_in(dir_fd: int, path: Path, data, option: str, check, mode: int) -> None:
+    """Write through a new temporary file in ``dir_fd``, ``check()`` the target again, and
+    rename the temporary to ``path.name`` there."""
     remove_stale_temporaries(path.parent, path.name, dir_fd)
     try:
         fd, tmp = create_temporary(dir_fd, path.name)
@@ -235,7 +274,7 @@ def _write_in(dir_fd: int, path: Path, data, option: str, inputs, mode: int, fol
             fh.flush()
             os.fchmod(fh.fileno(), mode)
             os.fsync(fh.fileno())
-        check_output(path, option, inputs, folders=folders)  # nothing appeared meanwhile
+        check()  # nothing appeared meanwhile
         # rename(2) within the folder's descriptor: replaces the name, never writes through it
         os.replace(tmp, path.name, src_dir_fd=dir_fd, dst_dir_fd=dir_fd)
     except OSError as exc:
@@ -260,7 +299,7 @@ def read_input_bytes(path, where: str, limit: int | None = None) -> bytes:
 
 
 __all__ = [
-    "STDIO", "TEMP_TAG", "atomic_write", "check_output", "create_temporary", "inside_folder",
-    "is_stdio", "open_regular", "pid_alive", "read_input_bytes", "remove_stale_temporaries",
-    "temp_prefix",
+    "STDIO", "TEMP_TAG", "atomic_write", "check_in_folder", "check_output", "create_temporary",
+    "inside_folder", "is_stdio", "open_regular", "pid_alive", "read_input_bytes",
+    "remove_stale_temporaries", "temp_prefix", "write_in_folder",
 ]  # fmt: skip

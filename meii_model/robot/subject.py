@@ -8,11 +8,11 @@ and values outside the physical range are rejected with the key, the value and t
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
-from meii_model.errors import InputError
+from meii_model.errors import InputError, printable, shown
+from meii_model.files.reading import LIMITS, TOML_DEPTH, read_toml
 from meii_model.params import DEFAULT, Params
 
 
@@ -103,8 +103,12 @@ FIELD_RANGES: dict[str, tuple[float, float]] = {
 
 def _check_value(where: str, value, rng: Range) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
-        raise InputError(f"{where} = {value!r}: expected a number in {_span(rng)}")
-    value = float(value)
+        raise InputError(f"{where} = {shown(value)}: expected a number in {_span(rng)}")
+    try:
+        value = float(value)
+    except OverflowError:  # an integer beyond any float
+        raise InputError(f"{where} = {shown(value)}: outside the allowed range "
+                         f"{_span(rng)}") from None  # fmt: skip
     if not math.isfinite(value):
         raise InputError(f"{where} = {value}: must be finite, in {_span(rng)}")
     if not rng.lower <= value <= rng.upper:
@@ -134,15 +138,17 @@ def settings_from_mapping(data: dict, source: str = "subject") -> SubjectSetting
             if not isinstance(content, dict):  # a key written above every table header
                 homes = [t for t, keys in (*SCHEMA.items(), *BODY_SCHEMA.items()) if table in keys]
                 where = f"put it under [{homes[0]}]" if homes else f"tables: {allowed}"
-                raise InputError(f"{source}: key {table} = {content!r} is outside any table; "
-                                 f"{where}")  # fmt: skip
-            raise InputError(f"{source}: unknown table [{table}]; allowed: {allowed}")
+                raise InputError(f"{source}: key {printable(table)} = {shown(content)} is "
+                                 f"outside any table; {where}")  # fmt: skip
+            raise InputError(f"{source}: unknown table [{shown(table)[1:-1]}]; allowed: "
+                             f"{allowed}")  # fmt: skip
         if not isinstance(content, dict):
             raise InputError(f"{source}: '{table}' must be a table [{table}]")
         for key, value in content.items():
             if key not in SCHEMA[table]:
                 allowed = ", ".join(sorted(SCHEMA[table]))
-                raise InputError(f"{source}: unknown key {table}.{key}; allowed: {allowed}")
+                raise InputError(f"{source}: unknown key {table}.{shown(key)[1:-1]}; allowed: "
+                                 f"{allowed}")  # fmt: skip
             field, rng = SCHEMA[table][key]
             values[field] = rng.to_si(_check_value(f"{source}: {table}.{key}", value, rng))
     settings = SubjectSettings(**values)
@@ -159,14 +165,16 @@ def body_size_from_mapping(data: dict, source: str = "subject") -> BodySize:
     for key, value in content.items():
         if key not in BODY_SCHEMA["body"]:
             allowed = ", ".join(sorted(BODY_SCHEMA["body"]))
-            raise InputError(f"{source}: unknown key body.{key}; allowed: {allowed}")
+            raise InputError(f"{source}: unknown key body.{shown(key)[1:-1]}; allowed: "
+                             f"{allowed}")  # fmt: skip
         field, rng = BODY_SCHEMA["body"][key]
         values[field] = rng.to_si(_check_value(f"{source}: body.{key}", value, rng))
     return BodySize(**values)
 
 
 def load_subject_file(path: str | Path | None) -> tuple[SubjectSettings, BodySize]:
-    """The robot's settings and the subject's body size from one TOML file."""
+    """The robot's settings and the subject's body size from one TOML file (``-``: standard
+    input; read as :func:`load_subject` reads it)."""
     if path is None:
         return SubjectSettings(), BodySize()
     path = Path(path)
@@ -175,14 +183,7 @@ def load_subject_file(path: str | Path | None) -> tuple[SubjectSettings, BodySiz
 
 
 def _read_toml(path: Path) -> dict:
-    try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError(f"--config {path}: no such file") from None
-    except (UnicodeDecodeError, IsADirectoryError):
-        raise InputError(f"--config {path}: not a UTF-8 text file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"--config {path}: not valid TOML ({exc})") from None
+    return read_toml(path, f"--config {path}", "subject file")
 
 
 def check_neutral_reachable(
@@ -213,49 +214,19 @@ def neutral_xc(settings: SubjectSettings, params: Params = DEFAULT) -> float:
 
 
 def load_subject(path: str | Path | None) -> SubjectSettings:
-    """Settings from a TOML file, or the defaults when ``path`` is None."""
+    """Settings from a TOML file (``-``: standard input), or the defaults when ``path`` is
+    None. The file is read by :func:`meii_model.files.reading.read_toml`: a regular file of at
+    most :data:`CONFIG_LIMIT` bytes, UTF-8 (a byte-order mark is dropped), nested at most
+    :data:`CONFIG_DEPTH` deep, no number of more than 40 digits."""
     if path is None:
         return SubjectSettings()
-    from meii_model.files.output import read_input_bytes
-
-    where = f"--config {path}"
-    raw = read_input_bytes(path, where, limit=CONFIG_LIMIT)  # a regular file or stdin
-    if raw.startswith((b"\xff\xfe", b"\xfe\xff")) or b"\0" in raw:
-        raise InputError(f"{where}: not a UTF-8 text file (UTF-16 or binary); save it as UTF-8")
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise InputError(f"{where}: not a UTF-8 text file (byte {exc.start}: "
-                         f"{exc.reason})") from None  # fmt: skip
-    if _nesting(text) > CONFIG_DEPTH:
-        raise InputError(f"{where}: arrays or tables nested deeper than {CONFIG_DEPTH}; "
-                         "a subject file is flat [passive] and [neutral] tables")  # fmt: skip
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{where}: not valid TOML ({exc})") from None
-    except RecursionError:
-        raise InputError(f"{where}: nested too deeply") from None
-    return settings_from_mapping(data, source=str(path))
+    return settings_from_mapping(_read_toml(Path(path)), source=str(path))
 
 
 #: A subject file is a few hundred bytes; this is far beyond any.
-CONFIG_LIMIT = 1 << 20
-#: Deepest nesting of [ and { a subject file may hold (it needs none).
-CONFIG_DEPTH = 16
-
-
-def _nesting(text: str) -> int:
-    """The deepest run of ``[`` / ``{`` openings, a bound on the TOML nesting (strings and
-    comments counted too: a cheap upper bound, refused only above :data:`CONFIG_DEPTH`)."""
-    depth = deepest = 0
-    for char in text:
-        if char in "[{":
-            depth += 1
-            deepest = max(deepest, depth)
-        elif char in "]}":
-            depth = max(0, depth - 1)
-    return deepest
+CONFIG_LIMIT = LIMITS["subject file"]
+#: Deepest nesting of tables, arrays and dotted keys a subject file may hold (it needs 2).
+CONFIG_DEPTH = TOML_DEPTH
 
 
 def settings_fields() -> tuple[str, ...]:

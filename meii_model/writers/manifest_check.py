@@ -20,7 +20,8 @@ import stat
 from pathlib import Path, PurePosixPath
 
 from meii_model import __version__
-from meii_model.errors import InputError
+from meii_model.errors import InputError, printable, shown
+from meii_model.files.reading import MAX_DIGITS, describe, read_regular
 
 MANIFEST_NAME = "manifest.json"
 #: A manifest is about 60 kB; anything much larger is not one this tool wrote.
@@ -63,7 +64,9 @@ def _depth(text: str) -> int:
 
 
 def loads_bounded(text: str, where: str):
-    """JSON text to Python values, refusing nesting deeper than :data:`MAX_DEPTH`."""
+    """JSON text to Python values, refusing nesting deeper than :data:`MAX_DEPTH` and a number
+    of more than :data:`~meii_model.files.reading.MAX_DIGITS` digits (a 5,000-digit integer
+    would raise in ``int``, a 400-digit one in ``float``; no value of a manifest needs 18)."""
     # a cheap pre-check on the brackets: json.loads would recurse once per level
     if text.count("[") + text.count("{") > MAX_DEPTH and _depth(text) > MAX_DEPTH:
         raise InputError(f"{where}: JSON nested deeper than {MAX_DEPTH} levels")
@@ -71,8 +74,21 @@ def loads_bounded(text: str, where: str):
         raise InputError(f"{where}: {name} is not a JSON number (a manifest holds finite "
                          "numbers only)")  # fmt: skip
 
+    def number(kind):
+        def parse(digits: str):
+            if len(digits) > MAX_DIGITS:
+                raise InputError(f"{where}: the number {shown(digits, 40)} has {len(digits)} "
+                                 f"characters; at most {MAX_DIGITS} (a double needs 17 digits)")
+            value = kind(digits)
+            if not math.isfinite(value):
+                constant(digits)
+            return value
+
+        return parse
+
     try:
-        return json.loads(text, parse_constant=constant)
+        return json.loads(text, parse_constant=constant, parse_int=number(int),
+                          parse_float=number(float))  # fmt: skip
     except json.JSONDecodeError as exc:
         raise InputError(f"{where}: not valid JSON ({exc})") from None
     except RecursionError:
@@ -94,16 +110,12 @@ def read_manifest_file(directory: Path) -> dict:
         raise InputError(f"{path}: is a symbolic link; a build's files are read only from "
                          "inside its folder")  # fmt: skip
     if not stat.S_ISREG(info.st_mode):
-        kind = "a folder" if stat.S_ISDIR(info.st_mode) else "not a regular file"
+        kind = "a folder" if stat.S_ISDIR(info.st_mode) else describe(info.st_mode)
         raise InputError(f"{path}: is {kind}; expected the build's manifest file")
     if info.st_size > MANIFEST_LIMIT:
         raise InputError(f"{path}: {info.st_size} bytes; a manifest is at most "
                          f"{MANIFEST_LIMIT} bytes")  # fmt: skip
-    try:
-        with open(path, "rb") as fh:
-            raw = fh.read(MANIFEST_LIMIT + 1)
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read it ({exc.strerror})") from None
+    raw = read_regular(path, str(path), limit=MANIFEST_LIMIT, follow=False)  # the same file
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
@@ -117,13 +129,13 @@ def read_manifest_file(directory: Path) -> dict:
 def check_relative_path(path, key: str, value) -> str:
     """A file path of the manifest: relative, inside the folder, no ``..`` (posix)."""
     if not isinstance(value, str) or not value:
-        raise InputError(f"{_where(path, key)} = {value!r}: expected a relative file path")
+        raise InputError(f"{_where(path, key)} = {shown(value)}: expected a relative file path")
     pure = PurePosixPath(value)
     if pure.is_absolute() or "\\" in value or ".." in pure.parts or value.startswith("~"):
-        raise InputError(f"{_where(path, key)} = {value!r}: outside the build folder; "
+        raise InputError(f"{_where(path, key)} = {shown(value)}: outside the build folder; "
                          "allowed: a relative path inside it, without '..'")  # fmt: skip
     if "\0" in value:
-        raise InputError(f"{_where(path, key)} = {value!r}: not a file name")
+        raise InputError(f"{_where(path, key)} = {shown(value)}: not a file name")
     return value
 
 
@@ -131,12 +143,12 @@ def _check_version(path, value) -> None:
     match = _VERSION.match(value) if isinstance(value, str) else None
     ours = _VERSION.match(__version__)
     if match is None:
-        raise InputError(f"{_where(path, 'version')} = {value!r}: expected a version "
+        raise InputError(f"{_where(path, 'version')} = {shown(value)}: expected a version "
                          f"like {__version__!r}")  # fmt: skip
     theirs = tuple(int(g) for g in match.groups())
     mine = tuple(int(g) for g in ours.groups()) if ours else theirs
     if theirs[0] != mine[0] or theirs[:2] > mine[:2]:
-        raise InputError(f"{_where(path, 'version')} = {value!r}: written by another "
+        raise InputError(f"{_where(path, 'version')} = {shown(value)}: written by another "
                          f"meii-model (this is {__version__}; it reads builds of "
                          f"{mine[0]}.0 .. {mine[0]}.{mine[1]})")  # fmt: skip
 
@@ -153,7 +165,7 @@ def _check_files(path, files) -> None:
     for role, entry in files.items():
         key = f"files.{role}"
         if not isinstance(entry, dict):
-            raise InputError(f"{_where(path, key)} = {entry!r}: expected "
+            raise InputError(f"{_where(path, key)} = {shown(entry)}: expected "
                              '{"path": ..., "sha256": ...}')  # fmt: skip
         if "path" not in entry:
             raise InputError(f"{_where(path, key)}: no 'path'; each file entry has "
@@ -161,7 +173,7 @@ def _check_files(path, files) -> None:
         check_relative_path(path, f"{key}.path", entry["path"])
         digest = entry.get("sha256")
         if not isinstance(digest, str) or not _SHA256.match(digest):
-            raise InputError(f"{_where(path, key)}.sha256 = {digest!r}: expected 64 "
+            raise InputError(f"{_where(path, key)}.sha256 = {shown(digest)}: expected 64 "
                              "lower-case hexadecimal digits")  # fmt: skip
 
 
@@ -171,24 +183,24 @@ def _check_coordinates(path, coordinates) -> None:
                          "expected a list of q1..q18")  # fmt: skip
     for k, entry in enumerate(coordinates):
         if not isinstance(entry, dict):
-            raise InputError(f"{_where(path, f'coordinates[{k}]')} = {entry!r}: expected an "
+            raise InputError(f"{_where(path, f'coordinates[{k}]')} = {shown(entry)}: expected an "
                              "object")  # fmt: skip
-        name = f"coordinate q{entry.get('q', k + 1)} {entry.get('name', '?')}"
+        name = printable(f"coordinate q{entry.get('q', k + 1)} {entry.get('name', '?')}")[:120]
         bounds = entry.get("range")
         if (not isinstance(bounds, list) or len(bounds) != 2
                 or not all(_finite(v) for v in bounds)):  # fmt: skip
-            raise InputError(f"{_where(path, name)}.range = {bounds!r}: expected [lower, upper], "
-                             "two finite numbers")  # fmt: skip
+            raise InputError(f"{_where(path, name)}.range = {shown(bounds)}: expected [lower, "
+                             "upper], two finite numbers")  # fmt: skip
         lower, upper = bounds
         if lower > upper:
-            raise InputError(f"{_where(path, name)}.range = {bounds!r}: inverted; expected "
+            raise InputError(f"{_where(path, name)}.range = {shown(bounds)}: inverted; expected "
                              "lower <= upper")  # fmt: skip
         if max(abs(lower), abs(upper)) > MAX_MAGNITUDE:
-            raise InputError(f"{_where(path, name)}.range = {bounds!r}: beyond +-"
+            raise InputError(f"{_where(path, name)}.range = {shown(bounds)}: beyond +-"
                              f"{MAX_MAGNITUDE:g} (rad or m)")  # fmt: skip
         default = entry.get("default")
         if not _finite(default) or abs(default) > MAX_MAGNITUDE:
-            raise InputError(f"{_where(path, name)}.default = {default!r}: expected a finite "
+            raise InputError(f"{_where(path, name)}.default = {shown(default)}: expected a finite "
                              f"number within +-{MAX_MAGNITUDE:g}")  # fmt: skip
 
 

@@ -27,7 +27,7 @@ from lxml import etree
 
 from meii_model.commands.coupling.geometry import Axis, rotation_about, screw_axis
 from meii_model.commands.coupling.options import ROLES, CouplingOptions
-from meii_model.errors import InputError
+from meii_model.errors import InputError, shown
 
 #: family -> side -> role -> coordinate name.
 FAMILIES: dict[str, dict[str, dict[str, str]]] = {
@@ -121,21 +121,60 @@ class HumanArm:
         return moved
 
 
+#: The most bodies and coordinates a human model may have: the full-body Rajagopal-family
+#: models have 22 bodies and 37 coordinates, MoBL-ARMS 33 and 50 (jointless bodies are
+#: joined to ground by OpenSim, 6 more coordinates each, and its set-up grows with them).
+MAX_BODIES = 300
+MAX_COORDINATES = 600
+#: The elements of a human model that hold numbers OpenSim places the bodies with.
+NUMERIC_TAGS = frozenset({"mass", "mass_center", "inertia", "location", "orientation",
+                          "translation", "translation_in_parent", "orientation_in_parent",
+                          "location_in_parent", "default_value", "range", "coordinates",
+                          "axis", "scale_factors"})  # fmt: skip
+
+
 def _parse(path: Path) -> etree._ElementTree:
-    if not path.is_file():
-        raise InputError(f"--human {path}: no such file")
+    """The human model's XML: a regular file within the limit of a human model, an
+    ``<OpenSimDocument>`` with a ``<Model>``, at most :data:`MAX_BODIES` bodies and
+    :data:`MAX_COORDINATES` coordinates, and no NaN or infinite number where OpenSim places
+    the bodies (all refused before OpenSim reads the file)."""
+    from meii_model.files.reading import is_stdio, read_regular
+
+    where = f"--human {path}"
+    if is_stdio(path):
+        raise InputError(f"{where}: standard input is not accepted here; OpenSim reads the "
+                         "model from a file (its meshes are found beside it)")  # fmt: skip
+    data = read_regular(path, where, "human model")
     parser = etree.XMLParser(resolve_entities=False, no_network=True, huge_tree=False)
     try:
-        tree = etree.parse(str(path), parser)
+        root = etree.fromstring(data, parser)
     except etree.XMLSyntaxError as exc:
-        raise InputError(f"--human {path}: not an OpenSim model ({exc})") from None
-    root = tree.getroot()
+        raise InputError(f"{where}: not an OpenSim model ({exc})") from None
     if root.tag != "OpenSimDocument" or root.find("Model") is None:
-        raise InputError(
-            f"--human {path}: not an OpenSim model (root <{root.tag}>, expected "
-            "<OpenSimDocument> with a <Model>)"
-        )
-    return tree
+        raise InputError(f"{where}: not an OpenSim model (root <{shown(str(root.tag), 40)[1:-1]}>,"
+                         " expected <OpenSimDocument> with a <Model>)")  # fmt: skip
+    for tag, limit in (("Body", MAX_BODIES), ("Coordinate", MAX_COORDINATES)):
+        count = sum(1 for _ in root.iter(tag))
+        if count > limit:
+            raise InputError(f"{where}: {count} {tag.lower()} elements; a human model this tool "
+                             f"couples has at most {limit}")  # fmt: skip
+    _check_finite(root, where)
+    return etree.ElementTree(root)
+
+
+def _check_finite(root: etree._Element, where: str) -> None:
+    for element in root.iter(*NUMERIC_TAGS):
+        words = (element.text or "").split()
+        try:
+            values = [float(word) for word in words]
+        except ValueError:
+            continue  # not numbers: OpenSim reports what it makes of it
+        if not all(math.isfinite(v) for v in values):
+            owner = element.getparent()
+            name = owner.get("name") if owner is not None else None
+            of = f" of {owner.tag} {shown(name, 40)}" if name else ""
+            raise InputError(f"{where}, line {element.sourceline}: <{element.tag}>{of} = "
+                             f"{shown(element.text.strip(), 60)}: not a finite number")
 
 
 def recognise(names: set[str], side: str, options: CouplingOptions, path: Path):

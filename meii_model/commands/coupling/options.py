@@ -28,11 +28,11 @@ rotational_damping_nms_per_rad = 0.4
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from meii_model.errors import InputError
+from meii_model.errors import InputError, shown
+from meii_model.files.reading import read_toml
 
 ROLES = ("elbow", "pro_sup", "wrist_flexion", "wrist_deviation")
 CUFFS = ("upper_arm", "forearm", "handle")
@@ -75,10 +75,13 @@ class CouplingOptions:
 
 
 def _number(where: str, value, lower: float, upper: float) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise InputError(f"{where} = {value!r}: expected a number in {lower:g} .. {upper:g}")
-    if not lower <= value <= upper:
-        raise InputError(f"{where} = {value!r}: outside the allowed range {lower:g} .. {upper:g}")
+    if isinstance(value, bool) or not isinstance(value, int | float) or (
+            isinstance(value, float) and not math.isfinite(value)):  # fmt: skip
+        raise InputError(f"{where} = {shown(value)}: expected a number in {lower:g} .. "
+                         f"{upper:g}")  # fmt: skip
+    if not lower <= value <= upper:  # exact for an integer of any size
+        raise InputError(f"{where} = {shown(value)}: outside the allowed range {lower:g} .. "
+                         f"{upper:g}")  # fmt: skip
     return float(value)
 
 
@@ -87,44 +90,47 @@ def options_from_mapping(data: dict, source: str) -> CouplingOptions:
     options = CouplingOptions()
     for table, content in data.items():
         if table not in TABLES or not isinstance(content, dict):
-            raise InputError(f"{source}: unknown table [{table}]; allowed: {', '.join(TABLES)}")
+            raise InputError(f"{source}: unknown table [{shown(table)[1:-1]}]; allowed: "
+                             f"{', '.join(TABLES)}")  # fmt: skip
         if table == "reference":
-            values = {k: _number(f"{source}: reference.{k}", v, -360.0, 360.0)
+            values = {k: _number(f"{source}: reference.{shown(k)[1:-1]}", v, -360.0, 360.0)
                       for k, v in content.items()}  # fmt: skip
             options = replace(options, reference=values)
         elif table == "coordinates":
             unknown = sorted(set(content) - set(ROLES))
             missing = [role for role in ROLES if role not in content]
             if unknown or missing:
-                what = f"unknown key coordinates.{unknown[0]}" if unknown else (
+                what = f"unknown key coordinates.{shown(unknown[0])[1:-1]}" if unknown else (
                     f"missing key coordinates.{missing[0]}")
                 raise InputError(f"{source}: {what}; [coordinates] needs {', '.join(ROLES)}")
             for role, name in content.items():
-                if not isinstance(name, str) or not name:
-                    raise InputError(f"{source}: coordinates.{role} = {name!r}: expected a name")
+                if not isinstance(name, str) or not name or len(name) > 200:
+                    raise InputError(f"{source}: coordinates.{role} = {shown(name)}: expected "
+                                     "a name")  # fmt: skip
             options = replace(options, coordinates=dict(content))
         elif table == "grip":
             for key, value in content.items():
-                if key == "body" and isinstance(value, str) and value:
+                if key == "body" and isinstance(value, str) and value and len(value) <= 200:
                     options = replace(options, grip_body=value)
                 elif key == "point_m" and isinstance(value, list) and len(value) == 3:
                     point = tuple(_number(f"{source}: grip.point_m", v, -1.0, 1.0) for v in value)
                     options = replace(options, grip_point=point)
                 else:
                     raise InputError(
-                        f"{source}: grip.{key} = {value!r}: allowed keys body (a name), "
-                        "point_m (three numbers, m)"
+                        f"{source}: grip.{shown(key)[1:-1]} = {shown(value)}: allowed keys body "
+                        "(a name), point_m (three numbers, m)"
                     )
         else:
             cuffs = dict(options.cuffs)
             for name, values in content.items():
                 if name not in CUFFS or not isinstance(values, dict):
-                    raise InputError(f"{source}: unknown cuff [cuffs.{name}]; allowed: "
-                                     f"{', '.join(CUFFS)}")  # fmt: skip
+                    raise InputError(f"{source}: unknown cuff [cuffs.{shown(name)[1:-1]}]; "
+                                     f"allowed: {', '.join(CUFFS)}")  # fmt: skip
                 cuff = cuffs[name]
                 for key, value in values.items():
                     if key not in CUFF_KEYS:
-                        raise InputError(f"{source}: unknown key cuffs.{name}.{key}; allowed: "
+                        raise InputError(f"{source}: unknown key cuffs.{name}.{shown(key)[1:-1]}; "
+                                         "allowed: "
                                          f"{', '.join(CUFF_KEYS)}")  # fmt: skip
                     attr, lower, upper = CUFF_KEYS[key]
                     cuff = replace(cuff, **{attr: _number(
@@ -135,13 +141,10 @@ def options_from_mapping(data: dict, source: str) -> CouplingOptions:
 
 
 def load_options(path: str | Path | None) -> CouplingOptions:
+    """The coupling file (``-``: standard input), read as a subject file is
+    (:func:`meii_model.files.reading.read_toml`: a regular file within its limit, UTF-8,
+    bounded nesting and digits), then checked (:func:`options_from_mapping`)."""
     if path is None:
         return CouplingOptions()
-    path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (FileNotFoundError, IsADirectoryError):
-        raise InputError(f"--coupling {path}: no such file") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(f"--coupling {path}: not valid TOML ({exc})") from None
+    data = read_toml(path, f"--coupling {path}", "coupling file")
     return options_from_mapping(data, str(path))
