@@ -82,3 +82,12 @@ def shown(value, limit: int = SHOWN_CHARS) -> str:
     if len(text) <= limit:
         return text
     return f"{text[:limit]}... ({len(text) - limit} more characters)"
+
+
+def cut(text: str, limit: int = SHOWN_CHARS) -> str:
+    """``text`` as a message shows it, unquoted: :func:`printable`, cut to ``limit``
+    characters saying how many more there were (for a header, a key, a name)."""
+    text = printable(str(text))
+    if len(text) <= limit:
+        return text
+    return f"{text[:limit]}... ({len(text) - limit} more characters)"

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from meii_model.errors import InputError
+from meii_model.errors import InputError, cut, shown
 from meii_model.files import csv_input
 from meii_model.files.output import atomic_write
 from meii_model.files.pipeline import ahead
@@ -67,7 +67,8 @@ def _layout(names: list[str], where: str) -> tuple[str, str, str]:
     columns = [h for h in names if h != "time"]
     layout = next((key for key in LAYOUTS if sorted(key) == sorted(columns)), None)
     if layout is None:
-        raise InputError(f"{where}: header {','.join(names)} is not one of: {_allowed()}")
+        raise InputError(f"{where}: header {cut(','.join(names))} is not one of: "
+                         f"{_allowed()}")  # fmt: skip
     return layout
 
 
@@ -130,7 +131,8 @@ def _parse_row(where: str, line: int, row: list[str], header: list[str]) -> list
             out.append(csv_input.parse_float(text))
         except ValueError:
             raise InputError(
-                f"{csv_input.at_line(where, line, name)}: {text.strip()!r} is not a number"
+                f"{csv_input.at_line(where, line, name)}: {shown(text.strip())} is not a "
+                f"number{csv_input.non_ascii_digits(text)}"
             ) from None
     return out
 

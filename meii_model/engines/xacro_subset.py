@@ -32,7 +32,7 @@ import re
 
 from lxml import etree
 
-from meii_model.errors import InputError, shown
+from meii_model.errors import InputError, cut, shown
 
 XACRO_NS = "http://www.ros.org/wiki/xacro"
 #: Directive -> (the attributes it must have, those it may have).
@@ -80,7 +80,7 @@ def _check_expression(expression: str, names: frozenset[str]) -> None:
         raise _Refused(f"an expression of {len(expression)} characters (at most "
                        f"{MAX_EXPRESSION})")  # fmt: skip
     if "$" in expression:
-        raise _Refused(f"'$' inside the expression ${{{shown(expression, 60)[1:-1]}}}")
+        raise _Refused(f"'$' inside the expression ${{{cut(expression, 60)}}}")
     try:
         tree = ast.parse(expression.strip(), mode="eval")
     except (SyntaxError, ValueError, RecursionError, MemoryError):

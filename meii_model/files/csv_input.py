@@ -1,8 +1,10 @@
 """What the CSV tools share (``meii-model solve --input``, ``meii-model motion``).
 
-- reading: :func:`read_bytes`, :func:`decode` (UTF-8, a byte-order mark and Windows or old Mac
-  line ends accepted), :func:`split_header` (comment lines ``#`` and blank lines before the
-  header skipped, names stripped of blanks and quotes);
+- reading: :func:`read_bytes`, :func:`read_blocks` (streamed, every line at most
+  :data:`~meii_model.files.reading.LINE_LIMIT` bytes), :func:`decode` (UTF-8, a byte-order
+  mark and Windows or old Mac line ends accepted, in a stream too), :func:`split_header`
+  (comment lines ``#`` and blank lines before the header skipped, names stripped of blanks
+  and quotes);
 - units: every column name ends in its unit, ``_rad``, ``_deg`` or ``_m``
   (:data:`SUFFIXES`, :func:`si_factor`); the SI unit of each quantity comes from where the
   quantity is defined (``Coordinate.unit``, ``rps.VARIABLE_UNITS``);
@@ -20,7 +22,7 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from meii_model.errors import InputError
+from meii_model.errors import InputError, cut, shown
 
 BOM = b"\xef\xbb\xbf"  # the UTF-8 byte-order mark, as spreadsheets write it
 
@@ -52,23 +54,19 @@ def in_column_unit(column: str, si_value: float) -> str:
 
 
 def read_bytes(path: str | Path, where: str) -> bytes:
-    """The bytes of a CSV file (``-``: standard input). A pipe is read; a folder or a
-    device (``/dev/zero`` never ends) is refused (:func:`_open_input`)."""
-    import sys
-
-    if str(path) == "-":
-        return sys.stdin.buffer.read()
-    with _open_input(path, where) as fh:
-        try:
-            return fh.read()
-        except OSError as exc:
-            raise InputError(f"{where}: cannot read it ({exc.strerror})") from None
+    """The bytes of a CSV file (``-``: standard input), every line end made a line feed and
+    every line within :data:`~meii_model.files.reading.LINE_LIMIT` bytes: :func:`read_blocks`
+    joined. A pipe is read; a folder or a device (``/dev/zero`` never ends) is refused
+    (:func:`_open_input`)."""
+    blocks = read_blocks(path, where, "", BLOCK_BYTES, header=False)
+    return b"".join(block for _line, block in blocks)
 
 
 def parse_float(text: str) -> float:
-    """A CSV number: what ``float`` reads, except digit separators (``1_0`` is not 10).
+    """A CSV number: what ``float`` reads, except digit separators (``1_0`` is not 10) and
+    digits other than ASCII 0-9 (``float`` reads full-width and Arabic-Indic digits).
     ValueError otherwise."""
-    if "_" in text:
+    if "_" in text or not text.isascii():
         raise ValueError(text)
     return float(text)
 
@@ -77,8 +75,8 @@ def check_duplicates(names: list[str], where: str) -> None:
     """Refuse a header that names a column twice (``time,time``)."""
     duplicates = sorted({name for name in names if names.count(name) > 1})
     if duplicates:
-        raise InputError(f"{where}: column {', '.join(duplicates)} given twice in the header "
-                         f"{','.join(names)}; keep one")  # fmt: skip
+        raise InputError(f"{where}: column {shown(', '.join(duplicates))} given twice in the "
+                         f"header {cut(','.join(names))}; keep one")  # fmt: skip
 
 
 def decode(data: bytes, where: str) -> str:
@@ -119,6 +117,9 @@ def split_header(raw: bytes, where: str, allowed: str) -> Header:
         if line and not line.startswith("#"):
             names = [name.strip().strip('"').strip() for name in line.split(",")]
             return Header(line_no, names, pos)
+    if len(raw) > HEADER_LIMIT:
+        raise InputError(f"{where}: no header in the first {HEADER_LIMIT >> 20} MB (comment and "
+                         f"blank lines included); allowed: {allowed}")  # fmt: skip
     raise InputError(f"{where}: empty file: no header; allowed: {allowed}")
 
 
@@ -129,40 +130,84 @@ BLOCK_BYTES = 4 << 20
 HEADER_LIMIT = 1 << 20
 
 
-def read_blocks(path, where: str, allowed: str, block_bytes: int = BLOCK_BYTES):
+def _normalized(read, block_bytes: int):
+    """The stream's bytes, chunk by chunk, with CR LF and a lone CR made LF (a CR at a
+    chunk's end waits for the next chunk's first byte)."""
+    carry = b""
+    while True:
+        chunk = read(block_bytes)
+        if not chunk:
+            if carry:
+                yield b"\n"
+            return
+        chunk = carry + chunk
+        carry = b""
+        if chunk.endswith(b"\r"):
+            chunk, carry = chunk[:-1], b"\r"
+        if b"\r" in chunk:
+            chunk = chunk.replace(b"\r\n", b"\n").replace(b"\r", b"\n")
+        yield chunk
+
+
+def _check_lines(block: bytes, where: str, line: int) -> None:
+    """Refuse a block holding a line longer than :data:`~meii_model.files.reading.LINE_LIMIT`
+    (``line``: the block's first line number)."""
+    import numpy as np
+
+    from meii_model.files.reading import LINE_LIMIT
+
+    if len(block) <= LINE_LIMIT:
+        return
+    ends = np.flatnonzero(np.frombuffer(block, np.uint8) == 10)
+    lengths = np.concatenate([ends, [len(block)]]) - np.concatenate([[0], ends + 1])
+    longest = int(np.argmax(lengths))
+    if lengths[longest] > LINE_LIMIT:
+        raise InputError(f"{where}, line {line + longest}: longer than {LINE_LIMIT} bytes; a "
+                         "row of this file is a few hundred")  # fmt: skip
+
+
+def read_blocks(path, where: str, allowed: str, block_bytes: int = BLOCK_BYTES,
+                header: bool = True):  # fmt: skip
     """The :class:`Header` of a CSV file (``-``: standard input), then (first line number,
     bytes of whole lines) of the data after it, block by block of about ``block_bytes``:
-    what the streaming readers parse one block at a time, in bounded memory."""
+    what the streaming readers parse one block at a time, in bounded memory. Every line end
+    is made a line feed (Windows CR LF, old Mac CR); a line longer than
+    :data:`~meii_model.files.reading.LINE_LIMIT` is refused before it is held whole.
+    ``header`` False: no header is looked for (the blocks start at line 1)."""
     import sys
 
     from meii_model.files.output import STDIO
 
     stream = sys.stdin.buffer if str(path) == STDIO else _open_input(path, where)
     with stream if stream is not sys.stdin.buffer else _nullcontext(stream):
-        head, more = b"", b"-"
-        while more:  # whole lines, up to the header's (within HEADER_LIMIT bytes)
-            more = stream.read(block_bytes)
+        chunks = _normalized(stream.read, block_bytes)
+        head, more, found = b"", b"-", Header(0, [], 0)
+        while header and more:  # whole lines, up to the header's (within HEADER_LIMIT bytes)
+            more = next(chunks, b"")
             head += more
             cut = head.rfind(b"\n") + 1 if more else len(head)
             try:
-                header = split_header(head[:cut], where, allowed)
+                found = split_header(head[:cut], where, allowed)
                 break
             except InputError:
                 if not more or len(head) > HEADER_LIMIT:
                     raise
-        yield header
-        pending, line = head[header.offset :], header.line + 1
+        if header:
+            yield found
+        pending, line = head[found.offset :], found.line + 1
         while True:
-            more = stream.read(block_bytes)
+            more = next(chunks, b"")
             if more:
                 pending += more
                 cut = pending.rfind(b"\n") + 1
                 if cut == 0:
+                    _check_lines(pending, where, line)
                     continue
                 block, pending = pending[:cut], pending[cut:]
             else:
                 block, pending = pending, b""
             if block:
+                _check_lines(block, where, line)
                 yield line, block
                 line += block.count(b"\n")
             if not more:
@@ -207,8 +252,18 @@ def at_line(where: str, line: int, column: str | None = None) -> str:
 
 
 def not_a_number(column: str, text: str) -> str:
-    """The reason for a value that does not parse: ``l3_m = '' is not a number``."""
-    return f"{column} = {text.strip()!r} is not a number"
+    """The reason for a value that does not parse: ``l3_m = '' is not a number`` (cut to a
+    readable length and escaped; digits other than ASCII 0-9 named as such)."""
+    text = text.strip()
+    return f"{column} = {shown(text)} is not a number{non_ascii_digits(text)}"
+
+
+def non_ascii_digits(text: str) -> str:
+    """``" (digits must be ASCII 0-9)"`` when ``text`` holds digits of another script
+    (full-width, Arabic-Indic: Python's ``float`` would read them), else ``""``."""
+    if text.isascii() or not any(c.isdigit() for c in text):
+        return ""
+    return " (digits must be ASCII 0-9)"
 
 
 def wrong_width(values: int, columns: int) -> str:

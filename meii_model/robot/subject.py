@@ -11,7 +11,7 @@ import math
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
-from meii_model.errors import InputError, printable, shown
+from meii_model.errors import InputError, cut, printable, shown
 from meii_model.files.reading import LIMITS, TOML_DEPTH, read_toml
 from meii_model.params import DEFAULT, Params
 
@@ -140,14 +140,14 @@ def settings_from_mapping(data: dict, source: str = "subject") -> SubjectSetting
                 where = f"put it under [{homes[0]}]" if homes else f"tables: {allowed}"
                 raise InputError(f"{source}: key {printable(table)} = {shown(content)} is "
                                  f"outside any table; {where}")  # fmt: skip
-            raise InputError(f"{source}: unknown table [{shown(table)[1:-1]}]; allowed: "
+            raise InputError(f"{source}: unknown table [{cut(table)}]; allowed: "
                              f"{allowed}")  # fmt: skip
         if not isinstance(content, dict):
             raise InputError(f"{source}: '{table}' must be a table [{table}]")
         for key, value in content.items():
             if key not in SCHEMA[table]:
                 allowed = ", ".join(sorted(SCHEMA[table]))
-                raise InputError(f"{source}: unknown key {table}.{shown(key)[1:-1]}; allowed: "
+                raise InputError(f"{source}: unknown key {table}.{cut(key)}; allowed: "
                                  f"{allowed}")  # fmt: skip
             field, rng = SCHEMA[table][key]
             values[field] = rng.to_si(_check_value(f"{source}: {table}.{key}", value, rng))
@@ -165,7 +165,7 @@ def body_size_from_mapping(data: dict, source: str = "subject") -> BodySize:
     for key, value in content.items():
         if key not in BODY_SCHEMA["body"]:
             allowed = ", ".join(sorted(BODY_SCHEMA["body"]))
-            raise InputError(f"{source}: unknown key body.{shown(key)[1:-1]}; allowed: "
+            raise InputError(f"{source}: unknown key body.{cut(key)}; allowed: "
                              f"{allowed}")  # fmt: skip
         field, rng = BODY_SCHEMA["body"][key]
         values[field] = rng.to_si(_check_value(f"{source}: body.{key}", value, rng))

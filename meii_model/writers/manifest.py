@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from meii_model import __version__
-from meii_model.errors import InputError, shown
+from meii_model.errors import InputError, cut, shown
 from meii_model.robot.model import RobotModel, build_model, check_arm
 from meii_model.robot.subject import SubjectSettings, settings_fields
 from meii_model.writers import FORMAT_FILES, xacro
@@ -294,8 +294,8 @@ def model_from_manifest(data: dict) -> RobotModel:
                          f"(the settings are {', '.join(known)})")  # fmt: skip
     for key, value in subject.items():
         if isinstance(value, bool) or not isinstance(value, int | float):
-            raise InputError(f"{MANIFEST_NAME} subject: {shown(key)[1:-1]} = {shown(value)} is not a "
-                             "number")  # fmt: skip
+            raise InputError(f"{MANIFEST_NAME} subject: {cut(key)} = {shown(value)} "
+                             "is not a number")  # fmt: skip
     return build_model(arm, SubjectSettings(**{key: float(subject[key]) for key in known}))
 
 

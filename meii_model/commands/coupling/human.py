@@ -27,7 +27,7 @@ from lxml import etree
 
 from meii_model.commands.coupling.geometry import Axis, rotation_about, screw_axis
 from meii_model.commands.coupling.options import ROLES, CouplingOptions
-from meii_model.errors import InputError, shown
+from meii_model.errors import InputError, cut, shown
 
 #: family -> side -> role -> coordinate name.
 FAMILIES: dict[str, dict[str, dict[str, str]]] = {
@@ -151,7 +151,7 @@ def _parse(path: Path) -> etree._ElementTree:
     except etree.XMLSyntaxError as exc:
         raise InputError(f"{where}: not an OpenSim model ({exc})") from None
     if root.tag != "OpenSimDocument" or root.find("Model") is None:
-        raise InputError(f"{where}: not an OpenSim model (root <{shown(str(root.tag), 40)[1:-1]}>,"
+        raise InputError(f"{where}: not an OpenSim model (root <{cut(str(root.tag), 40)}>,"
                          " expected <OpenSimDocument> with a <Model>)")  # fmt: skip
     for tag, limit in (("Body", MAX_BODIES), ("Coordinate", MAX_COORDINATES)):
         count = sum(1 for _ in root.iter(tag))

@@ -31,7 +31,7 @@ import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from meii_model.errors import InputError, shown
+from meii_model.errors import InputError, cut, shown
 from meii_model.files.reading import read_toml
 
 ROLES = ("elbow", "pro_sup", "wrist_flexion", "wrist_deviation")
@@ -90,17 +90,17 @@ def options_from_mapping(data: dict, source: str) -> CouplingOptions:
     options = CouplingOptions()
     for table, content in data.items():
         if table not in TABLES or not isinstance(content, dict):
-            raise InputError(f"{source}: unknown table [{shown(table)[1:-1]}]; allowed: "
+            raise InputError(f"{source}: unknown table [{cut(table)}]; allowed: "
                              f"{', '.join(TABLES)}")  # fmt: skip
         if table == "reference":
-            values = {k: _number(f"{source}: reference.{shown(k)[1:-1]}", v, -360.0, 360.0)
+            values = {k: _number(f"{source}: reference.{cut(k)}", v, -360.0, 360.0)
                       for k, v in content.items()}  # fmt: skip
             options = replace(options, reference=values)
         elif table == "coordinates":
             unknown = sorted(set(content) - set(ROLES))
             missing = [role for role in ROLES if role not in content]
             if unknown or missing:
-                what = f"unknown key coordinates.{shown(unknown[0])[1:-1]}" if unknown else (
+                what = f"unknown key coordinates.{cut(unknown[0])}" if unknown else (
                     f"missing key coordinates.{missing[0]}")
                 raise InputError(f"{source}: {what}; [coordinates] needs {', '.join(ROLES)}")
             for role, name in content.items():
@@ -117,19 +117,19 @@ def options_from_mapping(data: dict, source: str) -> CouplingOptions:
                     options = replace(options, grip_point=point)
                 else:
                     raise InputError(
-                        f"{source}: grip.{shown(key)[1:-1]} = {shown(value)}: allowed keys body "
+                        f"{source}: grip.{cut(key)} = {shown(value)}: allowed keys body "
                         "(a name), point_m (three numbers, m)"
                     )
         else:
             cuffs = dict(options.cuffs)
             for name, values in content.items():
                 if name not in CUFFS or not isinstance(values, dict):
-                    raise InputError(f"{source}: unknown cuff [cuffs.{shown(name)[1:-1]}]; "
+                    raise InputError(f"{source}: unknown cuff [cuffs.{cut(name)}]; "
                                      f"allowed: {', '.join(CUFFS)}")  # fmt: skip
                 cuff = cuffs[name]
                 for key, value in values.items():
                     if key not in CUFF_KEYS:
-                        raise InputError(f"{source}: unknown key cuffs.{name}.{shown(key)[1:-1]}; "
+                        raise InputError(f"{source}: unknown key cuffs.{name}.{cut(key)}; "
                                          "allowed: "
                                          f"{', '.join(CUFF_KEYS)}")  # fmt: skip
                     attr, lower, upper = CUFF_KEYS[key]

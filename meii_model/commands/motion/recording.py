@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from meii_model.errors import InputError
+from meii_model.errors import InputError, printable, shown
 from meii_model.files import csv_input
 from meii_model.kinematics.rps import VARIABLE_UNITS
 from meii_model.kinematics.serial import COORDINATES
@@ -78,10 +78,10 @@ def detect_columns(header: list[str], source: str | None, where: str) -> tuple[s
     """The source and the columns (time first, then :data:`QUANTITIES`) a header gives."""
     if source is not None and source not in SOURCES:
         raise InputError(f"--from {source!r}: allowed values are {', '.join(SOURCES)}")
-    found = f"found columns: {', '.join(header) if any(header) else '(none)'}"
+    found = f"found columns: {printable(', '.join(header))[:200] if any(header) else '(none)'}"
     duplicates = sorted({h for h in header if header.count(h) > 1})
     if duplicates:
-        raise InputError(f"{where}: column {', '.join(duplicates)} given twice; {found}")
+        raise InputError(f"{where}: column {shown(', '.join(duplicates))} given twice; {found}")
     times = [t for t in TIME_COLUMNS if t in header]
     if len(times) != 1:
         problem = "no time column" if not times else "two time columns"
@@ -193,7 +193,7 @@ def _read_fast(path: Path, raw: bytes, start: int, end: int, skip: int, width: i
     which row and why."""
     rows = raw.count(b"\n", start, end) + 1
     try:
-        data = np.loadtxt(io.BytesIO(raw) if str(path) == "-" else path, delimiter=",",
+        data = np.loadtxt(io.BytesIO(raw), delimiter=",",
                           comments=None, dtype=float, ndmin=2, skiprows=skip,
                           encoding="utf-8")  # fmt: skip
     except (ValueError, UnicodeDecodeError):
