@@ -8,12 +8,30 @@ module (a missing one is an error of the installation, not hidden).
 A :class:`meii_model.errors.MeiiError` raised by a subcommand becomes one line
 ``meii-model: error: <message>`` on stderr and the exit code ``exc.exit_code``; with
 ``--debug`` (or ``MEII_MODEL_DEBUG=1``) the traceback is printed instead, with the same code.
+Every message is one line of at most :data:`MESSAGE_LIMIT` characters, its non-printable
+characters escaped (a value from a file cannot ring, recolour or move the terminal).
+
+SIGTERM, like SIGINT, stops a command as a failure does: it raises
+:class:`meii_model.errors.Interrupted` (``KeyboardInterrupt`` for SIGINT) in the main thread,
+so every cleanup runs (the lock released and removed, temporary files and work folders
+deleted), and the exit code is 128 + the signal's number (143, 130).
+
+Standard output that cannot be written (``>/dev/full``, a closed pipe): where it holds the
+command's product (``--version``, ``solve`` without ``--output``, ``-o -``) that is an error
+(exit 2, one line); where it holds only the summary of work already done (a build in place,
+a file written: :func:`meii_model_cli.commands._common.summary`), a one-line warning says so
+and the command's own exit code stands.
 """
 
 from __future__ import annotations
 
+import contextlib
+import errno
 import importlib
+import os
+import signal
 import sys
+import threading
 import traceback
 import warnings
 from collections.abc import Sequence
@@ -21,7 +39,7 @@ from collections.abc import Sequence
 import click
 
 from meii_model import __version__
-from meii_model.errors import MeiiError
+from meii_model.errors import Interrupted, MeiiError, printable
 
 PROG = "meii-model"
 COMMANDS = ("build", "validate", "solve", "meshes", "render", "motion", "couple", "dynamics")
@@ -32,10 +50,20 @@ def _module_name(name: str) -> str:
     return f"{_PACKAGE}.{name}"
 
 
+#: The longest message printed: a longer one keeps its start and its end (where the allowed
+#: values are said), the middle cut.
+MESSAGE_LIMIT = 600
+
+
 def one_line(exc: BaseException | str) -> str:
-    """The exception's message on a single line (the class name when it has none)."""
+    """The exception's message on a single line (the class name when it has none), its
+    non-printable characters escaped, at most :data:`MESSAGE_LIMIT` characters."""
     text = " ".join(line.strip() for line in str(exc).splitlines() if line.strip())
-    return text or type(exc).__name__
+    text = printable(text) or type(exc).__name__
+    if len(text) > MESSAGE_LIMIT:
+        keep = MESSAGE_LIMIT // 2 - 20
+        text = f"{text[:keep]} [... {len(text) - 2 * keep} characters ...] {text[-keep:]}"
+    return text
 
 
 #: Failures of the environment, not of the code: one line too (a full disk, a file that
@@ -47,11 +75,72 @@ def _message(exc: BaseException) -> str:
     if isinstance(exc, MeiiError):
         return one_line(exc)
     if isinstance(exc, OSError):
+        if _stream_error(exc):
+            return f"cannot write to standard output ({exc.strerror or one_line(exc)})"
         where = f"{exc.filename}: " if exc.filename else ""
-        return f"{where}{exc.strerror or one_line(exc)}"
+        return one_line(f"{where}{exc.strerror or one_line(exc)}")
     if isinstance(exc, MemoryError):
         return "out of memory: the input is too large for this machine"
     return "the input is nested too deeply to read"
+
+
+#: Errors of a write to a stream rather than to a named file (every file write of the tool
+#: names its file: meii_model.files.output turns its OSErrors into one-line InputErrors).
+_STREAM_ERRORS = frozenset({errno.ENOSPC, errno.EPIPE, errno.EIO, errno.EDQUOT, errno.EFBIG,
+                            errno.EBADF})  # fmt: skip
+
+
+def _stream_error(exc: BaseException) -> bool:
+    """Whether ``exc`` is a failed write to standard output."""
+    return isinstance(exc, OSError) and exc.filename is None and (
+        exc.errno in _STREAM_ERRORS or stdout_broken())  # fmt: skip
+
+
+def stdout_broken() -> bool:
+    """Whether standard output refuses what it holds (a full disk, a closed pipe)."""
+    try:
+        sys.stdout.flush()
+    except (OSError, ValueError):
+        return True
+    return False
+
+
+def silence_stdout() -> None:
+    """Send what standard output still holds, and all it is given later, nowhere: so that
+    neither a later write nor the interpreter's final flush raises again."""
+    with contextlib.suppress(OSError, ValueError):
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        try:
+            os.dup2(devnull, sys.stdout.fileno())  # the real descriptor: flushes then succeed
+        finally:
+            os.close(devnull)
+        return
+    sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - no descriptor (an in-process runner)
+
+
+def _on_sigterm(signum, frame) -> None:
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)  # the cleanup is not interrupted again
+    raise Interrupted("SIGTERM", 128 + signal.SIGTERM)
+
+
+@contextlib.contextmanager
+def signals_as_failures():
+    """SIGTERM raises :class:`Interrupted` in the main thread while a command runs (the
+    previous handler restored after)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _fail(message: str, code: int) -> None:
+    with contextlib.suppress(OSError, ValueError):
+        click.echo(f"{PROG}: error: {message}", err=True)
+    sys.exit(code)
 
 
 class LazyGroup(click.Group):
@@ -89,10 +178,13 @@ class LazyGroup(click.Group):
         except click.exceptions.ClickException:
             raise
         except (MeiiError, *_ONE_LINE) as exc:
+            message = _message(exc)
+            if isinstance(exc, OSError) and message.startswith("cannot write to standard output"):
+                silence_stdout()
             if debug:
                 click.echo(traceback.format_exc(), err=True, nl=False)
             else:
-                click.echo(f"{PROG}: error: {_message(exc)}", err=True)
+                click.echo(f"{PROG}: error: {message}", err=True)
             ctx.exit(getattr(exc, "exit_code", 2) if isinstance(exc, MeiiError) else 2)
 
     def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
@@ -101,13 +193,23 @@ class LazyGroup(click.Group):
         if not standalone_mode:
             return super().main(args, prog_name, complete_var, standalone_mode, **extra)
         try:
-            result = super().main(args, prog_name, complete_var, False, **extra)
-        except click.exceptions.Abort:
-            click.echo(f"{PROG}: error: aborted", err=True)
-            sys.exit(1)
+            with signals_as_failures():
+                result = super().main(args, prog_name, complete_var, False, **extra)
+        except click.exceptions.Abort as exc:
+            if isinstance(exc.__cause__, KeyboardInterrupt):
+                _fail("interrupted by SIGINT", 128 + signal.SIGINT)
+            _fail("aborted", 1)
+        except Interrupted as exc:
+            _fail(str(exc), exc.exit_code)
         except click.exceptions.ClickException as exc:
-            click.echo(f"{PROG}: error: {one_line(exc.format_message())}", err=True)
-            sys.exit(exc.exit_code)
+            _fail(one_line(exc.format_message()), exc.exit_code)
+        except OSError as exc:  # raised while parsing: --version or --help to a full stdout
+            if _stream_error(exc):
+                silence_stdout()
+            _fail(_message(exc), 2)
+        if stdout_broken():  # what the command printed as its product did not all get out
+            silence_stdout()
+            _fail("cannot write to standard output (what it printed was lost)", 2)
         sys.exit(result if isinstance(result, int) else 0)
 
 

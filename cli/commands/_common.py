@@ -2,11 +2,79 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
 
 import click
 
-from meii_model.errors import InputError
+from meii_model.errors import InputError, shown
+
+#: The most digits a whole-number option may have (a count, a seed).
+INTEGER_DIGITS = 20
+
+
+def _option(param) -> str:
+    return param.opts[0] if param is not None and param.opts else "value"
+
+
+def _ascii_digits(text: str, name: str) -> None:
+    """Refuse digits other than ASCII 0-9: Python's ``float`` and ``int`` read full-width
+    and Arabic-Indic digits, which a shell script or a person never means as numbers."""
+    if not text.isascii():
+        why = " (digits must be ASCII 0-9)" if any(c.isdigit() for c in text) else ""
+        raise InputError(f"{name} {shown(text)}: not a number{why}")
+
+
+class Number(click.ParamType):
+    """A floating-point option (``float``), in ASCII digits only."""
+
+    name = "float"
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, float):
+            return value
+        text, name = str(value), _option(param)
+        _ascii_digits(text, name)
+        try:
+            return float(text)
+        except ValueError:
+            raise InputError(f"{name} {shown(text)}: not a number") from None
+
+
+class Count(click.IntRange):
+    """A whole-number option in a range (``click.IntRange``), ASCII digits only, at most
+    :data:`INTEGER_DIGITS` of them (``int`` of 5,000 digits raises)."""
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, int):
+            return super().convert(value, param, ctx)
+        text, name = str(value), _option(param)
+        _ascii_digits(text, name)
+        if len(text.strip().lstrip("+-").lstrip("0")) > INTEGER_DIGITS:
+            raise InputError(f"{name} {shown(text, 40)}: not in the range {self._describe_range()}")
+        return super().convert(value, param, ctx)
+
+
+NUMBER = Number()
+
+
+def summary(text: str, err: bool = False) -> None:
+    """A line of a command's summary of work already done (a build in place, a file
+    written). If the stream cannot take it (``>/dev/full``, a closed pipe), one warning on
+    stderr says so, the stream is silenced, and the command's exit code stands: the work is
+    done, only its report was lost."""
+    try:
+        click.echo(text, err=err)
+    except (OSError, ValueError) as exc:
+        from meii_model_cli.main import PROG, silence_stdout
+
+        if not err:
+            silence_stdout()
+        reason = getattr(exc, "strerror", None) or "closed"
+        stream = "standard error" if err else "standard output"
+        with contextlib.suppress(OSError, ValueError):
+            click.echo(f"{PROG}: warning: the summary could not be written to {stream} "
+                       f"({reason}); the work itself is done", err=True)  # fmt: skip
 
 
 class Choice(click.Choice):
@@ -17,19 +85,19 @@ class Choice(click.Choice):
         try:
             return super().convert(value, param, ctx)
         except click.BadParameter:
-            name = param.opts[0] if param is not None and param.opts else "value"
             raise InputError(
-                f"{name} {value!r}: allowed values are {', '.join(self.choices)}"
+                f"{_option(param)} {shown(value)}: allowed values are {', '.join(self.choices)}"
             ) from None
 
 
 def _float(text: str, what: str) -> float:
+    _ascii_digits(text, what)
     try:
         value = float(text)
     except ValueError:
-        raise InputError(f"{what}: '{text}' is not a number") from None
+        raise InputError(f"{what}: {shown(text)} is not a number") from None
     if not math.isfinite(value):
-        raise InputError(f"{what}: '{text}' is not a finite number")
+        raise InputError(f"{what}: {shown(text)} is not a finite number")
     return value
 
 
@@ -52,11 +120,11 @@ def parse_key_floats(text: str, name: str, allowed: tuple[str, ...]) -> dict[str
         key, sep, value = item.partition("=")
         key = key.strip()
         if not sep:
-            raise InputError(f"{name}: '{item}' is not KEY=VALUE")
+            raise InputError(f"{name}: {shown(item)} is not KEY=VALUE")
         if key not in allowed:
-            raise InputError(f"{name}: unknown key '{key}'; allowed: {', '.join(allowed)}")
+            raise InputError(f"{name}: unknown key {shown(key)}; allowed: {', '.join(allowed)}")
         if key in result:
-            raise InputError(f"{name}: key '{key}' given twice")
+            raise InputError(f"{name}: key {shown(key)} given twice")
         result[key] = _float(value.strip(), f"{name} {key}")
     return result
 

@@ -21,7 +21,7 @@ from meii_model.writers import (
     parse_formats,
 )
 from meii_model.writers._format import UP_AXES
-from meii_model_cli.commands._common import Choice
+from meii_model_cli.commands._common import Choice, Count, summary
 
 _DEFAULTS = WriteOptions()
 
@@ -128,7 +128,7 @@ class FormatList(click.ParamType):
 )
 @click.option(
     "--samples",
-    type=click.IntRange(min=1, max=MAX_SAMPLES),
+    type=Count(min=1, max=MAX_SAMPLES),
     default=200,
     show_default=True,
     metavar="N",
@@ -149,12 +149,13 @@ def command(
     Example: meii-model build --arm left --config subject.toml --out build/left --force
     """
     if human is not None:
-        from meii_model.commands.coupling.couple import couple, summary
+        from meii_model.commands.coupling.couple import couple
+        from meii_model.commands.coupling.couple import summary as couple_summary
 
         _refuse_options_couple_ignores()
 
-        for line in summary(couple(human, arm, config=config, out=out, force=force)):
-            click.echo(line)
+        for line in couple_summary(couple(human, arm, config=config, out=out, force=force)):
+            summary(line)
         return
     if package_name is not None and mesh_uri != "package":
         raise InputError(f"--package-name {package_name}: goes with --mesh-uri package")
@@ -167,7 +168,7 @@ def command(
     mesh_folder = result.out_dir / options.mesh_dir
     meshes = [f for f in result.files if mesh_folder in f.parents]
     folders: dict[str, int] = {}  # other folders (the ROS 2 package): one line each
-    click.echo(f"built the {arm} arm into {result.out_dir}:")
+    summary(f"built the {arm} arm into {result.out_dir}:")
     for path in result.files:
         relative = path.relative_to(result.out_dir)
         if path in meshes:
@@ -175,11 +176,11 @@ def command(
         if len(relative.parts) > 1:
             folders[relative.parts[0]] = folders.get(relative.parts[0], 0) + 1
         else:
-            click.echo(f"  {relative}")
+            summary(f"  {relative}")
     if meshes:
-        click.echo(f"  {options.mesh_dir}/ ({len(meshes)} meshes)")
+        summary(f"  {options.mesh_dir}/ ({len(meshes)} meshes)")
     for folder, count in folders.items():
-        click.echo(f"  {folder}/ ({count} files)")
+        summary(f"  {folder}/ ({count} files)")
     if do_validate:
         from meii_model.validate import validate_build
         from meii_model_cli.commands.validate import show

@@ -7,9 +7,10 @@ from pathlib import Path
 
 import click
 
-from meii_model.commands.coupling.couple import couple, summary
+from meii_model.commands.coupling.couple import couple
+from meii_model.commands.coupling.couple import summary as couple_summary
 from meii_model.robot.model import ARMS
-from meii_model_cli.commands._common import Choice
+from meii_model_cli.commands._common import NUMBER, Choice, summary
 
 
 @click.command(name="couple")
@@ -40,7 +41,7 @@ from meii_model_cli.commands._common import Choice
     help="Coordinate names, reference pose, grip point and cuff stiffness, damping and "
     "positions (docs/coupling.md).",
 )
-@click.option("--elbow", "elbow_deg", type=float, default=90.0, show_default=True, metavar="DEG",
+@click.option("--elbow", "elbow_deg", type=NUMBER, default=90.0, show_default=True, metavar="DEG",
               help="The human's elbow flexion at the reference pose, degrees.")  # fmt: skip
 @click.option("--counterweight", is_flag=True,
               help="Set the counterweight q7 to balance the forearm and hand about the elbow.")
@@ -64,5 +65,5 @@ def command(
     result = couple(human, side, config=config, out=out, coupling=coupling,
                     elbow_deg=elbow_deg, counterweight=counterweight, force=force,
                     compatibility=compatibility)  # fmt: skip
-    for line in summary(result):
-        click.echo(line)
+    for line in couple_summary(result):
+        summary(line)

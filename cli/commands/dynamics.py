@@ -8,7 +8,7 @@ from pathlib import Path
 import click
 
 from meii_model.errors import InputError
-from meii_model_cli.commands._common import parse_key_floats
+from meii_model_cli.commands._common import NUMBER, parse_key_floats, summary
 
 
 @click.command("dynamics")
@@ -25,7 +25,7 @@ from meii_model_cli.commands._common import parse_key_floats
 @click.option("--skip-bad", is_flag=True,
               help="Leave out bad rows (NaN, time not increasing, pose out of reach, rail "
                    "outside its travel) and report them, instead of stopping at the first.")
-@click.option("--window", type=float, default=None, metavar="SECONDS",
+@click.option("--window", type=NUMBER, default=None, metavar="SECONDS",
               help="Savitzky-Golay window of the differentiator in s (default 0.05).")
 @click.option("--no-friction", is_flag=True, help="Leave Table 2's friction out.")
 @click.option("--pose", default=None, metavar="KEY=VALUE,...",
@@ -73,6 +73,6 @@ def command(input_csv, model_dir, output, source, skip_bad, window, no_friction,
             click.echo(f"  {bad}", err=True)
         if result.skipped > len(motion.bad_rows()):
             click.echo(f"  ... and {result.skipped - len(motion.bad_rows())} more", err=True)
-    click.echo(f"wrote {result.path}: {result.frames} frames of actuator forces from "
+    summary(f"wrote {result.path}: {result.frames} frames of actuator forces from "
                f"{motion.recording.source} ({motion.info.robot_name}), Savitzky-Golay window "
                f"{result.window:g} s")

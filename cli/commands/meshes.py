@@ -9,7 +9,7 @@ import click
 from meii_model.commands.meshes import write_arm_meshes
 from meii_model.files.resources import require_checkout
 from meii_model.robot.meshes import committed_mesh_dir
-from meii_model_cli.commands._common import output_folder
+from meii_model_cli.commands._common import output_folder, summary
 
 
 @click.command(name="meshes")
@@ -38,4 +38,4 @@ def command(out: Path | None, force: bool) -> None:
         require_checkout("meii-model meshes without --out")
     root = output_folder(out, "--out") if out is not None else committed_mesh_dir("right").parent
     for _arm, folder, count in write_arm_meshes(root, keep=out is not None and not force):
-        click.echo(f"{count} meshes -> {folder}")
+        summary(f"{count} meshes -> {folder}")

@@ -8,6 +8,7 @@ from pathlib import Path
 import click
 
 from meii_model.errors import InputError
+from meii_model_cli.commands._common import NUMBER, summary
 
 #: Recordings at least this long get a progress bar (when stderr is a terminal).
 PROGRESS_MIN_ROWS = 50_000
@@ -57,7 +58,7 @@ class _ProgressBars:
               dir_okay=False, path_type=Path),
               help="Also write an OpenSim states file (every coordinate's value and speed) "
                    "and, beside the .mot, an AnalyzeTool setup (BodyKinematics) for it.")
-@click.option("--window", type=float, default=None, metavar="SECONDS",
+@click.option("--window", type=NUMBER, default=None, metavar="SECONDS",
               help="Savitzky-Golay window of the differentiator that gives --states its "
                    "speeds, in s (default 0.05, as for meii-model dynamics --window).")
 def command(input_csv: Path, model_dir: Path, output: Path | None, source: str | None,
@@ -92,12 +93,12 @@ def command(input_csv: Path, model_dir: Path, output: Path | None, source: str |
             click.echo(f"  {bad}", err=True)
         if result.skipped > len(result.bad_rows):
             click.echo(f"  ... and {result.skipped - len(result.bad_rows)} more", err=True)
-    click.echo(f"wrote {result.path}: {result.frames} frames of {len(result.info.names)} "
+    summary(f"wrote {result.path}: {result.frames} frames of {len(result.info.names)} "
                f"coordinates from {result.source} ({result.info.robot_name})",
                err=str(result.path) == "-")  # fmt: skip
     if states is not None:
         from meii_model.commands.motion.analysis_setup import analysis_paths
 
         model_file, setup = analysis_paths(result.path)
-        click.echo(f"wrote {states}: every coordinate's value and speed; AnalyzeTool setup "
+        summary(f"wrote {states}: every coordinate's value and speed; AnalyzeTool setup "
                    f"{setup} (model {model_file.name})")

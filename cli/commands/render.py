@@ -11,7 +11,7 @@ import click
 from meii_model.errors import InputError, shown
 from meii_model.files.output import check_output
 from meii_model.robot.model import ARMS
-from meii_model_cli.commands._common import Choice, output_file, parse_key_floats
+from meii_model_cli.commands._common import Choice, output_file, parse_key_floats, summary
 
 _SIZE = re.compile(r"^\s*([0-9]+)\s*[xX]\s*([0-9]+)\s*$")
 #: Digits a side may have: more is beyond any picture (and int() of 5,000 digits raises).
@@ -87,8 +87,8 @@ def command(directory, arm, pose, size_text, frames, output):
         directory = exo_folder(given)
     folder = Path(directory)
     inputs = [folder / "manifest.json"]
-    check_output(output, "-o", inputs=inputs, folders=[given])
     model, mesh_dir = model_for_folder(directory, arm)
+    check_output(output, "-o", inputs=inputs, folders=[given])  # before the drawing
     render_pose(model, values, output, size=size, show_frames=frames, mesh_dir=mesh_dir,
                 inputs=tuple(inputs), folder=given, **view)  # fmt: skip
-    click.echo(f"{model.robot_name} -> {output}", err=str(output) == "-")
+    summary(f"{model.robot_name} -> {output}", err=str(output) == "-")

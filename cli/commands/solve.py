@@ -8,15 +8,16 @@ import math
 import click
 
 from meii_model.errors import InputError
+from meii_model_cli.commands._common import NUMBER, summary
 
 
 @click.command("solve")
-@click.option("--alpha", type=float, metavar="DEG",
+@click.option("--alpha", type=NUMBER, metavar="DEG",
               help="Wrist flexion/extension alpha, in degrees.")
-@click.option("--beta", type=float, metavar="DEG",
+@click.option("--beta", type=NUMBER, metavar="DEG",
               help="Wrist radial/ulnar deviation beta, in degrees.")
-@click.option("--xc", type=float, metavar="M", help="Ring position xc along the forearm, in m.")
-@click.option("--rails", type=float, nargs=3, metavar="L1 L2 L3",
+@click.option("--xc", type=NUMBER, metavar="M", help="Ring position xc along the forearm, in m.")
+@click.option("--rails", type=NUMBER, nargs=3, metavar="L1 L2 L3",
               help="Rail lengths l1 l2 l3, in m (forward kinematics).")
 @click.option("--input", "input_path", type=click.Path(dir_okay=False),
               help="CSV of poses: alpha_deg,beta_deg,xc_m | alpha_rad,beta_rad,xc_m | "
@@ -60,7 +61,7 @@ def _solve_csv(input_path, output_path):
         raise InputError("--input needs --output FILE")
     done = solve_file(input_path, output_path)  # checks --output before any work
     poses = "pose" if done.rows == 1 else "poses"
-    click.echo(f"solved {done.rows} {poses} into {output_path}: {done.rows - done.not_ok} ok, "
+    summary(f"solved {done.rows} {poses} into {output_path}: {done.rows - done.not_ok} ok, "
                f"{done.not_ok} not ok (see the status column); worst residual "
                f"{done.worst_residual:.3g} m", err=str(output_path) == "-")  # fmt: skip
 

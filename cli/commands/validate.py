@@ -8,19 +8,20 @@ import click
 
 from meii_model.errors import ValidationFailed
 from meii_model.validate.sampling import MAX_SAMPLES
+from meii_model_cli.commands._common import Count, summary
 
 
 @click.command(name="validate")
 @click.argument("build_dir", metavar="DIR", type=click.Path(path_type=Path, file_okay=False))
 @click.option(
-    "--samples", type=click.IntRange(min=1, max=MAX_SAMPLES), default=200, show_default=True,
+    "--samples", type=Count(min=1, max=MAX_SAMPLES), default=200, show_default=True,
     metavar="N",
     help="Number of seeded configurations across the range of motion: passive joints, elbow "
     "and forearm uniform in their ranges (rad, m); wrist alpha, beta uniform in +-30 deg and "
     "xc (m) in its feasible range.",
 )  # fmt: skip
 @click.option(
-    "--seed", type=click.IntRange(min=0), default=0, show_default=True, metavar="S",
+    "--seed", type=Count(min=0), default=0, show_default=True, metavar="S",
     help="Seed of numpy's default_rng that draws the configurations (same seed, same report).",
 )  # fmt: skip
 @click.option(
@@ -57,11 +58,11 @@ def show(report, build_dir: Path) -> None:
     """Print the report's table and failures; raise ValidationFailed (exit 1) if any. With
     the report on standard output (``--json -``) the table goes to stderr."""
     err = str(report.json_path) == "-"
-    click.echo(report.table(), err=err)
+    summary(report.table(), err=err)
     if not report.passed:
-        click.echo("failures:", err=err)
+        summary("failures:", err=err)
         for line in report.failure_lines():
-            click.echo(line, err=err)
-    click.echo(f"report: {report.json_path}", err=err)
+            summary(line, err=err)
+    summary(f"report: {report.json_path}", err=err)
     if not report.passed:
         raise ValidationFailed(f"validation of {build_dir} failed: {report.summary()}")

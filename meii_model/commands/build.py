@@ -98,6 +98,16 @@ def _make_parents(parent: Path) -> list[Path]:
     return missing
 
 
+def _check_apart(target: Path, mesh_dir: Path) -> None:
+    """``--out`` and ``--mesh-dir`` must not hold one another: an input folder is never
+    written into, and a build replaced with ``--force`` must not take its input with it."""
+    from meii_model.files.output import inside_folder
+
+    if inside_folder(target, mesh_dir) or inside_folder(mesh_dir, target):
+        raise InputError(f"--out {target}: overlaps the input folder --mesh-dir {mesh_dir}; "
+                         "an input folder is never written into: build elsewhere")  # fmt: skip
+
+
 def _remove_empty(folders: list[Path]) -> None:
     for folder in folders:
         try:
@@ -161,6 +171,8 @@ def build(
     model = build_model(arm, load_subject(subject_path))
     # abspath, not resolve: "build/../x" is "x", and a symlinked parent stays as named.
     target = Path(os.path.abspath(default_out(arm) if out is None else out))
+    if mesh_dir is not None:
+        _check_apart(target, mesh_dir)
     created = _make_parents(target.parent)
     try:
         with output_folder.build_lock(target):
