@@ -181,8 +181,8 @@ def build(
             checkpoint("recovered")
             output_folder.check_target(target, force)
             work = output_folder.new_work_folder(target)
-            checkpoint("work-created")
-            try:
+            try:  # from here on, any failure or interruption removes the work folder
+                checkpoint("work-created")
                 written = _write_formats(model, work, chosen, options, mesh_dir)
                 checkpoint("formats-written")
                 relative = _relative_files(work, written)

@@ -84,7 +84,8 @@ def _check_expression(expression: str, names: frozenset[str]) -> None:
     try:
         tree = ast.parse(expression.strip(), mode="eval")
     except (SyntaxError, ValueError, RecursionError, MemoryError):
-        raise _Refused(f"the expression {shown(expression, 60)}, which is not one") from None
+        raise _Refused(f"the expression ${{{cut(expression, 60)}}}, which does not parse (xacro "
+                       "ends an expression at its first '}')") from None
     source = expression.strip()
     for node in ast.walk(tree):
         if not isinstance(node, _NODES + _OPERATORS + (ast.boolop, ast.cmpop, ast.operator,
@@ -247,9 +248,9 @@ def check_subset(root: etree._Element, name: str) -> None:
                 raise _Refused(f"{shown(str(sibling), 40)} beside the root element")
     except _Refused as exc:
         where = f", line {line}" if line else ""
-        raise InputError(f"xacro {name}{where}: {exc} is not allowed in a build's xacro "
-                         "(only properties, arguments, arithmetic on them and the file's own "
-                         "macros; validate evaluates nothing else)") from None  # fmt: skip
+        raise InputError(f"xacro {name}{where}: not allowed in a build's xacro: {exc} (only "
+                         "properties, arguments, arithmetic on them and the file's own macros; "
+                         "validate evaluates nothing else)") from None  # fmt: skip
 
 
 __all__ = ["CALLS", "DIRECTIVES", "MAX_EXPRESSION", "check_subset"]

@@ -254,18 +254,19 @@ def _string_end(text: str, start: int) -> int:
 
 
 def toml_depth(text: str) -> int:
-    """The deepest nesting of a TOML text: the parts of the current table's header and of a
-    dotted key (``[a.b]`` then ``c.d = 1`` is 4), plus open arrays and inline tables,
-    outside strings and comments. An upper bound (a malformed text may count more); linear
-    in the text's length."""
-    stack: list[str] = []
-    in_key, header, dots, table, deepest, pos = True, False, 0, 0, 0, 0
+    """The deepest nesting of a TOML text, counted as its parsed value nests (each table and
+    array one level, the document itself one): the current table's header parts (an array of
+    tables one more), a dotted key's parts, open arrays and inline tables; outside strings and
+    comments. Never less than the real nesting (a malformed text may count more); linear in
+    the text's length."""
+    levels: list[tuple[str, int]] = []  # open arrays and inline tables: (bracket, level)
+    table, deepest, pos = 1, 1, 0  # the level of the current table (the document: 1)
+    in_key, header, double, dots, value = True, False, False, 0, 1
     while deepest <= TOML_DEPTH:
         match = _TOML_MARK.search(text, pos)
         if match is None:
             break
         char, pos = match.group(), match.end()
-        base = 0 if header else table
         if char in "\"'":
             pos = _string_end(text, match.start())
         elif char == "#":
@@ -273,30 +274,34 @@ def toml_depth(text: str) -> int:
             pos = len(text) if end < 0 else end
         elif char == "\n":
             if header:
-                table, header = dots + 1, False
+                table, header = dots + 2 + double, False
                 deepest = max(deepest, table)
-            if not stack:
+            if not levels:
                 in_key, dots = True, 0
-        elif char == "=":
-            if in_key:
-                deepest = max(deepest, base + len(stack) + dots + 1)
+        elif char == "[" and in_key and not levels:  # a table header: [a.b] or [[a.b]]
+            header, dots = True, 0
+            double = text.startswith("[", pos)
+            pos += double
+        elif char == "=" and in_key:
+            value = (levels[-1][1] if levels else table) + dots
+            deepest = max(deepest, value)
             in_key = False
         elif char == "." and in_key:
             dots += 1
-            deepest = max(deepest, base + len(stack) + dots + 1)
-        elif char == "[" and in_key and not stack:
-            header, dots = True, 0  # a table header: its parts are counted as a key's
-        elif char in "[{":
-            stack.append(char)
+        elif char in "[{" and not in_key:
+            value += 1
+            levels.append((char, value))
+            deepest = max(deepest, value)
             in_key, dots = char == "{", 0
-            deepest = max(deepest, base + len(stack) + 1)
-        elif char in "]}" and stack:
-            stack.pop()
+        elif char in "]}" and levels:
+            levels.pop()
             in_key = False
-        elif char == "," and stack:
-            in_key, dots = stack[-1] == "{", 0
+            value = levels[-1][1] if levels else value
+        elif char == "," and levels:
+            in_key, dots = levels[-1][0] == "{", 0
+            value = levels[-1][1]
     if header:
-        deepest = max(deepest, dots + 1)
+        deepest = max(deepest, dots + 2 + double)
     return deepest
 
 

@@ -4,14 +4,19 @@ checksummed before and after each case, and the one-line error every case must e
 Each case runs the command in-process (click's CliRunner) inside a sandbox: a copy of the
 build (``build/``), a user's files (``user/``) and the case's own inputs. After the command,
 every file of the sandbox must be byte-for-byte what it was (symbolic links: the same
-target), except the outputs the case says may change.
+target), except the outputs the case says may change, and the canary ``pwned`` (the file
+every injected payload would create, :data:`CANARY`) must not exist: no case ran code.
+Every case runs under a deadline (:func:`deadline`): a command that hangs (on a FIFO, an
+endless device, a quadratic parse) fails its case instead of stalling the suite.
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
 import shutil
+import signal
 import stat
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,6 +28,29 @@ from meii_model_cli.main import cli
 
 #: A pid that cannot be running (above Linux's largest pid_max, 2**22).
 DEAD_PID = 2**22 + 1
+#: The file, in the sandbox, that every code-running payload of the cases would create.
+CANARY = "pwned"
+#: Seconds a hostile case may take before it counts as a hang.
+DEADLINE = 60
+
+
+class Hang(Exception):
+    """A case ran past :data:`DEADLINE`."""
+
+
+@contextlib.contextmanager
+def deadline(seconds: int = DEADLINE):
+    """Fail (raise :class:`Hang`) instead of waiting when the body runs past ``seconds``."""
+    def expired(signum, frame):
+        raise Hang(f"still running after {seconds} s: a hang")
+
+    previous = signal.signal(signal.SIGALRM, expired)
+    signal.alarm(seconds)
+    try:
+        yield
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, previous)
 
 
 def snapshot(root: Path) -> dict[str, tuple]:
@@ -58,13 +86,19 @@ class Sandbox:
         return {k for k in keys if self.before.get(k) != after.get(k)}
 
 
+    @property
+    def canary(self) -> Path:
+        return self.root / CANARY
+
+
 @pytest.fixture(scope="session")
 def small_build(tmp_path_factory) -> Path:
-    """One right-arm build (URDF, xacro, SRDF, meshes, manifest) for every hostile case."""
+    """One right-arm build (URDF, xacro, SRDF, .osim, MJCF, meshes, manifest) for every
+    hostile case, made once per session."""
     from meii_model.commands.build import build
 
     out = tmp_path_factory.mktemp("hostile") / "right"
-    build("right", out=out, formats="urdf,xacro,srdf")
+    build("right", out=out, formats="urdf,xacro,srdf,osim,mjcf")
     return out
 
 
@@ -83,7 +117,8 @@ def sandbox(tmp_path, small_build, monkeypatch) -> Sandbox:
 
 
 def invoke(*args, stdin: bytes | None = None):
-    return CliRunner().invoke(cli, [str(a) for a in args], input=stdin)
+    with deadline():
+        return CliRunner().invoke(cli, [str(a) for a in args], input=stdin)
 
 
 def one_line_error(result, *fragments: str, code: int = 2) -> str:
@@ -111,4 +146,20 @@ def refused(sandbox: Sandbox, *args, fragments=(), code: int = 2, may_change=(),
     line = one_line_error(result, *fragments, code=code)
     changed = sandbox.changed() - set(may_change)
     assert not changed, f"changed: {sorted(changed)} ({line})"
+    assert not sandbox.canary.exists(), f"code ran: {CANARY} was created ({line})"
     return line
+
+
+def update_hash(sandbox: Sandbox, relative: str) -> None:
+    """Give the build's manifest the SHA-256 of ``relative`` as it now is: a tampered file
+    whose hash was updated, so that only the content checks can refuse it."""
+    import json
+
+    from meii_model.writers.manifest import file_sha256
+
+    build = sandbox.root / "build"
+    manifest = json.loads((build / "manifest.json").read_text())
+    for entry in manifest["files"].values():
+        if entry["path"] == relative:
+            entry["sha256"] = file_sha256(build / relative)
+    (build / "manifest.json").write_text(json.dumps(manifest))

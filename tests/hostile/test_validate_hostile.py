@@ -194,7 +194,7 @@ def test_a_xacro_bomb_is_stopped_by_the_memory_limit(small_build, tmp_path):
         "</robot>", '<xacro:property name="b" value="${\'x\' * (10**10)}"/><link name="${b}"/>'
         "</robot>"))  # fmt: skip
     template = xacro_engine.read_template(path)
-    with pytest.raises(InputError, match=r"line \d+: the operator Pow"):
+    with pytest.raises(InputError, match=r"line \d+: not allowed .*: the operator Pow"):
         xacro_sandbox.expand_untrusted(template, {}, tmp_path)
     with pytest.raises(InputError, match=r"needs more than \d+ MB of memory"):
         xacro_sandbox.expand_limited(template, {})
