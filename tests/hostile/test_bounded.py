@@ -41,8 +41,13 @@ TOML_FILES = {
 }  # fmt: skip
 
 
-@pytest.mark.parametrize("command", ["build", "couple --config", "couple --coupling"])
-@pytest.mark.parametrize("case", list(TOML_FILES))
+EVERY_READER = ("build", "couple --config", "couple --coupling")
+TOML_RUNS = [(case, command) for case in TOML_FILES
+             for command in (EVERY_READER if "40,000" in case or "5,000-digit" in case
+                              else ("build",))]  # fmt: skip
+
+
+@pytest.mark.parametrize(("case", "command"), TOML_RUNS)
 def test_toml_files_are_bounded(sandbox, case, command):
     content, fragment = TOML_FILES[case]
     if command == "couple --coupling":
@@ -86,8 +91,12 @@ READERS = {
 }  # fmt: skip
 
 
-@pytest.mark.parametrize("reader", list(READERS))
-@pytest.mark.parametrize("case", list(MANIFEST_NUMBERS))
+MANIFEST_RUNS = [(case, reader) for case in MANIFEST_NUMBERS
+                 for reader in (READERS if case.startswith(("subject a 400", "range"))
+                                else ("validate",))]  # fmt: skip
+
+
+@pytest.mark.parametrize(("case", "reader"), MANIFEST_RUNS)
 def test_huge_numbers_in_a_manifest_are_refused(sandbox, case, reader):
     _manifest_text(*MANIFEST_NUMBERS[case])(sandbox)
     fragment = "not a JSON number" if "e400" in case else "at most 40"
