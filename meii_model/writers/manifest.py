@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from meii_model import __version__
-from meii_model.errors import InputError
+from meii_model.errors import InputError, cut, shown
 from meii_model.robot.model import RobotModel, build_model, check_arm
 from meii_model.robot.subject import SubjectSettings, settings_fields
 from meii_model.writers import FORMAT_FILES, xacro
@@ -177,9 +177,11 @@ def _subject(model: RobotModel) -> dict[str, float]:
 
 
 def file_sha256(path: str | Path) -> str:
-    """Hex SHA-256 of a file's bytes."""
+    """Hex SHA-256 of a file's bytes (a regular file only: a FIFO is refused, not waited on)."""
+    from meii_model.files.reading import open_regular
+
     digest = hashlib.sha256()
-    with open(path, "rb") as fh:
+    with open_regular(path, str(path)) as fh:
         for block in iter(lambda: fh.read(1 << 20), b""):
             digest.update(block)
     return digest.hexdigest()
@@ -292,7 +294,8 @@ def model_from_manifest(data: dict) -> RobotModel:
                          f"(the settings are {', '.join(known)})")  # fmt: skip
     for key, value in subject.items():
         if isinstance(value, bool) or not isinstance(value, int | float):
-            raise InputError(f"{MANIFEST_NAME} subject: {key} = {value!r} is not a number")
+            raise InputError(f"{MANIFEST_NAME} subject: {cut(key)} = {shown(value)} "
+                             "is not a number")  # fmt: skip
     return build_model(arm, SubjectSettings(**{key: float(subject[key]) for key in known}))
 
 
