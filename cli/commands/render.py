@@ -93,11 +93,13 @@ def command(directory, arm, pose, size_text, frames, output):
             azimuth,
             exo_folder,
             human_meshes,
+            read_report,
         )
 
+        read_report(given)  # first the report, bounded, then exo/ (never through a link)
+        directory = exo_folder(given)
         view = {"overlay": arm_overlay(given, values), "azimuth": azimuth(given),
                 "extra": human_meshes(given)}  # fmt: skip
-        directory = exo_folder(given)
     folder = Path(directory)
     inputs = [folder / "manifest.json"]
     model, mesh_dir = model_for_folder(directory, arm)

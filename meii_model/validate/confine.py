@@ -145,8 +145,10 @@ def check_urdf(root: etree._Element, name: str) -> None:
                              allow_package=True)  # fmt: skip
 
 
-def check_mjcf(root: etree._Element, name: str) -> None:
-    """No include, plugin or extension; every file and folder attribute relative inside."""
+def check_mjcf(root: etree._Element, name: str, meshes_anywhere: bool = False) -> None:
+    """No include, plugin or extension; every file and folder attribute relative inside
+    (with ``meshes_anywhere``, as a coupled model has them: the person's mesh and texture
+    files, which are data, may be anywhere)."""
     for element in root.iter():
         if not isinstance(element.tag, str):
             continue
@@ -155,12 +157,14 @@ def check_mjcf(root: etree._Element, name: str) -> None:
                              "build's MJCF (MuJoCo would read another file or load code); "
                              "meii-model writes none")  # fmt: skip
         for key, value in element.attrib.items():
-            if key.startswith("file") or key in MJCF_FOLDERS:
+            if (key.startswith("file") or key in MJCF_FOLDERS) and not meshes_anywhere:
                 _relative_inside(value, f"{name}{_line(element)}: <{element.tag} {key}>")
 
 
-def check_osim(root: etree._Element, name: str) -> None:
-    """No ``file=`` attribute, no file element but ``mesh_file``, which is relative inside."""
+def check_osim(root: etree._Element, name: str, meshes_anywhere: bool = False) -> None:
+    """No ``file=`` attribute, no file element but ``mesh_file``, which is relative inside
+    (with ``meshes_anywhere``, as a coupled model references the person's meshes where the
+    human model found them: a mesh is data, read as a regular file of bounded size)."""
     for element in root.iter():
         if not isinstance(element.tag, str):
             continue
@@ -169,6 +173,8 @@ def check_osim(root: etree._Element, name: str) -> None:
                              "in a build's .osim (OpenSim would read that file in its place); "
                              "meii-model writes none")  # fmt: skip
         tag = element.tag.lower()
+        if tag == "mesh_file" and meshes_anywhere:
+            continue
         if tag == "mesh_file":
             _relative_inside(element.text, f"{name}{_line(element)}: <mesh_file>")
         elif tag.endswith("file") or tag.endswith("_directory"):

@@ -100,18 +100,10 @@ def arm_overlay(directory: str | Path, pose: dict) -> list[tuple[np.ndarray, str
     return [(arm, ARM_COLOUR, ARM_WIDTH), (hand, ARM_COLOUR, HAND_WIDTH)]
 
 
-def _report(directory: Path) -> dict:
-    path = Path(directory) / "coupling.json"
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        raise InputError(f"{path}: not a coupling report ({exc})") from None
-
-
 def human_meshes(directory: str | Path) -> list[tuple[np.ndarray, tuple[float, float, float]]]:
     """The person's meshes as triangles (N, 3, 3) in frame 0, with their colour."""
     directory = Path(directory)
-    report = _report(directory)
+    report = read_report(directory)
     try:
         engine = report.get("engine", "opensim")
         coupled = directory / report.get("coupled_model", "exo_human.osim")
@@ -119,11 +111,27 @@ def human_meshes(directory: str | Path) -> list[tuple[np.ndarray, tuple[float, f
         world = report.get("frame0_in_world")
     except (KeyError, TypeError, ValueError) as exc:
         raise InputError(f"{directory}/coupling.json: not a coupling report ({exc})") from None
+    _check_coupled_model(coupled, engine)
     if engine == "mujoco":
         triangles = _mujoco_triangles(coupled, report.get("exo_prefix") or "exo/", world)
     else:
         triangles = _opensim_triangles(coupled, directory / "exo", frame0, report)
     return [(triangles, HUMAN_COLOUR)] if len(triangles) else []
+
+
+def _check_coupled_model(path: Path, engine: str) -> None:
+    """Before an engine opens the coupled model: a regular file of bounded size inside the
+    folder, with no include, plugin or ``file=`` reference (only the person's meshes may be
+    elsewhere: they are read as data)."""
+    from meii_model.files.reading import read_inside
+    from meii_model.validate.confine import check_mjcf, check_osim
+
+    data = read_inside(path.parent, path.name, f"{path}", "model file")
+    try:
+        root = etree.fromstring(data, etree.XMLParser(resolve_entities=False, no_network=True))
+    except etree.XMLSyntaxError as exc:
+        raise InputError(f"{path}: not well-formed XML ({exc})") from None
+    (check_mjcf if engine == "mujoco" else check_osim)(root, path.name, meshes_anywhere=True)
 
 
 def _mujoco_triangles(path: Path, prefix: str, world: dict) -> np.ndarray:
@@ -159,11 +167,11 @@ def _mujoco_triangles(path: Path, prefix: str, world: dict) -> np.ndarray:
     return np.concatenate(out) if out else np.zeros((0, 3, 3))
 
 
-def read_vtp(path: Path) -> tuple[np.ndarray, np.ndarray]:
+def read_vtp(data: bytes) -> tuple[np.ndarray, np.ndarray]:
     """(vertices (N, 3), triangles (M, 3)) of a VTK XML PolyData file with ASCII arrays:
     its points and its polygons, each fanned into triangles."""
     parser = etree.XMLParser(resolve_entities=False, no_network=True, huge_tree=True)
-    root = etree.parse(str(path), parser).getroot()
+    root = etree.fromstring(data, parser)
     piece = root.find("PolyData/Piece")
     points = piece.find("Points/DataArray")
     polys = {a.get("Name"): a for a in piece.findall("Polys/DataArray")}
@@ -181,11 +189,19 @@ def read_vtp(path: Path) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _mesh(path: Path):
+    """A person's mesh: read as a regular file within the mesh size limit (never a FIFO or
+    a device, wherever the coupled model says it is), then parsed from its bytes."""
+    import io
+
+    from meii_model.files.reading import read_regular
+
+    data = read_regular(path, f"mesh {path}", kind="mesh")
     if path.suffix.lower() == ".vtp":
-        return read_vtp(path)
+        return read_vtp(data)
     import trimesh
 
-    mesh = trimesh.load(path, force="mesh")
+    mesh = trimesh.load(io.BytesIO(data), file_type=path.suffix.lower().lstrip("."),
+                        force="mesh")  # fmt: skip
     return np.asarray(mesh.vertices, float), np.asarray(mesh.faces, int)
 
 
@@ -219,7 +235,7 @@ def _opensim_triangles(path: Path, exo_dir: Path, frame0: np.ndarray, report) ->
                 continue
             try:
                 vertices, faces = _mesh(found)
-            except (ValueError, OSError, etree.XMLSyntaxError):
+            except (ValueError, OSError, InputError, etree.XMLSyntaxError):
                 continue
             scale = mesh.get_scale_factors().to_numpy()
             transform = mesh.getFrame().getTransformInGround(state)
