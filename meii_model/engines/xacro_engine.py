@@ -42,9 +42,30 @@ def read_template(path) -> Template:
     path = Path(path)
     if not path.is_file():
         raise InputError(f"xacro {path}: no such file")
-    root = parse_file(path, f"xacro {path}").getroot()
+    return _with_args(path, parse_file(path, f"xacro {path}").getroot())
+
+
+def _with_args(path: Path, root: etree._Element) -> Template:
     args = {el.get("name"): el.get("default") for el in root.iter(f"{{{XACRO_NS}}}arg")}
     return Template(path, root, args)
+
+
+def template_bytes(template: Template) -> bytes:
+    """The template's document as bytes (the root with the comments beside it): what
+    :func:`template_from_bytes` reads back into the same tree."""
+    return etree.tostring(template.root.getroottree(), encoding="UTF-8")
+
+
+def template_from_bytes(data: bytes, path) -> Template:
+    """A :class:`Template` of the xacro document ``data`` (``path`` names it), parsed with
+    the safe parser: the very tree that was checked, not the file read again."""
+    from meii_model.engines._common import SAFE_PARSER
+
+    try:
+        root = etree.fromstring(data, SAFE_PARSER)
+    except etree.XMLSyntaxError as exc:
+        raise InputError(f"xacro {path}: not well-formed XML ({exc})") from None
+    return _with_args(Path(path), root)
 
 
 def _template(source) -> Template:
@@ -149,4 +170,5 @@ def load(path, meshes: bool = False, *, args: dict | None = None):
     )
 
 
-__all__ = ["Template", "declared_args", "expand", "load", "read_template"]
+__all__ = ["Template", "declared_args", "expand", "load", "read_template", "template_bytes",
+           "template_from_bytes"]

@@ -65,8 +65,13 @@ def expand_untrusted(template, args: dict | None, build_dir: Path) -> bytes:
 
 def expand_limited(template, args: dict | None) -> bytes:
     """The expansion of ``template`` with ``args`` in a child process limited in memory and
-    CPU time (module docstring); InputError naming the limit hit."""
-    request = json.dumps({"path": str(template.path), "args": args or {}})
+    CPU time (module docstring); InputError naming the limit hit. The child is given the
+    template's tree as bytes, not its path: it expands what was checked, not the file as it
+    may be by then."""
+    from meii_model.engines.xacro_engine import template_bytes
+
+    request = json.dumps({"path": str(template.path), "args": args or {},
+                          "xml": template_bytes(template).decode("utf-8")})  # fmt: skip
     env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
     name = template.path.name
     try:
@@ -104,9 +109,10 @@ def _caused_by_memory(exc: BaseException | None) -> bool:  # pragma: no cover - 
 def _child() -> int:  # pragma: no cover - runs in the child
     request = json.loads(sys.stdin.buffer.read())
     try:
-        from meii_model.engines.xacro_engine import expand
+        from meii_model.engines.xacro_engine import expand, template_from_bytes
 
-        data = expand(request["path"], request["args"])
+        data = expand(template_from_bytes(request["xml"].encode("utf-8"), request["path"]),
+                      request["args"])  # fmt: skip
     except MemoryError:
         return 3
     except InputError as exc:

@@ -152,8 +152,10 @@ def remove_stale_temporaries(folder: Path, name: str, dir_fd: int | None = None)
             continue
         try:
             if entry.is_file(follow_symlinks=False):
-                os.unlink(entry.name, dir_fd=dir_fd) if dir_fd is not None else os.unlink(
-                    entry.path)  # fmt: skip
+                if dir_fd is None:
+                    os.unlink(entry.path)
+                else:
+                    os.unlink(entry.name, dir_fd=dir_fd)
                 removed.append(Path(folder) / entry.name)
         except OSError:
             pass
