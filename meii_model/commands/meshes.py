@@ -29,6 +29,9 @@ def write_arm_meshes(root: Path, keep: bool) -> Iterator[tuple[str, Path, int]]:
     arm is done. ``keep``: a file of a mesh's name holding other bytes is not replaced (the
     whole command is refused, before anything is written)."""
     root = Path(root)
+    with ArmFolders(root, create=False) as folders:  # a link at an arm folder: refused first
+        for arm in ARMS:
+            folders.opened(arm)
     plans = {arm: {name: stl_bytes(mesh)
                    for name, mesh in generate_meshes(build_model(arm)).items()}
              for arm in ARMS}  # fmt: skip
@@ -99,6 +102,10 @@ class ArmFolders:
                                      "through a link") from None  # fmt: skip
                 raise InputError(f"{where}: not a folder ({exc.strerror})") from None
         raise InputError(f"{where}: cannot create it")  # pragma: no cover
+
+    def opened(self, arm: str) -> bool:
+        """Whether the arm folder is there (refused when it is a link or not a folder)."""
+        return self._fd(arm) is not None
 
     def existing(self, arm: str, name: str) -> bytes | None:
         """The bytes of ``arm/name`` if it is there (refused if it is not a regular file)."""

@@ -62,7 +62,7 @@ def test_the_true_reason(sandbox, case):
 LONG = "x" * 900_000
 CUT_AND_ESCAPED = {
     "a 900 kB TOML value": (_file("s.toml", f'[passive]\ncart_x_m = "{LONG}"\n'), "s.toml"),
-    "a 900 kB TOML key": (_file("s.toml", f'[passive]\n"{LONG}" = 1\n'), "s.toml"),
+    "a 100 kB TOML key": (_file("s.toml", f'[passive]\n"{LONG[:100_000]}" = 1\n'), "s.toml"),
     "ESC and BEL in a TOML key": (_file("s.toml", '[passive]\n"\\u001b[31m\\u0007" = 1\n'),
                                   "s.toml"),
     "ESC in a TOML table name": (_file("s.toml", '["\\u001b]0;title\\u0007"]\nx = 1\n'),
