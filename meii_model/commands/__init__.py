@@ -5,6 +5,7 @@ The command line (``cli/``) only parses arguments and calls these:
 - :mod:`.build`: one arm's files into a folder (``meii-model build``);
 - :mod:`.pose_csv`: wrist poses to and from CSV (``meii-model solve --input``);
 - :mod:`.render`: a picture of a build at a pose (``meii-model render``);
+- :mod:`.meshes`: both arms' generated meshes into a folder (``meii-model meshes``);
 - :mod:`.motion`: recordings to OpenSim motion and states files (``meii-model motion``);
 - :mod:`.inverse_dynamics`: actuator forces along a recording, or at one pose
   (``meii-model dynamics``);

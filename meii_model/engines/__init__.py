@@ -16,7 +16,9 @@ An ``Engine`` has ``name: str`` and ``link_poses(q) -> dict[str, np.ndarray]``: 
 pose (N, 4, 4) of every body named like the model's bodies, for coordinates ``q`` (N, 18)
 in the order q1..q18 (names in ``meii_model.kinematics.serial.COORDINATE_NAMES``); the
 Pinocchio, MuJoCo and OpenSim engines also have ``dynamics`` (M(q), g(q)). What the
-backends share is in ``_common``. Engines are imported lazily so the library runs without
+backends share is in ``_common``. A build's xacro copy from someone else is checked against
+the subset this project writes (``xacro_subset``) and expanded in a limited child process
+(``xacro_sandbox``) before any engine reads it. Engines are imported lazily so the library runs without
 the optional extras (``pip install 'meii-model[engines]'`` installs OpenSim, Pinocchio and
 MuJoCo).
 
