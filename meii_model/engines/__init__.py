@@ -18,9 +18,9 @@ in the order q1..q18 (names in ``meii_model.kinematics.serial.COORDINATE_NAMES``
 Pinocchio, MuJoCo and OpenSim engines also have ``dynamics`` (M(q), g(q)). What the
 backends share is in ``_common``. A build's xacro copy from someone else is checked against
 the subset this project writes (``xacro_subset``) and expanded in a limited child process
-(``xacro_sandbox``) before any engine reads it. Engines are imported lazily so the library runs without
-the optional extras (``pip install 'meii-model[engines]'`` installs OpenSim, Pinocchio and
-MuJoCo).
+(``xacro_sandbox``) before any engine reads it. Engines are imported lazily so the library
+runs without the optional extras (``pip install 'meii-model[engines]'`` installs OpenSim,
+Pinocchio and MuJoCo).
 
 May import every stage up to ``writers`` (an engine reads what a writer wrote); never
 ``validate`` or ``commands``.
