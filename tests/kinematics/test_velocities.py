@@ -32,7 +32,10 @@ def test_the_wrist_columns_are_the_derivative_of_the_solved_chain(alpha, beta, x
     """Column k of J equals the central difference of q9..q17 solved by the RPS solver at
     (alpha, beta, xc) +- a step along k."""
     pose = np.array([alpha, beta, xc])
-    assume(solve_rps(pose[None]).status[0] == Status.OK)
+    # The pose and its six neighbours are reachable (a pose at the end of a rail's travel
+    # has no central difference).
+    neighbours = pose + np.concatenate([np.zeros((1, 3)), STEP * np.eye(3), -STEP * np.eye(3)])
+    assume(bool(np.all(solve_rps(neighbours).status == Status.OK)))
     q = RIGHT.default_q.copy()
     q[8:17] = _wrist_q9_17(pose)
     jac = coordinate_velocity_map(q)[0]
