@@ -24,7 +24,8 @@ from meii_model import __version__
 from meii_model.errors import MeiiError
 
 PROG = "meii-model"
-COMMANDS = ("build", "validate", "solve", "meshes", "render", "motion", "couple", "dynamics")
+COMMANDS = ("build", "validate", "solve", "meshes", "render", "motion", "couple", "dynamics",
+            "moco")
 _PACKAGE = "meii_model_cli.commands"
 
 

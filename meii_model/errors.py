@@ -29,6 +29,13 @@ class ValidationFailed(MeiiError):
     exit_code = 1
 
 
+class StudyFailed(MeiiError):
+    """An optimal control study found no answer: the solver failed, or the motors cannot
+    follow the motion within their limits (exit code 1)."""
+
+    exit_code = 1
+
+
 class MissingExtra(MeiiError):
     """An optional engine (opensim, pinocchio, mujoco) is not installed (exit code 2)."""
 

@@ -30,6 +30,18 @@ def default_builds(tmp_path_factory) -> dict:
     return {arm: build(arm, out=root / arm) for arm in ("right", "left")}
 
 
+@pytest.fixture(scope="session")
+def moco_build(tmp_path_factory, default_builds) -> Path:
+    """A right-arm build of examples/subject.toml (every passive setting away from 0) with
+    the .osim and the Moco-ready model, the default build's meshes reused. Never modified."""
+    from meii_model.commands.build import build
+
+    meshes = default_builds["right"].out_dir / "meshes"
+    return build("right", subject_path=REPO / "examples" / "subject.toml",
+                 formats="osim,moco", mesh_dir=meshes,
+                 out=tmp_path_factory.mktemp("moco_build") / "right").out_dir  # fmt: skip
+
+
 @functools.cache
 def _default_model():
     from meii_model.robot.model import build_model

@@ -150,7 +150,7 @@ def test_commands_are_imported_lazily(monkeypatch, tmp_path):
 
 def test_known_command_names():
     assert cli_main.COMMANDS == (
-        "build", "validate", "solve", "meshes", "render", "motion", "couple", "dynamics"
+        "build", "validate", "solve", "meshes", "render", "motion", "couple", "dynamics", "moco"
     )
     for name in cli_main.COMMANDS:
         command = cli.get_command(click.Context(cli), name)

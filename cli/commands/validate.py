@@ -39,8 +39,9 @@ def command(build_dir: Path, samples: int, seed: int, json_path: Path | None, pr
     reference kinematics, the URDF (yourdfpy, Pinocchio, MuJoCo), the expanded xacro, the
     .osim (OpenSim) and the MJCF (MuJoCo); then the loop closures, OpenSim's assembler, the
     mass properties against the paper, M(q) and g(q) in every engine, the joint limits,
-    names and defaults, the file hashes, for a left build the mirror relation and, with an
-    MJCF, the 1 s passive drop in MuJoCo against OpenSim's simulation of it. Prints a table
+    names and defaults, the file hashes, for a left build the mirror relation, with an
+    MJCF the 1 s passive drop in MuJoCo against OpenSim's simulation of it, and with the
+    Moco-ready model that Moco takes it and that it agrees with the .osim. Prints a table
     (worst error vs tolerance) and writes validation.json; exit code 0 when everything
     passes, 1 when anything fails, including an engine (OpenSim, Pinocchio, MuJoCo) that is
     not installed: its checks did not run.

@@ -9,6 +9,7 @@ The command line (``cli/``) only parses arguments and calls these:
 - :mod:`.inverse_dynamics`: actuator forces along a recording, or at one pose
   (``meii-model dynamics``);
 - :mod:`.coupling`: the exo on a person's arm model (``meii-model couple``);
+- :mod:`.moco`: OpenSim Moco studies of a recording (``meii-model moco``);
 - :mod:`.release`: the reproducible archive of built models (``make artifacts``);
 - :mod:`.number_text`: numbers printed for people.
 

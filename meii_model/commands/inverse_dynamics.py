@@ -77,6 +77,52 @@ class RecordingForces:
         return self.motion.bad_count
 
 
+def solved_recording(csv_path, model, source: str | None = None,
+                     skip_bad: bool = False) -> Motion:  # fmt: skip
+    """The recording CSV read and solved as ``meii-model motion`` does; a bad row raises
+    InputError naming its row, line and reason, unless ``skip_bad`` (then the motion's
+    ``ok`` leaves it out). Raises InputError when no row is good."""
+    recording = read_recording(csv_path, source)
+    motion = solve_motion(recording, model_info(model), model.params)
+    bad = motion.bad_count
+    if bad and not skip_bad:
+        first = motion.bad_rows(1)[0]
+        more = f"; {bad} bad rows in all" if bad > 1 else ""
+        raise InputError(f"{csv_path}: {first}{more} (--skip-bad leaves bad rows out)")
+    if not np.any(motion.ok):
+        raise InputError(f"{csv_path}: every row is bad; first: {motion.bad_rows(1)[0]}")
+    return motion
+
+
+@dataclass(frozen=True, eq=False)
+class ActuatorForces:
+    """tau (N, 5) of the five actuated coordinates at the good frames' ``time`` (N,)."""
+
+    time: np.ndarray
+    tau: np.ndarray
+    samples: int  # the differentiator's window in samples
+
+
+def actuator_forces(model, motion: Motion, window: float = DEFAULT_WINDOW_SECONDS,
+                    friction=True) -> ActuatorForces:  # fmt: skip
+    """``tau = M u_ddot + C u_dot + G - Q_friction`` along the good frames of ``motion``;
+    ``friction`` as :class:`ClosedChainDynamics` takes it (True: Table 2)."""
+    recording, ok = motion.recording, motion.ok
+    time, values, q = recording.time[ok], recording.values[ok], motion.q[ok]
+    try:
+        samples = window_samples(time, window)
+        rate, accel = differentiate(time, values, samples)
+    except (InputError, ValueError) as exc:
+        raise InputError(f"{recording.path}: {exc}") from None
+    dyn = ClosedChainDynamics(model, friction=friction)
+    qp = rps_from_serial(q[:, 8:17], model.params)
+    state = ChainState(q[:, ACTUATED_INDEX], q, qp, motion.status[ok])
+    if recording.source == ANATOMICAL:
+        x = np.column_stack([values[:, :2], qp[:, [6, 7, 9]]])
+        state, rate, accel, _, _ = dyn.actuated_motion(x, rate, accel, "anatomical")
+    return ActuatorForces(time, dyn.inverse_at(state, rate, accel), samples)
+
+
 def recording_forces(
     csv_path, model_dir, out_path, source: str | None = None, skip_bad: bool = False,
     window: float = DEFAULT_WINDOW_SECONDS, friction: bool = True,
@@ -86,44 +132,34 @@ def recording_forces(
     unless ``skip_bad`` (then it is left out)."""
     csv_input.check_output(out_path, OUTPUT_OPTION, inputs=(csv_path,))
     model = model_for_build(model_dir)
-    info = model_info(model)
-    recording = read_recording(csv_path, source)
-    motion = solve_motion(recording, info, model.params)
-    bad = motion.bad_count
-    if bad and not skip_bad:
-        first = motion.bad_rows(1)[0]
-        more = f"; {bad} bad rows in all" if bad > 1 else ""
-        raise InputError(f"{csv_path}: {first}{more} (--skip-bad leaves bad rows out)")
-    ok = motion.ok
-    frames = int(np.count_nonzero(ok))
-    if frames == 0:
-        raise InputError(f"{csv_path}: every row is bad; first: {motion.bad_rows(1)[0]}")
-    time, values, q = recording.time[ok], recording.values[ok], motion.q[ok]
-    try:
-        samples = window_samples(time, window)
-        rate, accel = differentiate(time, values, samples)
-    except (InputError, ValueError) as exc:
-        raise InputError(f"{csv_path}: {exc}") from None
-    dyn = ClosedChainDynamics(model, friction=friction)
-    qp = rps_from_serial(q[:, 8:17], model.params)
-    state = ChainState(q[:, ACTUATED_INDEX], q, qp, motion.status[ok])
-    if recording.source == ANATOMICAL:
-        x = np.column_stack([values[:, :2], qp[:, [6, 7, 9]]])
-        state, rate, accel, _, _ = dyn.actuated_motion(x, rate, accel, "anatomical")
-    tau = dyn.inverse_at(state, rate, accel)
-    metadata = {
+    motion = solved_recording(csv_path, model, source, skip_bad)
+    forces = actuator_forces(model, motion, window, friction)
+    metadata = force_metadata(model, motion, window, forces.samples,
+                              "Table 2" if friction else "off", "dynamics")  # fmt: skip
+    path = write_mot(out_path, forces.time, forces.tau, FORCE_COLUMNS, metadata, None,
+                     OUTPUT_OPTION, inputs=(csv_path,))  # fmt: skip
+    return RecordingForces(path, motion, forces.time.shape[0], window)
+
+
+#: The columns of a forces file after ``time`` (:func:`force_column` of q6, q8, q12-q14).
+FORCE_COLUMNS = [force_column(name) for name in ACTUATED_COORDINATES]
+
+
+def force_metadata(model, motion: Motion, window: float | None, samples: int | None,
+                   friction: str, command: str) -> dict[str, str]:  # fmt: skip
+    """The header of a forces file: the model, the input, how the forces were found."""
+    recording = motion.recording
+    out = {
         "model": model.robot_name, "arm": model.arm, "source": recording.source,
-        "input": Path(csv_path).name, "skipped_rows": str(bad),
-        "differentiator": f"local quadratic least squares (Savitzky-Golay), window {window:g} s"
-                          f" ({samples} samples)",
-        "friction": "Table 2" if friction else "off",
-        "units": "SI: time in s, moments in N m, forces in N",
-        "generator": f"meii-model {__version__} dynamics",
+        "input": Path(recording.path).name, "skipped_rows": str(motion.bad_count),
     }  # fmt: skip
-    names = [force_column(name) for name in ACTUATED_COORDINATES]
-    path = write_mot(out_path, time, tau, names, metadata, None, OUTPUT_OPTION,
-                     inputs=(csv_path,))
-    return RecordingForces(path, motion, frames, window)
+    if window is not None:
+        out["differentiator"] = (f"local quadratic least squares (Savitzky-Golay), window "
+                                 f"{window:g} s ({samples} samples)")  # fmt: skip
+    out["friction"] = friction
+    out["units"] = "SI: time in s, moments in N m, forces in N"
+    out["generator"] = f"meii-model {__version__} {command}"
+    return out
 
 
 def pose_report(model, pose: dict[str, float]) -> dict:
@@ -198,5 +234,6 @@ def format_pose_report(report: dict) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["RecordingForces", "force_column", "format_pose_report", "model_for_build",
-           "pose_report", "recording_forces"]  # fmt: skip
+__all__ = ["FORCE_COLUMNS", "ActuatorForces", "RecordingForces", "actuator_forces",
+           "force_column", "force_metadata", "format_pose_report", "model_for_build",
+           "pose_report", "recording_forces", "solved_recording"]  # fmt: skip

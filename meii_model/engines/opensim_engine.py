@@ -246,7 +246,8 @@ def load(path, meshes: bool = False) -> OpenSimEngine:
             model = osim.Model(str(path))
             state = model.initSystem()
         except RuntimeError as exc:
-            raise ValidationFailed(f"{path}: OpenSim cannot load it: {_reason(exc)}") from exc
+            raise ValidationFailed(f"{path}: OpenSim cannot load it: "
+                                   f"{exception_reason(exc)}") from exc  # fmt: skip
         log = sink.getString()
     coordinate_set = model.getCoordinateSet()
     missing = [name for name in COORDINATE_NAMES if not coordinate_set.contains(name)]
@@ -269,10 +270,11 @@ def load(path, meshes: bool = False) -> OpenSimEngine:
     )  # fmt: skip
 
 
-def _reason(exc: Exception) -> str:
+def exception_reason(exc: Exception) -> str:
     """The informative line of an OpenSim exception: the first after "thrown at ...:"."""
     lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
     return (lines[1] if len(lines) > 1 else lines[0]) if lines else type(exc).__name__
+
 
 
 # --------------------------------------------------------------------------------------
@@ -311,7 +313,8 @@ def reprint_differences(source: OpenSimEngine | str | Path) -> list[str]:
             try:
                 engine.model.printToXML(str(reprinted))
             except RuntimeError as exc:
-                raise ValidationFailed(f"{path}: OpenSim cannot print it: {_reason(exc)}") from exc
+                raise ValidationFailed(f"{path}: OpenSim cannot print it: "
+                                       f"{exception_reason(exc)}") from exc  # fmt: skip
             print_log = sink.getString()
         reprint = _elements_by_path(etree.parse(str(reprinted), SAFE_PARSER).getroot())
         differences = []
@@ -340,7 +343,7 @@ def reload_differences(reprinted, model, state, original_log: str = "") -> list[
             again = osim.Model(str(reprinted))
             again_state = again.initSystem()
         except RuntimeError as exc:
-            return [f"reprint: OpenSim cannot load its own reprint {name}: {_reason(exc)}"]
+            return [f"reprint: OpenSim cannot load its own reprint {name}: {exception_reason(exc)}"]
         log = sink.getString()
     known = {line.strip() for line in original_log.splitlines()}
     out = [f"reprint log: OpenSim logged on loading the reprint again: {line.strip()}"
@@ -420,6 +423,6 @@ def _same_text(ours: str | None, theirs: str | None) -> bool:
 
 
 __all__ = [
-    "OpenSimEngine", "captured_log", "ground_pose", "load", "opensim_module",
+    "OpenSimEngine", "captured_log", "exception_reason", "ground_pose", "load", "opensim_module",
     "reload_differences", "reprint_differences",
 ]  # fmt: skip

@@ -8,8 +8,9 @@ sources (reference kinematics, URDF in yourdfpy / Pinocchio / MuJoCo, expanded x
 properties against the paper and their physical validity; the mass matrix and gravity
 force of every engine (and the model); coordinate names, limits,
 defaults and roles; the friction OpenSim applies against the model's (Table 2); for a
-left build, the mirror relation to the right arm; and, with an MJCF, the 1 s passive drop in
-MuJoCo against OpenSim's.
+left build, the mirror relation to the right arm; with an MJCF, the 1 s passive drop in
+MuJoCo against OpenSim's; and, with a Moco-ready model, that Moco takes it and that it
+agrees with the .osim (frames, closures, M, g, mass properties, forces).
 
 Every tolerance and its reason: :mod:`.tolerances` and docs/validation.md.
 
@@ -38,6 +39,7 @@ from meii_model.validate.checks import (
     load,
     mirror,
     mjcf,
+    moco,
     poses,
 )
 from meii_model.validate.context import REFERENCE, Context, first_line
@@ -55,6 +57,7 @@ CHECKS = {
     "load": load.run, "poses": poses.run, "closures": closures.run, "assembly": assembly.run,
     "inertia": inertia.run, "dynamics": dynamics.run, "coordinates": coordinates.run,
     "mjcf": mjcf.run, "friction": friction.run, "mirror": mirror.run, "drop": drop.run,
+    "moco": moco.run,
 }  # fmt: skip
 
 

@@ -25,7 +25,7 @@ from collections.abc import Iterable
 from types import ModuleType
 
 from meii_model.errors import InputError
-from meii_model.writers import mjcf, osim, ros2, srdf, urdf, xacro
+from meii_model.writers import mjcf, moco, osim, ros2, srdf, urdf, xacro
 from meii_model.writers._format import (
     MESH_URIS,
     WriteOptions,
@@ -37,11 +37,13 @@ from meii_model.writers._format import (
 
 #: Format name (= role in the manifest's ``files``) -> writer module, in canonical order.
 FORMATS: dict[str, ModuleType] = {
-    "urdf": urdf, "xacro": xacro, "srdf": srdf, "osim": osim, "mjcf": mjcf, "ros2": ros2,
+    "urdf": urdf, "xacro": xacro, "srdf": srdf, "osim": osim, "moco": moco, "mjcf": mjcf,
+    "ros2": ros2,
 }  # fmt: skip
 ALL_FORMATS: tuple[str, ...] = tuple(FORMATS)
 #: What a build writes unless --formats says otherwise: every format but the ROS 2 package
-#: (its own folder with a second copy of the URDF, SRDF and meshes; docs/ros.md).
+#: (its own folder with a second copy of the URDF, SRDF and meshes; docs/ros.md) and the
+#: Moco-ready model (for Moco studies; docs/moco.md).
 DEFAULT_FORMATS: tuple[str, ...] = tuple(
     name for name, module in FORMATS.items() if getattr(module, "IN_DEFAULT_BUILD", True)
 )
