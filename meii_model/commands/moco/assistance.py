@@ -371,8 +371,8 @@ def run(recording, folder: Path, out, human_motion: Path | None = None,
     settings = settings or SolverSettings(mesh_interval or MESH_INTERVAL, threads=threads,
                                           max_iterations=max_iterations or MAX_ITERATIONS,
                                           multiplier_weight=MULTIPLIER_WEIGHT)  # fmt: skip
-    outputs.check_inputs_outside(Path(out).absolute(), {
-        "RECORDING": Path(recording), "--model": folder, "--human-motion": human_motion})
+    outputs.check_output(out, force, {"RECORDING": Path(recording), "--model": folder,
+                                      "--human-motion": human_motion})  # fmt: skip
     report = json.loads((folder / REPORT_NAME).read_text(encoding="utf-8"))
     try:
         exo_model = BuildFolder.open(folder / EXO_FOLDER).model

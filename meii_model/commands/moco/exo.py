@@ -237,8 +237,7 @@ def run(recording, folder, out, source: str | None = None, skip_bad: bool = Fals
                                           max_iterations=max_iterations or MAX_ITERATIONS)
     model = folder.model
     moco_file = folder.file("moco")
-    outputs.check_inputs_outside(Path(out).absolute(), {"RECORDING": Path(recording),
-                                                       "--model": folder.path})  # fmt: skip
+    outputs.check_output(out, force, {"RECORDING": Path(recording), "--model": folder.path})
     if progress:
         progress("reading the recording")
     motion = solved_recording(recording, model, source, skip_bad)

@@ -58,6 +58,15 @@ def check_inputs_outside(target: Path, inputs: dict[str, Path | None]) -> None:
                              "replaced; choose another --output")  # fmt: skip
 
 
+def check_output(out, force: bool, inputs: dict[str, Path | None]) -> Path:
+    """Refuse, before any work, an output folder that may not be written: an input inside
+    it, an existing folder without ``force``, or one this command did not write."""
+    target = Path(os.path.abspath(out))
+    check_inputs_outside(target, inputs)
+    output_folder.check_target(target, force, moco_kind())
+    return target
+
+
 def write_folder(out, force: bool, inputs: dict[str, Path | None],
                  write: Callable[[Path], dict]) -> tuple[Path, dict]:  # fmt: skip
     """Run ``write(work)`` into a fresh work folder beside ``out`` and move it into place;
@@ -128,4 +137,5 @@ def save_figure(fig, path: Path) -> None:
 
 
 __all__ = ["FORCES_NAME", "REPORT_NAME", "SOLUTION_NAME", "TOOL", "check_inputs_outside",
+           "check_output",
            "figure", "json_ready", "moco_kind", "save_figure", "write_folder"]  # fmt: skip

@@ -233,3 +233,35 @@ def test_human_motion_goes_with_a_coupled_folder_only(moco_build, tmp_path):
     mot.write_text("x\n")
     one_line(run("moco", TRIAL, "--model", moco_build, "-o", tmp_path / "out",
                  "--human-motion", mot), 2, "--human-motion goes with a coupled folder")
+
+
+def test_an_output_it_did_not_write_is_never_replaced(moco_build, tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+    one_line(run("moco", TRIAL, "--model", moco_build, "-o", out), 2,
+             "already exists; pass --force")  # fmt: skip
+    one_line(run("moco", TRIAL, "--model", moco_build, "-o", out, "--force"), 2,
+             "not a meii-model Moco study")  # fmt: skip
+    one_line(run("moco", out / "notes.txt", "--model", moco_build, "-o", out, "--force"), 2,
+             "inside the output folder")  # fmt: skip
+    assert [p.name for p in out.iterdir()] == ["notes.txt"]
+
+
+def test_a_human_motion_file_is_read_in_its_units_at_the_recordings_times(tmp_path):
+    from meii_model.commands.moco.assistance import read_human_motion
+    from meii_model.errors import InputError
+
+    mot = tmp_path / "arm.mot"
+    mot.write_text("arm\nversion=1\nnRows=3\nnColumns=3\ninDegrees=yes\nendheader\n"
+                   "time\telbow_flex_r\t/jointset/radioulnar_r/pro_sup_r/value\n"
+                   "0\t90\t10\n0.5\t100\t20\n1\t110\t30\n")  # fmt: skip
+    time = np.array([0.0, 0.25, 1.0])
+    values = read_human_motion(mot, time, ["elbow_flex_r", "pro_sup_r", "wrist_flex_r"])
+    assert set(values) == {"elbow_flex_r", "pro_sup_r"}
+    assert np.allclose(values["elbow_flex_r"], np.radians([90, 95, 110]))
+    assert np.allclose(values["pro_sup_r"], np.radians([10, 15, 30]))
+    with pytest.raises(InputError, match="covers 0 .. 1 s; the recording 0 .. 2 s"):
+        read_human_motion(mot, np.array([0.0, 2.0]), ["elbow_flex_r"])
+    with pytest.raises(InputError, match="no column for the person's coordinates wrist_dev_r"):
+        read_human_motion(mot, time, ["wrist_dev_r"])
