@@ -1,5 +1,5 @@
-"""Shared couplings: the embedded arm on both sides and the fetched Pose2Sim model, each
-fitted once per session."""
+"""Shared couplings: the fetched Pose2Sim model, fitted once per session (the embedded arm's:
+tests/commands/conftest.py)."""
 
 from __future__ import annotations
 
@@ -29,15 +29,6 @@ def human_model(name: str) -> Path:
 @pytest.fixture(scope="session")
 def simple_model() -> Path:
     return human_model(SIMPLE)
-
-
-@pytest.fixture(scope="session")
-def coupled_embedded(tmp_path_factory):
-    """side -> CoupleResult of the embedded arm."""
-    from meii_model.commands.coupling.couple import couple
-
-    root = tmp_path_factory.mktemp("embedded")
-    return {side: couple(None, side, out=root / side) for side in ("right", "left")}
 
 
 @pytest.fixture(scope="session")

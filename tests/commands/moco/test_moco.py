@@ -24,8 +24,9 @@ EXO_SLICE, EXO_MESH = 0.40, 0.04
 #: full recording at the default 0.02 s mesh agrees to 0.1% (docs/moco.md); this slice at a
 #: 0.04 s mesh was measured at 0.02% (q6, q8) and 0.4% (rails, per-rail friction).
 COARSE_AGREEMENT = 0.02
-#: The assistance study's slice and mesh: 3 intervals.
-ASSIST_SLICE, ASSIST_MESH = 0.30, 0.10
+#: The assistance study's slice and mesh: 3 intervals. The embedded arm is coupled at the
+#: subject's neutral xc (0.1083 m), where the exo reaches the trial's wrist for 0.19 s.
+ASSIST_SLICE, ASSIST_MESH = 0.15, 0.05
 
 
 def run(*args):
@@ -196,21 +197,19 @@ def test_bad_rows_are_refused_as_motion_refuses_them(moco_build, tmp_path):
 
 
 @pytest.fixture(scope="module")
-def assistance(tmp_path_factory):
-    from meii_model.commands.coupling.couple import couple
-
+def assistance(tmp_path_factory, coupled_embedded):
     root = tmp_path_factory.mktemp("moco_assist")
-    config = root / "subject.toml"
-    config.write_text("[neutral]\nxc_m = 0.1\n")  # the trial's xc: the person's grip there
-    couple(None, "right", config=config, out=root / "coupled")
     recording = slice_of(TRIAL, ASSIST_SLICE, root / "slice.csv")
-    result = run("moco", recording, "--model", root / "coupled", "-o", root / "out",
-                 "--mesh-interval", ASSIST_MESH)  # fmt: skip
+    result = run("moco", recording, "--model", coupled_embedded["right"].out_dir, "-o",
+                 root / "out", "--mesh-interval", ASSIST_MESH)  # fmt: skip
     assert result.exit_code == 0, result.output
     return root, json.loads((root / "out" / "moco.json").read_text())
 
 
 def test_assistance_lowers_the_persons_effort_within_the_motors_limits(assistance):
+    """The embedded arm, right side: with the motors assisting, the person's effort falls
+    below a tenth of what it is when the person carries the passive exo (measured 99% less
+    over the first second, docs/moco.md)."""
     root, report = assistance
     assert report["study"] == "assistance"
     assert all(s["success"] for s in report["solves"].values())
@@ -226,6 +225,7 @@ def test_assistance_lowers_the_persons_effort_within_the_motors_limits(assistanc
     active = report["solves"]["active"]["human_torque_rms_nm"]
     assert active["elbow_flex_r"] < passive["elbow_flex_r"]
     assert (root / "out" / "human_torques.png").is_file()
+    assert report["frames"] == 16 and report["mesh"]["intervals"] == 3
 
 
 def test_human_motion_goes_with_a_coupled_folder_only(moco_build, tmp_path):

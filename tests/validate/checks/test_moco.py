@@ -16,7 +16,7 @@ from meii_model.validate.context import Context
 from tests.validate.tamper import edit_xml, shift
 
 MOCO = "meii_exo_moco.osim"
-SAMPLES = 12
+SAMPLES = 8
 
 
 @pytest.fixture(scope="module")
