@@ -46,7 +46,7 @@ from meii_model.errors import Interrupted, MeiiError, OutputClosed, printable
 
 PROG = "meii-model"
 COMMANDS = ("build", "validate", "solve", "meshes", "render", "motion", "couple", "dynamics",
-            "example")  # fmt: skip
+            "example", "moco")  # fmt: skip
 _PACKAGE = "meii_model_cli.commands"
 
 

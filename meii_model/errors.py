@@ -37,6 +37,13 @@ class OutputClosed(MeiiError):
     exit_code = 141
 
 
+class StudyFailed(MeiiError):
+    """An optimal control study found no answer: the solver failed, or the motors cannot
+    follow the motion within their limits (exit code 1)."""
+
+    exit_code = 1
+
+
 class MissingExtra(MeiiError):
     """An optional engine (opensim, pinocchio, mujoco) is not installed (exit code 2)."""
 
