@@ -51,11 +51,19 @@ def moco_kind() -> output_folder.OutputKind:
 
 
 def check_inputs_outside(target: Path, inputs: dict[str, Path | None]) -> None:
-    """Refuse an input that lies inside the output folder, which is replaced."""
+    """Refuse an input that lies inside the output folder, which is replaced, and an output
+    folder inside an input folder (a build is read, never written into)."""
+    real_target = Path(os.path.realpath(target))
     for name, given in inputs.items():
-        if given is not None and Path(os.path.abspath(given)).is_relative_to(target):
+        if given is None:
+            continue
+        if Path(os.path.abspath(given)).is_relative_to(target):
             raise InputError(f"{name} {given}: inside the output folder {target}, which is "
                              "replaced; choose another --output")  # fmt: skip
+        folder = Path(os.path.realpath(given))
+        if folder.is_dir() and real_target.is_relative_to(folder):
+            raise InputError(f"--output {target}: inside the input folder {name} {given}, "
+                             "which is read, never written into; choose another --output")
 
 
 def check_output(out, force: bool, inputs: dict[str, Path | None]) -> Path:

@@ -265,3 +265,11 @@ def test_a_human_motion_file_is_read_in_its_units_at_the_recordings_times(tmp_pa
         read_human_motion(mot, np.array([0.0, 2.0]), ["elbow_flex_r"])
     with pytest.raises(InputError, match="no column for the person's coordinates wrist_dev_r"):
         read_human_motion(mot, time, ["wrist_dev_r"])
+
+
+def test_an_output_inside_the_model_folder_is_refused(moco_build):
+    """The build a study reads is an input: nothing is written inside it."""
+    before = sorted(p.name for p in Path(moco_build).iterdir())
+    one_line(run("moco", TRIAL, "--model", moco_build, "-o", Path(moco_build) / "study"), 2,
+             "inside the input folder --model")  # fmt: skip
+    assert sorted(p.name for p in Path(moco_build).iterdir()) == before
