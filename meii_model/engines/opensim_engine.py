@@ -231,12 +231,10 @@ class OpenSimEngine:
         return np.array([c.getValue(state) for c in self.coordinates])
 
 
-def load(path, meshes: bool = False) -> OpenSimEngine:
-    """Load ``path`` with OpenSim and assemble its default pose (``initSystem``).
-
-    ``meshes`` is accepted for the common signature and ignored: OpenSim resolves the
-    file's meshes itself and logs a missing one (``OpenSimEngine.log``)."""
-    del meshes
+def load_model(path) -> tuple[Any, Any, str]:
+    """(``osim.Model``, its state after ``initSystem``, what OpenSim logged) of the file
+    ``path``; InputError when there is no file, ValidationFailed with OpenSim's reason when
+    it cannot be loaded."""
     osim = opensim_module()
     path = Path(path)
     if not path.is_file():
@@ -249,6 +247,18 @@ def load(path, meshes: bool = False) -> OpenSimEngine:
             raise ValidationFailed(f"{path}: OpenSim cannot load it: "
                                    f"{exception_reason(exc)}") from exc  # fmt: skip
         log = sink.getString()
+    return model, state, log
+
+
+def load(path, meshes: bool = False) -> OpenSimEngine:
+    """Load ``path`` with OpenSim and assemble its default pose (``initSystem``).
+
+    ``meshes`` is accepted for the common signature and ignored: OpenSim resolves the
+    file's meshes itself and logs a missing one (``OpenSimEngine.log``)."""
+    del meshes
+    osim = opensim_module()
+    model, state, log = load_model(path)
+    path = Path(path)
     coordinate_set = model.getCoordinateSet()
     missing = [name for name in COORDINATE_NAMES if not coordinate_set.contains(name)]
     if missing:
@@ -423,6 +433,7 @@ def _same_text(ours: str | None, theirs: str | None) -> bool:
 
 
 __all__ = [
-    "OpenSimEngine", "captured_log", "exception_reason", "ground_pose", "load", "opensim_module",
+    "OpenSimEngine", "captured_log", "exception_reason", "ground_pose", "load", "load_model",
+    "opensim_module",
     "reload_differences", "reprint_differences",
 ]  # fmt: skip

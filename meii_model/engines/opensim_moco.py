@@ -25,9 +25,10 @@ from meii_model.engines.opensim_engine import (
     captured_log,
     exception_reason,
     ground_pose,
+    load_model,
     opensim_module,
 )
-from meii_model.errors import InputError, ValidationFailed
+from meii_model.errors import InputError
 from meii_model.kinematics.serial import COORDINATE_INDEX, as_q
 
 
@@ -171,18 +172,8 @@ class MocoModelEngine:
 
 def load(path) -> MocoModelEngine:
     """Load a Moco-ready model with OpenSim and initialise it (``initSystem``)."""
-    osim = opensim_module()
+    model, state, log = load_model(path)
     path = Path(path)
-    if not path.is_file():
-        raise InputError(f"{path}: no such .osim file")
-    with captured_log() as sink:
-        try:
-            model = osim.Model(str(path))
-            state = model.initSystem()
-        except RuntimeError as exc:
-            raise ValidationFailed(f"{path}: OpenSim cannot load it: "
-                                   f"{exception_reason(exc)}") from exc  # fmt: skip
-        log = sink.getString()
     coordinate_set = model.getCoordinateSet()
     coordinates = tuple(coordinate_set.get(i) for i in range(coordinate_set.getSize()))
     names = tuple(c.getName() for c in coordinates)

@@ -440,7 +440,29 @@ def move_into_place(work: Path, target: Path, replace: bool, option: str = "--ou
     checkpoint("new-in-place")
 
 
+
+def report_files(folder: Path, report: str, tool: str, limit: int) -> set[str] | None:
+    """The relative paths a tool's report in ``folder`` lists (its ``files``, and the report
+    itself), or None when the folder holds no report ``tool`` wrote: read as a regular file
+    of at most ``limit`` bytes, never through a link."""
+    import json
+
+    from meii_model.files.reading import read_regular
+
+    try:
+        raw = read_regular(Path(folder) / report, report, limit=limit, follow=False)
+        data = json.loads(raw.decode("utf-8"))
+    except (InputError, UnicodeDecodeError, ValueError, RecursionError):
+        return None
+    if not isinstance(data, dict) or data.get("tool") != tool:
+        return None
+    files = data.get("files")
+    if not isinstance(files, list) or not all(isinstance(f, str) for f in files):
+        return None
+    return {*files, report}
+
+
 __all__ = [
     "BUILD", "WORK_MARKER", "OutputKind", "build_lock", "check_replaceable", "checkpoint",
-    "move_into_place", "new_work_folder", "recover", "unexpected_entries",
+    "move_into_place", "new_work_folder", "recover", "report_files", "unexpected_entries",
 ]  # fmt: skip

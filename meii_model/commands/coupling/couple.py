@@ -75,20 +75,12 @@ def _listed_paths(folder: Path) -> set[str] | None:
     """The relative paths a coupling's ``coupling.json`` lists (``files``, with itself and
     what ``meii-model validate`` may add to its exo build), or None when the folder holds no
     report this tool wrote."""
-    from meii_model.files.output_folder import TOOL_EXTRAS
-    from meii_model.files.reading import read_regular
+    from meii_model.files.output_folder import TOOL_EXTRAS, report_files
 
-    try:
-        raw = read_regular(folder / REPORT_NAME, REPORT_NAME, limit=REPORT_LIMIT, follow=False)
-        data = json.loads(raw.decode("utf-8"))
-    except (InputError, UnicodeDecodeError, ValueError, RecursionError):
+    listed = report_files(folder, REPORT_NAME, TOOL, REPORT_LIMIT)
+    if listed is None:
         return None
-    if not isinstance(data, dict) or data.get("tool") != TOOL:
-        return None
-    files = data.get("files")
-    if not isinstance(files, list) or not all(isinstance(f, str) for f in files):
-        return None
-    return {*files, REPORT_NAME, *(f"{EXO_FOLDER}/{extra}" for extra in TOOL_EXTRAS)}
+    return {*listed, *(f"{EXO_FOLDER}/{extra}" for extra in TOOL_EXTRAS)}
 
 
 def coupling_kind():

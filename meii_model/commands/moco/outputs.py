@@ -11,7 +11,6 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import stat
 from collections.abc import Callable
 from pathlib import Path
 
@@ -29,20 +28,7 @@ REPORT_LIMIT = 64 << 20
 
 
 def _listed_paths(folder: Path) -> set[str] | None:
-    path = folder / REPORT_NAME
-    try:
-        info = os.lstat(path)
-        if not stat.S_ISREG(info.st_mode) or info.st_size > REPORT_LIMIT:
-            return None
-        data = json.loads(path.read_bytes().decode("utf-8"))
-    except (OSError, UnicodeDecodeError, ValueError, RecursionError):
-        return None
-    if not isinstance(data, dict) or data.get("tool") != TOOL:
-        return None
-    files = data.get("files")
-    if not isinstance(files, list) or not all(isinstance(f, str) for f in files):
-        return None
-    return {*files, REPORT_NAME}
+    return output_folder.report_files(folder, REPORT_NAME, TOOL, REPORT_LIMIT)
 
 
 def moco_kind() -> output_folder.OutputKind:
