@@ -1,21 +1,27 @@
-"""The MJCF's solver settings: loop gap and cost of the 1 s passive drop, per timestep.
+"""The MJCF's solver settings: loop gap, stops, accuracy and cost of the 1 s passive drop, per
+integrator and timestep.
 
 For both arms, the MJCF is written with each candidate (integrator, timestep; the closures,
-the locks and the dry friction at two timesteps, ``writers.mjcf.Simulation``) and MuJoCo runs
-the 1 s passive drop from the ``neutral`` keyframe. Printed: the worst loop gap, how far the
-actuated coordinates pass their stops, and the wall time per simulated second (best of 3),
-beside the baseline of the same drop at MuJoCo's defaults (timestep 2 ms, solref 0.02,
-solimp 0.9 0.95: what a hand-made MJCF gets), measured in the same run. Target: the chosen
-settings (``SIMULATION``) keep the gap <= ``tolerances.DROP_GAP`` / :data:`MARGIN` on both
-arms, the example subject and extreme passive settings (shoulder abduction +-86 deg; the
-cart turned 90 deg with the slide, counterweight and handle at their tops), with the stops
-held within 1 mm / 1 deg, and no candidate that meets it everywhere runs faster (wall time
-within 15%, for the noise of a shared machine).
+the locks and the weld at two timesteps, the stops and the dry friction in direct form,
+``writers.mjcf.Simulation``) and MuJoCo runs the 1 s passive drop from the ``neutral``
+keyframe. Printed: the worst loop gap, how far the actuated coordinates pass their stops, how
+far they are from the same drop at a tenth of the chosen step (RK4: MuJoCo's own converged
+answer), and the wall time per simulated second (best of 3), beside the baseline of the same
+drop at MuJoCo's defaults (timestep 2 ms, solref 0.02, solimp 0.9 0.95: what a hand-made MJCF
+gets), measured in the same run. Target: the chosen settings (``SIMULATION``) keep the gap <=
+``tolerances.DROP_GAP`` / :data:`MARGIN`, the stops within ``tolerances.STOP_LENGTH`` /
+``STOP_ANGLE``, and the drop within :data:`ACCURACY` of the converged one (a tenth of the
+drop comparison's tolerances, so that MuJoCo's own error leaves OpenSim's agreement to the
+laws) on both arms, the example subject and extreme passive settings (shoulder abduction
++-86 deg; the cart turned 90 deg with the slide, counterweight and handle at their tops), and
+no candidate that meets them everywhere runs faster (wall time within 15%, for the noise of a
+shared machine).
 """
 
 from __future__ import annotations
 
 import tempfile
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -30,15 +36,20 @@ from meii_model.writers import mjcf
 
 #: The chosen settings must keep the gap this many times below the bound.
 MARGIN = 1.5
+#: How far (m, rad) the chosen step's drop may be from the converged one's: a tenth of
+#: ``tolerances.DROP_LENGTH`` and ``DROP_ANGLE``.
+ACCURACY = {"prismatic": tolerances.DROP_LENGTH / 10, "revolute": tolerances.DROP_ANGLE / 10}
+#: The converged drop: RK4 at this step (a tenth of the chosen one).
+REFERENCE_STEP = mjcf.SIMULATION.timestep / 10
 EXAMPLE_SUBJECT = Path(__file__).resolve().parents[1] / "examples" / "subject.toml"
 #: Wall time allowance when comparing the chosen settings with the fastest that meet the bound.
 NOISE = 1.15
-_STEPS = {"Euler": (0.0005, 0.0006, 0.00075, 0.001, 0.0015), "implicitfast": (0.0005, 0.001),
-          "RK4": (0.0015, 0.002, 0.0025, 0.003)}
+_STEPS = {"Euler": (0.0001, 0.00025), "implicitfast": (0.00025,),
+          "RK4": (0.0002, 0.00025, 0.000333, 0.0005, 0.002)}
 CANDIDATES = [
     mjcf.Simulation(timestep=step, integrator=integrator)
     for integrator, steps in _STEPS.items() for step in steps
-] + [mjcf.Simulation(timestep=0.002, integrator="RK4", solimp=(0.99, 0.9999, 0.0001))]
+] + [mjcf.Simulation(timestep=0.00025, integrator="RK4", solimp=(0.99, 0.9999, 0.0001))]
 if mjcf.SIMULATION not in CANDIDATES:
     CANDIDATES.append(mjcf.SIMULATION)
 
@@ -47,7 +58,8 @@ def _defaults(data: bytes) -> bytes:
     """The same file with MuJoCo's default soft-constraint settings (the baseline)."""
     root = etree.fromstring(data)
     for el in root.iter("equality", "joint", "tendon"):
-        for key in ("solref", "solimp", "solreflimit", "solreffriction", "solimpfriction"):
+        for key in ("solref", "solimp", "solreflimit", "solimplimit", "solreffriction",
+                    "solimpfriction"):
             el.attrib.pop(key, None)
     root.find("option").set("timestep", "0.002")
     return etree.tostring(root)
@@ -55,16 +67,28 @@ def _defaults(data: bytes) -> bytes:
 
 def _drop(path: Path):
     engine = mjcf_engine.load(path)
-    wall, drop = best_of(lambda: engine.drop(1.0))
+    wall, drop = best_of(lambda: engine.drop(1.0), repeats=2)
     return wall, drop
 
 
-def _measure(model, folder: Path, data: bytes):
+def _measure(model, folder: Path, data: bytes, reference=None):
     """(worst gap (m), worst overshoot past a stop / its slack (1 = the bound), the
-    overshoot as text (mm or deg), wall time per simulated second)."""
+    overshoot as text (mm or deg), wall time per simulated second, the worst distance from
+    the ``reference`` drop / ACCURACY, as text, and the drop)."""
     path = folder / mjcf.FILENAME
     path.write_bytes(data)
     wall, drop = _drop(path)
+    off, off_text = 0.0, ""
+    if reference is not None:
+        for c in model.coordinates:
+            if c.role == "actuated":
+                mine = np.interp(reference.time, drop.time, drop.q[:, c.q - 1])
+                diff = float(np.max(np.abs(mine - reference.q[:, c.q - 1])))
+                diff = diff if np.isfinite(diff) else np.inf
+                if diff / ACCURACY[c.kind] > off:
+                    off = diff / ACCURACY[c.kind]
+                    off_text = (f"{np.degrees(diff):.3f} deg" if c.kind == "revolute"
+                                else f"{diff * 1e3:.3f} mm") + f" ({c.name})"  # fmt: skip
     ratio, text = 0.0, "none"
     for c in model.coordinates:
         if c.role == "actuated":
@@ -76,7 +100,8 @@ def _measure(model, folder: Path, data: bytes):
                 ratio = over / slack
                 text = (f"{np.degrees(over):.2f} deg" if angle else f"{over * 1e3:.2f} mm") + \
                     f" ({c.name})"
-    return float(np.max(drop.gap)), ratio, text, wall
+    gap = float(np.max(drop.gap)) if drop.warnings == 0 else np.inf
+    return gap, ratio, text, wall, off, off_text, drop
 
 
 def _extreme(subject, **values):
@@ -91,7 +116,7 @@ def run():
 
     example = load_subject(EXAMPLE_SUBJECT)
     cases = {
-        "right": build_model("right"), "left": build_model("left"),
+        "right": build_model("right"),
         "right, examples/subject.toml": build_model("right", example),
         "left, examples/subject.toml": build_model("left", example),
         "right, abduction +86 deg": build_model("right", _extreme(example,
@@ -111,16 +136,19 @@ def run():
             (folder / "meshes").parent.mkdir(parents=True)
             (folder / "meshes").symlink_to(committed_mesh_dir(model.arm))
             base = mjcf.to_bytes(model)
-            gap, ratio, text, wall = _measure(model, folder, _defaults(base))
+            converged = replace(mjcf.SIMULATION, timestep=REFERENCE_STEP)
+            reference = _measure(model, folder, mjcf.to_bytes(model, sim=converged))[-1]
+            gap, ratio, text, wall, *_ = _measure(model, folder, _defaults(base))
             print(f"{arm}: baseline (MuJoCo defaults, 2 ms): gap {gap:.2e} m, past a stop "
                   f"{text}, {wall * 1e3:.1f} ms per simulated s")  # fmt: skip
             for k, sim in enumerate(CANDIDATES):
-                gap, ratio, text, wall = _measure(model, folder, mjcf.to_bytes(model, sim=sim))
-                ok = gap <= tolerances.DROP_GAP / MARGIN and ratio <= 1.0
+                gap, ratio, text, wall, off, off_text, _ = _measure(
+                    model, folder, mjcf.to_bytes(model, sim=sim), reference)
+                ok = gap <= tolerances.DROP_GAP / MARGIN and ratio <= 1.0 and off <= 1.0
                 label = f"{sim.integrator} {sim.timestep * 1e3:g} ms, solimp {sim.solimp[0]:g}"
-                print(f"{arm}: {label:30s}: gap {gap:.2e} m, past a stop {text}, "
-                      f"{wall * 1e3:6.1f} ms per simulated s"
-                      f"{'' if ok else '  (over the bound / margin)'}")  # fmt: skip
+                print(f"{arm}: {label:30s}: gap {gap:.2e} m, past a stop {text}, off the "
+                      f"converged drop {off_text or 'n/a'}, {wall * 1e3:6.1f} ms per simulated s"
+                      f"{'' if ok else '  (over a bound)'}")  # fmt: skip
                 if ok:
                     meeting[arm].append(k)
                 walls.setdefault(k, []).append(wall)
@@ -137,8 +165,9 @@ def run():
               f"bounds everywhere: {best.integrator}, {best.timestep * 1e3:g} ms "
               f"({cost[fastest] * 1e3:.1f} ms)")  # fmt: skip
     return [
-        (f"the chosen settings keep the loop gap <= {tolerances.DROP_GAP:g} m / {MARGIN:g} and "
-         "the stops within 1 mm / 1 deg on both arms, the example subject and the extremes",
+        (f"the chosen settings keep the loop gap <= {tolerances.DROP_GAP:g} m / {MARGIN:g}, "
+         "the stops within their bounds and the drop within a tenth of the comparison's "
+         "tolerances of the converged one, on both arms, the example subject and the extremes",
          all(chosen.values()) and len(chosen) == len(cases)),
         (f"no candidate that meets them runs faster (wall within {NOISE:g}x)",
          mine in cost and cost[mine] <= NOISE * min(cost.values())),

@@ -80,6 +80,7 @@ def _assistance(folder: Path, label: str, human: Path | None) -> tuple[float, di
 def run() -> list[tuple[str, bool]]:
     print_machine()
     from meii_model.commands.build import build
+    from meii_model.writers._format import WriteOptions
 
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
@@ -90,12 +91,19 @@ def run() -> list[tuple[str, bool]]:
         report = json.loads((folder / "exo" / "moco.json").read_text())
         print(f"  exo alone, {TRIAL.name} (2 s), mesh {report['mesh']['interval_s']} s "
               f"({report['mesh']['intervals']} intervals, Hermite-Simpson): {exo_s:.1f} s "
-              f"(Moco {report['wall_time_s']:.1f} s, {report['iterations']} iterations)")
+              f"(Moco {report['wall_time_s']:.1f} s, {report['iterations']} iterations), the "
+              "wrist's friction exact (the wrist body)")
         print(f"  baseline: meii-model dynamics on the same recording: {baseline:.2f} s")
         print(f"    RMS against dynamics (Table 2): {_percent(report['agreement'])}")
-        print(f"    RMS against dynamics (per-rail static friction): "
-              f"{_percent(report['agreement_per_rail_friction'])}")
         print(f"    worst loop error {report['constraint_error']['position_m']:.2e} m")
+        rails = build("right", subject_path=REPO / "examples" / "subject.toml",
+                      formats="osim,moco", out=folder / "rails",
+                      options=WriteOptions(wrist_friction="rails")).out_dir  # fmt: skip
+        rails_s, _ = _cli("moco", TRIAL, "--model", rails, "-o", folder / "exo_rails")
+        per_rail = json.loads((folder / "exo_rails" / "moco.json").read_text())
+        print(f"  baseline: the per-rail build (--wrist-friction rails): {rails_s:.1f} s; RMS "
+              f"against dynamics with its per-rail law {_percent(per_rail['agreement'])}, "
+              f"against Table 2 {_percent(per_rail['agreement_table2'])}")
         assist_s, _ = _assistance(folder, "built-in arm", None)
         if POSE2SIM.is_file():
             _assistance(folder, "Pose2Sim simple", POSE2SIM)

@@ -11,8 +11,14 @@ Figures (docs/opensim.md quotes them), each beside its baseline measured in the 
 - the route from a recording to analyses for 200 frames (target < 2 s each): TableReporter
   over a StatesTrajectory, AnalyzeTool BodyKinematics through the API and the setup XML;
   baseline: createFromStatesTable with assembly on;
-- the per-rail friction equivalent against Table 2's rows about alpha and beta over the wrist
-  range, and what InverseDynamicsTool reports for the dependent coordinates of a closed chain.
+- the per-rail friction equivalent (``--wrist-friction rails``, the URDF's) against Table 2's
+  rows about alpha and beta over the wrist range, and what InverseDynamicsTool reports for
+  the dependent coordinates of a closed chain;
+- what OpenSim does with a CoordinateActuator's control bounds in a forward simulation: a
+  control of 3 on the elbow's, applied raw and through ``bounded_controller``.
+
+The exact wrist friction against the per-rail files, the stops and the replay:
+benchmarks/bench_sim.py.
 
 Run: ``python -m benchmarks opensim``.
 """
@@ -44,9 +50,9 @@ from meii_model.robot.model import build_model
 REPO = Path(__file__).resolve().parents[1]
 ACCURACIES = (1e-4, 1e-6, 1e-8)
 ROUTE_TARGET = 2.0  # s for 200 frames
-FRICTION = ("elbow_flexion_friction", "forearm_pronation_friction", "wrist_rps_friction",
-            "rail1_translation_static_friction", "rail2_translation_static_friction",
-            "rail3_translation_static_friction")  # fmt: skip
+#: The friction forces of a default build (the wrist rows on the wrist body).
+FRICTION = ("elbow_flexion_friction", "forearm_pronation_friction", "wrist_alpha_friction",
+            "wrist_beta_friction")  # fmt: skip
 
 
 def _excursions(model, sim) -> str:
@@ -267,83 +273,28 @@ def inverse_dynamics(path) -> None:
           + ", ".join(f"{f: .4f}" for f in columns.T @ serial) + " N")
 
 
-PROBE = "wrist_rps_probe"
-PROBE_AXES = (("alpha", "rotation1", "0 1 0"), ("beta", "rotation2", "0 0 1"),
-              ("gamma", "rotation3", "1 0 0"), ("xc", "translation1", "1 0 0"),
-              ("yc", "translation2", "0 1 0"), ("zc", "translation3", "0 0 1"))  # fmt: skip
-PROBE_MASS = 1e-4  # kg: a massless terminal body has no articulated inertia in Simbody
-PROBE_INERTIA = 1e-8  # kg m^2 (with 1e-6 kg, 1e-12 kg m^2 the drop took 20x the wall time and
-#: the wrist did not move)
-PROBE_SECONDS = 0.3
+def control_bounds(path) -> None:
+    """A control of 3 on the elbow's actuator (bounds -1 .. 1, optimal force 10 N m): the
+    generalized force OpenSim applies, raw (a PrescribedController) and clipped
+    (``bounded_controller``)."""
+    from meii_model.engines.opensim_simulation import bounded_controller
 
-
-def probe_variant(path: Path, out: Path) -> Path:
-    """The exact alternative for the wrist's static friction, for measurement only: an
-    auxiliary body on a CustomJoint from frame 5 whose coordinates are the RPS variables
-    (Trans(xc, yc, zc) R_Y(alpha) R_Z(beta) R_X(gamma) = 5T13, Eq. 1), welded to the ring,
-    with ``-s*tanh(qdot/v0)`` on its alpha and beta (right arm)."""
-    from lxml import etree
-
-    from meii_model.kinematics.rps import VARIABLE_INDEX
-    from meii_model.kinematics.serial_map import rps_from_serial
-    from meii_model.writers._format import fmt
-
-    model = build_model("right")
-    qp = rps_from_serial(model.default_q[8:17])[0]  # the ring's pose at the default pose
-    root = etree.parse(str(path)).getroot()
-    sub = etree.SubElement
-    bodies = root.find("Model/BodySet/objects")
-    body = sub(bodies, "Body", name=PROBE)
-    sub(body, "mass").text = fmt(PROBE_MASS)
-    sub(body, "mass_center").text = "0 0 0"
-    sub(body, "inertia").text = " ".join([fmt(PROBE_INERTIA)] * 3 + ["0"] * 3)
-    joint = sub(root.find("Model/JointSet/objects"), "CustomJoint", name=f"{PROBE}_joint")
-    sub(joint, "socket_parent_frame").text = "wrist_base_probe_offset"
-    sub(joint, "socket_child_frame").text = f"/bodyset/{PROBE}"
-    coordinates = sub(joint, "coordinates")
-    for name, _, _ in PROBE_AXES:
-        c = sub(coordinates, "Coordinate", name=f"probe_{name}")
-        sub(c, "default_value").text = fmt(qp[VARIABLE_INDEX[name]])
-        sub(c, "range").text = "-10 10"
-        sub(c, "clamped").text = "false"
-        sub(c, "is_free_to_satisfy_constraints").text = "true"
-    frame = sub(sub(joint, "frames"), "PhysicalOffsetFrame", name="wrist_base_probe_offset")
-    sub(frame, "socket_parent").text = "/bodyset/wrist_base"
-    sub(frame, "translation").text = "0 0 0"
-    sub(frame, "orientation").text = "0 0 0"
-    transform = sub(joint, "SpatialTransform")
-    for name, slot, axis in PROBE_AXES:
-        ta = sub(transform, "TransformAxis", name=slot)
-        sub(ta, "coordinates").text = f"probe_{name}"
-        sub(ta, "axis").text = axis
-        sub(sub(ta, "LinearFunction", name="function"), "coefficients").text = "1 0"
-    weld = sub(root.find("Model/ConstraintSet/objects"), "WeldConstraint", name=f"{PROBE}_weld")
-    sub(weld, "socket_frame1").text = f"/bodyset/{PROBE}"
-    sub(weld, "socket_frame2").text = "/bodyset/wrist_ring"
-    forces = root.find("Model/ForceSet/objects")
-    for rail in physics.RAILS:  # the per-rail equivalent out, the exact terms in
-        forces.remove(forces.find(f"ExpressionBasedCoordinateForce[@name='{rail}_static_friction']"))
-    for row in physics.rps_friction(model):
-        force = sub(forces, "ExpressionBasedCoordinateForce", name=f"probe_{row.variable}_static")
-        sub(force, "coordinate").text = f"probe_{row.variable}"
-        sub(force, "expression").text = (f"-{fmt(row.static)}*tanh(qdot/"
-                                         f"{fmt(row.smoothing_velocity)})")  # fmt: skip
-    out.write_bytes(etree.tostring(root, xml_declaration=True, encoding="UTF-8"))
-    return out
-
-
-def probe(path: Path, folder: Path) -> None:
-    variant = probe_variant(path, folder / "probe" / "meii_exo.osim")
-    for name, file in (("as written (per-rail static)", path), ("probe body (exact)", variant)):
-        try:
-            sim = simulate(file, PROBE_SECONDS)
-        except Exception as exc:  # noqa: BLE001 - a measurement: report and go on
-            print(f"  {name}: failed ({' '.join(str(exc).split())[:120]})")
-            continue
-        q = sim.q
-        print(f"  {name:30s} {sim.wall:.2f} s wall, gap {sim.loop_gap.max():.1e} m, "
-              f"rails at {PROBE_SECONDS} s {np.round(q[-1, 11:14] * 1e3, 3).tolist()} mm, elbow "
-              f"{math.degrees(q[-1, 5]):.3f} deg, log {'empty' if not sim.log else sim.log[:60]}")
+    osim = opensim_module()
+    for label in ("PrescribedController, raw", "bounded_controller"):
+        model = osim.Model(str(path))
+        if label.startswith("bounded"):
+            bounded_controller(model, {"elbow_flexion_actuator": 3.0})
+        else:
+            controller = osim.PrescribedController()
+            controller.addActuator(model.getActuators().get("elbow_flexion_actuator"))
+            controller.prescribeControlForActuator("elbow_flexion_actuator", osim.Constant(3.0))
+            model.addController(controller)
+        state = model.initSystem()
+        model.realizeDynamics(state)
+        actuator = osim.ScalarActuator.safeDownCast(
+            model.getActuators().get("elbow_flexion_actuator"))
+        print(f"  control 3 on the elbow ({label}): {actuator.getActuation(state):.3f} N m "
+              f"(effort limit {actuator.getOptimalForce():g} N m)")
 
 
 def run():
@@ -361,12 +312,8 @@ def run():
         route(paths["right"].parent, route_dir, targets)
         assembly(paths["right"], route_dir / "trial.mot")
         rail_equivalent()
-        print(f"wrist static friction, {PROBE_SECONDS} s drop (recommended settings), right arm:")
-        (folder / "probe").mkdir()
-        import shutil
-
-        shutil.copytree(paths["right"].parent / "meshes", folder / "probe" / "meshes")
-        probe(paths["right"], folder)
+        print("what OpenSim 4.6 does with control bounds in a forward simulation:")
+        control_bounds(paths["right"])
         inverse_dynamics(paths["right"])
     return targets
 

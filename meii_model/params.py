@@ -179,9 +179,11 @@ TABLE2: dict[str, JointDynamics] = {
 }
 
 
-#: Smoothing velocity v0 of the static friction, ``tau_s tanh(v / v0)`` (rad/s), this project's
-#: choice: Table 2 gives Coulomb values, and a sign function cannot be integrated or written
-#: into every format; at |v| = 3 v0 the smoothed term is 99.5% of tau_s (docs/dynamics.md).
+#: Smoothing velocity v0 of the static friction, ``tau_s sat(v / v0)`` with ``sat(x) =
+#: min(1, max(-1, x))`` (rad/s), this project's choice: Table 2 gives Coulomb values, and a sign
+#: function cannot be integrated; the saturated ramp reaches tau_s at |v| = v0 and is the one
+#: smoothing every engine can hold exactly (MuJoCo's frictionloss is a viscous ramp clipped at
+#: tau_s; docs/dynamics.md, docs/mujoco.md).
 FRICTION_SMOOTHING_VELOCITY = 0.01
 
 
@@ -293,6 +295,11 @@ MOTORS: dict[str, Motor] = {
     "rail2_translation": Motor(0.23 * INCH, 0.175),
     "rail3_translation": Motor(0.23 * INCH, 0.175),
 }
+
+#: Magnitudes below this are round-off (cos(pi/2) = 6e-17; the level wrist's alpha = 2e-18
+#: from the RPS solve) and are written and kept as 0 (``writers.fmt``, the wrist body's
+#: neutral coordinates).
+ZERO_SNAP = 1e-15
 
 #: Gravity in frame 0, m/s^2: standard gravity along -y (frame 0 is y up, as the paper has it
 #: and OpenSim uses). Every model file and the dynamics take it from here; a z-up build turns

@@ -20,7 +20,7 @@ from meii_model.writers import (
     WriteOptions,
     parse_formats,
 )
-from meii_model.writers._format import DEFAULT_PACKAGE, UP_AXES
+from meii_model.writers._format import DEFAULT_PACKAGE, UP_AXES, WRIST_FRICTION
 from meii_model_cli.commands._common import Choice, Count, summary
 
 _DEFAULTS = WriteOptions()
@@ -114,6 +114,16 @@ class FormatList(click.ParamType):
     "'z' (rooted in a frame turned so that +z is up, REP-103). Default: z when --formats has "
     "ros2 (ROS is z-up), else y. The .osim stays y-up.",
 )
+@click.option(
+    "--wrist-friction",
+    type=Choice(WRIST_FRICTION),
+    default=_DEFAULTS.wrist_friction,
+    show_default=True,
+    help="Where the .osim and the MJCF carry Table 2's wrist friction (about alpha and beta): "
+    "'exact', on an auxiliary body welded to the ring whose six coordinates are the RPS "
+    "variables (marked auxiliary in the manifest), or 'rails', its per-rail equivalent, "
+    "with the 18 coordinates of Table 6 only (docs/opensim.md says what it misses).",
+)
 @click.option("--force", is_flag=True, help="Replace an existing output folder (a previous build).")
 @click.option(
     "--human",
@@ -140,9 +150,8 @@ class FormatList(click.ParamType):
 )
 def command(
     arm: str, config: Path | None, out: Path | None, formats: tuple[str, ...], mesh_uri: str,
-    package_name: str | None, mesh_dir: Path | None, up: str | None, force: bool,
-    human: Path | None,
-    do_validate: bool, samples: int,
+    package_name: str | None, mesh_dir: Path | None, up: str | None, wrist_friction: str,
+    force: bool, human: Path | None, do_validate: bool, samples: int,
 ) -> None:  # fmt: skip
     """Write the model of one arm: URDF, xacro, SRDF, OpenSim .osim, MuJoCo MJCF, meshes and a
     manifest.
@@ -166,7 +175,8 @@ def command(
         raise InputError(f"--package-name {package_name}: goes with --formats ...,ros2 (the "
                          "package's name) or --mesh-uri package (the URIs' package)")
     options = WriteOptions(mesh_uri=mesh_uri, package_name=package_name,
-                           up=up or default_up(formats))  # fmt: skip
+                           up=up or default_up(formats),
+                           wrist_friction=wrist_friction)  # fmt: skip
     result = build(
         arm, subject_path=config, out=out,
         formats=formats, options=options, mesh_dir=mesh_dir, force=force,
@@ -195,8 +205,8 @@ def command(
 
 
 #: build's options that a coupling (--human) does not take: its exo/ is a default build.
-_NOT_WITH_HUMAN = ("formats", "mesh_uri", "package_name", "mesh_dir", "up", "do_validate",
-                   "samples")  # fmt: skip
+_NOT_WITH_HUMAN = ("formats", "mesh_uri", "package_name", "mesh_dir", "up", "wrist_friction",
+                   "do_validate", "samples")  # fmt: skip
 
 
 def _refuse_options_couple_ignores() -> None:

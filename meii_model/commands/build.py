@@ -34,7 +34,7 @@ from meii_model.writers import (
     parse_formats,
 )
 from meii_model.writers import manifest as manifest_writer
-from meii_model.writers._format import UP_AXES
+from meii_model.writers._format import UP_AXES, WRIST_FRICTION
 
 DEFAULT_OPTIONS = WriteOptions()
 #: A ROS package name (REP 144): lower case letters, digits and underscores, a letter first.
@@ -78,6 +78,9 @@ def check_options(options: WriteOptions) -> None:
         raise InputError(f"mesh folder {options.mesh_dir!r}: must be a single folder name")
     if options.up not in UP_AXES:
         raise InputError(f"--up {options.up!r}: allowed values are {', '.join(UP_AXES)}")
+    if options.wrist_friction not in WRIST_FRICTION:
+        raise InputError(f"--wrist-friction {options.wrist_friction!r}: allowed values are "
+                         f"{', '.join(WRIST_FRICTION)}")  # fmt: skip
 
 
 def arm_options(options: WriteOptions, arm: str) -> WriteOptions:

@@ -1,6 +1,6 @@
 """The closed-chain equations of motion of the exoskeleton, in five coordinates.
 
-    M(u) u_ddot + C(u, u_dot) u_dot + G(u) = tau + Q_friction(u, u_dot)
+    M(u) u_ddot + C(u, u_dot) u_dot + G(u) = tau + Q_friction(u, u_dot) + Q_stops(u, u_dot)
 
 u = (elbow_flexion q6, forearm_pronation q8, l1 q12, l2 q13, l3 q14), SI. The passive
 coordinates (q1-q5, q7, q18) are locked at the model's settings; the dependent ones
@@ -17,7 +17,11 @@ joint tree, with the accelerations at zero u_ddot (``ac0``, ``alpha0``); then
     C u_dot = sum m Jc^T ac0 + Jw^T (I alpha0 + w x I w),
     G = -sum m Jc^T g,
 
-I the inertia in the world frame. Because the loops are closed by T, this is the reduced
+I the inertia in the world frame. Q_stops are the hard stops of the .osim
+(``physics.HardStop.force``, the same law), zero within the travel; a state outside the
+travel is refused unless the dynamics are made with ``beyond_travel=True`` (then the stops
+push the joint back, as in a forward run that reaches them). Because the loops are closed
+by T, this is the reduced
 (constrained) system itself: no constraint forces enter, and tau are the five actuator
 forces; :meth:`ClosedChainDynamics.constraint_forces` recovers the loop forces and the
 locked joints' loads from the open tree (docs/dynamics.md). Arrays inside are
@@ -75,13 +79,15 @@ class Terms:
 
     ``mass`` M (N, 5, 5); ``bias`` C(u, u_dot) u_dot (N, 5); ``gravity`` G (N, 5), the force
     that holds the robot against gravity; ``friction`` Q_friction (N, 5), the friction's
-    generalized force (opposes motion; zeros when friction is off).
+    generalized force (opposes motion; zeros when friction is off); ``stops`` Q_stops (N, 5),
+    the hard stops' (zero within the travel and when the stops are off).
     """
 
     mass: np.ndarray
     bias: np.ndarray
     gravity: np.ndarray
     friction: np.ndarray
+    stops: np.ndarray
 
 
 @dataclass(frozen=True, eq=False)
@@ -169,12 +175,32 @@ class ClosedChainDynamics:
     ``friction``: True (the model's Table 2 rows, ``RobotModel.friction``), False or None
     (off), or a sequence of :class:`~meii_model.robot.model.FrictionSpec` (for example with another
     smoothing velocity v0). ``gravity`` (3,) m/s^2 in frame 0, by default -y (OpenSim's).
+    ``stops``: True (the .osim's hard stops, ``physics.hard_stops``), False or None (off), or
+    a sequence of :class:`~meii_model.robot.physics.HardStop`. ``beyond_travel``: accept
+    states whose actuated coordinates are outside their travel (the model's ranges, the
+    hardware limits); by default such a state is refused with an InputError naming the
+    coordinate and its range.
     """
 
-    def __init__(self, model: RobotModel, friction=True, gravity=GRAVITY) -> None:
+    def __init__(self, model: RobotModel, friction=True, gravity=GRAVITY, stops=True,
+                 beyond_travel: bool = False) -> None:  # fmt: skip
+        from meii_model.robot.physics import hard_stops
+
         self.model = model
         self.params = model.params
         self.gravity_vector = np.asarray(gravity, dtype=float)
+        if stops is True:
+            stops = hard_stops(model)
+        by_name = {stop.coordinate: stop for stop in (stops or ())}
+        unknown = sorted(set(by_name) - set(ACTUATED_COORDINATES))
+        if unknown:
+            raise InputError(f"stops: {', '.join(unknown)} is not an actuated coordinate "
+                             f"({', '.join(ACTUATED_COORDINATES)})")  # fmt: skip
+        #: The stop of each actuated coordinate (None: no stop), in u order.
+        self.stops = tuple(by_name.get(name) for name in ACTUATED_COORDINATES)
+        self.beyond_travel = bool(beyond_travel)
+        self.travel = tuple((model.coordinate(n).lower, model.coordinate(n).upper)
+                            for n in ACTUATED_COORDINATES)  # fmt: skip
         if friction is True:
             friction = model.friction
         self.friction_specs: tuple[FrictionSpec, ...] = tuple(friction or ())
@@ -280,6 +306,37 @@ class ClosedChainDynamics:
             q[:, WRIST_SLICE] = serial_from_rps(qp, self.params)
         u = values.copy() if given == FORWARD else np.column_stack([values[:, :2], qp[:, 3:6]])
         return ChainState(u, q, qp, sol.status)
+
+    def check_travel(self, u) -> None:
+        """Raise InputError naming the first actuated coordinate of ``u`` (N, 5) outside its
+        travel, with its range (NaN rows pass: their status says why), unless the dynamics
+        were made with ``beyond_travel=True``. Every method that computes at given states
+        checks them so (:meth:`state` itself only solves them: its status says
+        ``RAIL_OUT_OF_TRAVEL``)."""
+        if self.beyond_travel:
+            return
+        u = np.asarray(u, dtype=float)
+        for k, (name, (lower, upper)) in enumerate(zip(ACTUATED_COORDINATES, self.travel,
+                                                       strict=True)):  # fmt: skip
+            with np.errstate(invalid="ignore"):
+                outside = np.flatnonzero((u[:, k] < lower) | (u[:, k] > upper))
+            if outside.size:
+                i = int(outside[0])
+                unit = UNITS[name]
+                raise InputError(
+                    f"row {i + 1}: {name} = {float(u[i, k])!r} {unit} is outside its travel "
+                    f"{lower!r} .. {upper!r} {unit} (the dynamics take it with "
+                    "beyond_travel=True: the hard stops then push it back)")  # fmt: skip
+
+    def stop_forces(self, u, du) -> np.ndarray:
+        """Q_stops (N, 5) at actuated positions ``u`` and rates ``du`` (N, 5): each stop's
+        ``HardStop.force`` on its coordinate (zero within the travel)."""
+        u, du = np.asarray(u, dtype=float), np.asarray(du, dtype=float)
+        out = np.zeros(np.broadcast_shapes(u.shape, du.shape))
+        for k, stop in enumerate(self.stops):
+            if stop is not None:
+                out[:, k] = stop.force(u[:, k], du[:, k])
+        return out
 
     def check_state(self, state: ChainState, allow=(Status.OK, Status.RAIL_OUT_OF_TRAVEL)):
         """Raise InputError naming the first row whose wrist could not be solved."""
@@ -507,22 +564,24 @@ class ClosedChainDynamics:
         bias = np.concatenate([p[1] for p in parts], axis=-1).T
         grav = np.concatenate([p[2] for p in parts], axis=-1).T
         fric = np.concatenate([p[3] for p in parts], axis=-1).T
-        return Terms(mass, bias, grav, fric)
+        return Terms(mass, bias, grav, fric, self.stop_forces(state.u, du))
 
     # ----------------------------------------------------------------------------------
     # At given positions (a ChainState), actuated set.
 
     def inverse_at(self, state: ChainState, du, ddu) -> np.ndarray:
-        """tau = M u_ddot + C u_dot + G - Q_friction (N, 5) at positions ``state``."""
+        """tau = M u_ddot + C u_dot + G - Q_friction - Q_stops (N, 5) at positions ``state``."""
         t = self.terms_at(state, du)
         ddu = np.broadcast_to(_as_rows(ddu, "ddu"), t.bias.shape)
-        return np.einsum("nij,nj->ni", t.mass, ddu) + t.bias + t.gravity - t.friction
+        return (np.einsum("nij,nj->ni", t.mass, ddu) + t.bias + t.gravity - t.friction
+                - t.stops)  # fmt: skip
 
     def forward_at(self, state: ChainState, du, tau) -> np.ndarray:
-        """u_ddot = M^-1 (tau + Q_friction - C u_dot - G) (N, 5) at positions ``state``."""
+        """u_ddot = M^-1 (tau + Q_friction + Q_stops - C u_dot - G) (N, 5) at positions
+        ``state``."""
         t = self.terms_at(state, du)
         tau = np.broadcast_to(_as_rows(tau, "tau"), t.bias.shape)
-        rhs = tau + t.friction - t.bias - t.gravity
+        rhs = tau + t.friction + t.stops - t.bias - t.gravity
         return np.linalg.solve(t.mass, rhs[..., None])[..., 0]
 
     # ----------------------------------------------------------------------------------
@@ -532,6 +591,7 @@ class ClosedChainDynamics:
         """(state, du, ddu, J, du_bias) in the actuated set for inputs in ``coordinates``:
         J (N, 5, 5) = d(u)/d(coordinates), du_bias = J_dot x_dot (None for actuated)."""
         state = self.state(values, coordinates)
+        self.check_travel(state.u)
         n = state.q.shape[0]
         du = np.zeros((n, 5)) if du is None else np.broadcast_to(_as_rows(du, "du"), (n, 5))
         ddu = None if ddu is None else np.broadcast_to(_as_rows(ddu, "ddu"), (n, 5))
@@ -568,6 +628,7 @@ class ClosedChainDynamics:
             np.einsum("nij,nj->ni", jt, t.bias + np.einsum("nij,nj->ni", t.mass, du_bias)),
             np.einsum("nij,nj->ni", jt, t.gravity),
             np.einsum("nij,nj->ni", jt, t.friction),
+            np.einsum("nij,nj->ni", jt, t.stops),
         )
 
     def mass_matrix(self, u, coordinates: str = "actuated") -> np.ndarray:
@@ -633,7 +694,9 @@ class ClosedChainDynamics:
 
     def potential_energy(self, u, coordinates: str = "actuated") -> np.ndarray:
         """(N,) J: gravity's potential energy of the moving bodies (up to a constant)."""
-        return self.potential_energy_at(self.state(u, coordinates))
+        state = self.state(u, coordinates)
+        self.check_travel(state.u)
+        return self.potential_energy_at(state)
 
     def motor_currents(self, tau) -> np.ndarray:
         """Motor currents (N, 5) A for actuator forces ``tau`` (N, 5) in the actuated set:

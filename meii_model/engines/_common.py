@@ -52,10 +52,29 @@ def parse_file(path, source: str) -> etree._ElementTree:
         raise InputError(f"{source}: not well-formed XML ({exc})") from None
 
 
-def check_size(source: str, engine: str, nq: int) -> None:
-    """An engine's configuration must have one entry per coordinate (18)."""
-    if nq != len(COORDINATE_NAMES):
-        raise InputError(f"{source}: {engine} finds nq = {nq}; expected {len(COORDINATE_NAMES)}")
+def check_size(source: str, engine: str, nq: int, auxiliary: int = 0) -> None:
+    """An engine's configuration must have one entry per coordinate (18), and one per
+    auxiliary coordinate the file declares (the wrist body's six)."""
+    expected = len(COORDINATE_NAMES) + auxiliary
+    if nq != expected:
+        raise InputError(f"{source}: {engine} finds nq = {nq}; expected {expected}")
+
+
+def welded_dynamics(mass: np.ndarray, force: np.ndarray, weld: np.ndarray, index: Sequence[int],
+                    auxiliary: Sequence[int]) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """M (18, 18) and g (18,) of q1..q18 with the auxiliary coordinates following the weld:
+    the weld's velocity Jacobian ``weld`` (rows, n) gives their rates from q1..q18's,
+    ``u_aux = -W_aux^-1 W_q u_q``, so with ``T = [I; -W_aux^-1 W_q]`` these are ``T^T M T``
+    and ``T^T g``: the dynamics of the tree whose ring and wrist body move as one, which is
+    the paper's tree (the two share the ring's mass). ``mass`` (n, n) and ``force`` (n,) are
+    the engine's, ``index`` and ``auxiliary`` the slots of q1..q18 and of the auxiliary
+    coordinates in them."""
+    index, auxiliary = list(index), list(auxiliary)
+    follow = -np.linalg.solve(weld[:, auxiliary], weld[:, index])
+    t = np.zeros((mass.shape[0], len(index)))
+    t[index, np.arange(len(index))] = 1.0
+    t[auxiliary] = follow
+    return t.T @ mass @ t, t.T @ force
 
 
 def coordinate_addresses(
@@ -95,5 +114,5 @@ def dynamics_per_configuration(
 
 __all__ = [
     "SAFE_PARSER", "check_size", "coordinate_addresses", "dynamics_per_configuration",
-    "native_stderr_captured", "parse_file",
+    "native_stderr_captured", "parse_file", "welded_dynamics",
 ]  # fmt: skip

@@ -4,13 +4,20 @@
 ``meshes`` is False, the mesh assets and geoms are dropped first). ``link_poses`` gives every
 body and every site (the closure points ``rail<i>_tip``, ``wrist_ring_b<i>``, named as the
 URDF's closure links) at coordinates q; ``equality_residuals`` the violation of every
-equality constraint (the closures' distance, the locks' joint offset) after ``mj_forward``;
-``dynamics`` M(q) and g(q) with the file's own gravity; ``drop`` the passive drop from the
-``neutral`` keyframe (actuators off) with the file's solver options.
+equality constraint (the closures' distance, the locks' joint offset, the wrist body's weld)
+after ``mj_forward``; ``dynamics`` M(q) and g(q) with the file's own gravity; ``drop`` the
+passive drop from the ``neutral`` keyframe (actuators off) with the file's solver options.
+
+A file with the auxiliary wrist body (``physics.wrist_body``) has six more joints
+(``wrist_xc`` ... ``wrist_gamma``); wherever q1..q18 are set, they are set to the RPS variables
+of that configuration (``physics.wrist_values``), which puts the body where its weld holds
+it, and ``dynamics`` gives the dynamics of q1..q18 with the body following its weld
+(``_common.welded_dynamics``, the weld's Jacobian from ``mj_jacSite``).
 """
 
 from __future__ import annotations
 
+import hashlib
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,10 +29,12 @@ from meii_model.engines._common import (
     check_size,
     dynamics_per_configuration,
     parse_file,
+    welded_dynamics,
 )
 from meii_model.engines.mujoco_engine import full_mass, joint_addresses
 from meii_model.errors import InputError, require
 from meii_model.kinematics.serial import COORDINATE_NAMES, as_q
+from meii_model.robot import physics
 
 NAME = "mujoco"
 
@@ -56,6 +65,10 @@ class MjcfEngine:
     bodies: dict[str, int]
     sites: dict[str, int]
     name: str = NAME
+    #: The auxiliary wrist coordinates' qpos and dof addresses (``physics.WRIST_COORDINATES``
+    #: order), empty for a file without the wrist body.
+    aux_qpos: tuple[int, ...] = ()
+    aux_dof: tuple[int, ...] = ()
 
     @property
     def link_names(self) -> tuple[str, ...]:
@@ -63,6 +76,52 @@ class MjcfEngine:
 
     def _set(self, row) -> None:
         self.data.qpos[list(self.qpos_index)] = row
+        if self.aux_qpos:
+            self.data.qpos[list(self.aux_qpos)] = physics.wrist_values(row)[0]
+
+    def soft_law(self, joint: str) -> dict[str, float]:
+        """What MuJoCo's soft constraints on ``joint`` amount to, from the compiled model:
+        the limit's stiffness and damping (``KBIP`` and ``R = (1 - d) / d dof_invweight0``:
+        ``k_eff = K d / R``, ``b_eff = B / R``), the frictionloss's ramp (``B / R``) and
+        bound, and the inertia each adds (``1 / R``), per unit (N m/rad, N m s/rad, N/m, ...).
+        A row with an impedance that varies (``solimp[0] != solimp[1]``) gets NaN."""
+        mujoco = _mujoco()
+        model = self.model
+        j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, joint)
+        dof = int(model.jnt_dofadr[j])
+        weight = float(model.dof_invweight0[dof])
+
+        def law(solref, solimp):
+            d0, dmax = float(solimp[0]), float(solimp[1])
+            if d0 != dmax:
+                return np.nan, np.nan, np.nan
+            r = (1.0 - dmax) * weight / dmax
+            if solref[0] > 0:  # standard form: time constant and damping ratio
+                k = 1.0 / (dmax * dmax * solref[0] ** 2 * solref[1] ** 2)
+                b = 2.0 / (dmax * solref[0])
+            else:
+                k, b = -solref[0] / (dmax * dmax), -solref[1] / dmax
+            return float(k * dmax / r), float(b / r), float(1.0 / r)
+
+        stiffness, damping, limit_inertia = law(model.jnt_solref[j], model.jnt_solimp[j])
+        _, ramp, friction_inertia = law(model.dof_solref[dof], model.dof_solimp[dof])
+        return {"limited": bool(model.jnt_limited[j]), "weight": weight, "stiffness": stiffness,
+                "damping": damping, "limit_inertia": limit_inertia,
+                "frictionloss": float(model.dof_frictionloss[dof]), "friction_ramp": ramp,
+                "friction_inertia": friction_inertia, "viscous": float(model.dof_damping[dof])}
+
+    def _weld_jacobian(self) -> np.ndarray:
+        """The wrist weld's velocity Jacobian (6, nv) at the current state: the difference of
+        its two sites' translational and rotational Jacobians (``mj_jacSite``)."""
+        mujoco = _mujoco()
+        model, data = self.model, self.data
+        weld = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_EQUALITY, physics.WRIST_WELD)
+        rows = []
+        for site in (model.eq_obj1id[weld], model.eq_obj2id[weld]):
+            jacp, jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
+            mujoco.mj_jacSite(model, data, jacp, jacr, int(site))
+            rows.append(np.vstack([jacp, jacr]))
+        return rows[1] - rows[0]
 
     def link_poses(self, q) -> dict[str, np.ndarray]:
         """World pose (N, 4, 4) of every body and site at coordinates q (N, 18)."""
@@ -104,7 +163,8 @@ class MjcfEngine:
 
     def dynamics(self, q, gravity=None) -> tuple[np.ndarray, np.ndarray]:
         """M (N, 18, 18) and g (N, 18), rows and columns q1..q18, with the file's gravity
-        (or ``gravity`` in the world frame). Constraints are ignored (the open tree)."""
+        (or ``gravity`` in the world frame). The loops are ignored (the open tree); the
+        wrist body, if any, follows its weld (``_common.welded_dynamics``)."""
         mujoco = _mujoco()
         model, data = self.model, self.data
         saved = model.opt.gravity.copy()
@@ -117,12 +177,24 @@ class MjcfEngine:
             data.qvel[:] = 0.0
             mujoco.mj_forward(model, data)
             full_mass(mujoco, model, data, full)
-            return full, data.qfrc_bias
+            if not self.aux_dof:
+                return full[np.ix_(self.dof_index, self.dof_index)], \
+                    data.qfrc_bias[list(self.dof_index)]  # fmt: skip
+            return welded_dynamics(full, data.qfrc_bias, self._weld_jacobian(),
+                                   self.dof_index, self.aux_dof)  # fmt: skip
 
         try:
-            return dynamics_per_configuration(q, compute, self.dof_index)
+            return dynamics_per_configuration(q, compute, range(18))
         finally:
             model.opt.gravity[:] = saved
+
+    def digest(self) -> str:
+        """SHA-256 of the compiled model (its MJB bytes: the file, its meshes and every
+        option as MuJoCo holds them): equal digests simulate alike."""
+        mujoco = _mujoco()
+        buffer = np.zeros(mujoco.mj_sizeModel(self.model), dtype=np.uint8)
+        mujoco.mj_saveModel(self.model, None, buffer)
+        return hashlib.sha256(buffer.tobytes()).hexdigest()
 
     def drop(self, duration: float = 1.0, every: int = 1, friction: bool = True) -> Drop:
         """The passive drop: from the ``neutral`` keyframe, actuators off, ``duration`` s of
@@ -163,18 +235,45 @@ class MjcfEngine:
         return Drop(np.array(times), np.array(qs), np.array(gaps), wall, warnings)
 
     def _closure_sites(self) -> list[tuple[int, int]]:
+        """The site pairs every connect (the loops) and weld (the wrist body) holds together."""
         mujoco = _mujoco()
         model = self.model
         pairs = []
+        kinds = (int(mujoco.mjtEq.mjEQ_CONNECT), int(mujoco.mjtEq.mjEQ_WELD))
+        site = int(mujoco.mjtObj.mjOBJ_SITE)
         for i in range(model.neq):
-            if model.eq_type[i] == mujoco.mjtEq.mjEQ_CONNECT and model.eq_objtype[i] == \
-                    mujoco.mjtObj.mjOBJ_SITE:  # fmt: skip
+            if int(model.eq_type[i]) in kinds and int(model.eq_objtype[i]) == site:
                 pairs.append((int(model.eq_obj1id[i]), int(model.eq_obj2id[i])))
         return pairs
 
     def _gap(self, pairs) -> float:
         xpos = self.data.site_xpos
         return max((float(np.linalg.norm(xpos[a] - xpos[b])) for a, b in pairs), default=0.0)
+
+
+def set_passive(model, data, settings: dict[str, float]) -> None:
+    """Change passive settings of a running MJCF simulation (docs/mujoco.md, "Changing a
+    setting at run time"): for each coordinate of ``settings`` (a passive one: q1-q5, q7,
+    q18; SI units), its lock's target (``eq_data[lock][0]``, the ``polycoef`` constant) and
+    its joint's ``qpos`` together, its ``qvel`` to 0, then ``mj_forward``. Setting the lock
+    alone would leave the joint where it was, and the lock would then slam it to the new
+    value within its time constant (measured: 30 deg in 50 ms, the loops open 5.6 mm); with
+    both set, the state is a rebuilt model's (``meii-model build`` with the new settings)
+    at its keyframe, bit for bit. The passive joints lie above frame 5 or on the ring, so
+    the wrist's loops and the wrist body stay closed. A name that is not a locked joint of
+    the file is an InputError."""
+    mujoco = _mujoco()
+    from meii_model.writers.mjcf import lock_name
+
+    for name, value in settings.items():
+        joint = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+        lock = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_EQUALITY, lock_name(name))
+        if joint < 0 or lock < 0:
+            raise InputError(f"{name}: not a locked (passive) joint of this MJCF")
+        model.eq_data[lock][0] = float(value)
+        data.qpos[model.jnt_qposadr[joint]] = float(value)
+        data.qvel[model.jnt_dofadr[joint]] = 0.0
+    mujoco.mj_forward(model, data)
 
 
 def _names(model, mujoco, kind, count) -> dict[str, int]:
@@ -204,12 +303,31 @@ def load(path: Path, meshes: bool | None = None) -> MjcfEngine:
         model = mujoco.MjModel.from_xml_string(spec_text)
     else:
         model = mujoco.MjModel.from_xml_path(str(path))
-    check_size(source, "MuJoCo", model.nq)
-
+    aux_qpos, aux_dof = auxiliary_addresses(mujoco, model, source)
+    check_size(source, "MuJoCo", model.nq, len(aux_qpos))
     qpos, dof = joint_addresses(mujoco, model, source)
     bodies = _names(model, mujoco, mujoco.mjtObj.mjOBJ_BODY, model.nbody)
     sites = _names(model, mujoco, mujoco.mjtObj.mjOBJ_SITE, model.nsite)
-    return MjcfEngine(model, mujoco.MjData(model), qpos, dof, bodies, sites)
+    return MjcfEngine(model, mujoco.MjData(model), qpos, dof, bodies, sites, NAME, aux_qpos,
+                      aux_dof)  # fmt: skip
 
 
-__all__ = ["COORDINATE_NAMES", "Drop", "MjcfEngine", "load", "without_meshes"]
+def auxiliary_addresses(mujoco, model, source: str) -> tuple[tuple[int, ...], tuple[int, ...]]:
+    """(qpos, dof) addresses of the auxiliary wrist joints, in ``physics.WRIST_COORDINATES``
+    order: all six, or none (an InputError naming ``source`` for some but not all)."""
+    ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n)
+           for n in physics.WRIST_COORDINATES]  # fmt: skip
+    if all(i < 0 for i in ids):
+        return (), ()
+    missing = [n for n, i in zip(physics.WRIST_COORDINATES, ids, strict=True) if i < 0]
+    if missing:
+        raise InputError(f"{source}: MuJoCo finds the wrist body's joints but not "
+                         f"{', '.join(missing)}")  # fmt: skip
+    return (tuple(int(model.jnt_qposadr[i]) for i in ids),
+            tuple(int(model.jnt_dofadr[i]) for i in ids))  # fmt: skip
+
+
+__all__ = [
+    "COORDINATE_NAMES", "Drop", "MjcfEngine", "auxiliary_addresses", "load", "set_passive",
+    "without_meshes",
+]

@@ -136,8 +136,9 @@ def read_table(path: str | Path) -> tuple[list[str], np.ndarray]:
 
 
 def analysis_model_element(osim_path: Path) -> etree._Element:
-    """The build's ``.osim`` without its PointConstraints and attached meshes (read as a
-    regular file within the size limit of a model file, never through a link)."""
+    """The build's ``.osim`` without its PointConstraints, the wrist body's WeldConstraint
+    (the states close them already) and attached meshes (read as a regular file within the
+    size limit of a model file, never through a link)."""
     from meii_model.errors import InputError
     from meii_model.files.reading import read_regular
 
@@ -146,7 +147,7 @@ def analysis_model_element(osim_path: Path) -> etree._Element:
         root = etree.fromstring(data, SAFE_PARSER)
     except etree.XMLSyntaxError as exc:
         raise InputError(f"{osim_path}: not well-formed XML ({exc})") from None
-    for tag in ("PointConstraint", "attached_geometry"):
+    for tag in ("PointConstraint", "WeldConstraint", "attached_geometry"):
         for element in list(root.iter(tag)):
             element.getparent().remove(element)
     model = root.find("Model")

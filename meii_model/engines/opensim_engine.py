@@ -28,6 +28,13 @@ The engine's working state has every coordinate unlocked (OpenSim refuses ``setV
 locked coordinate, and a pose for validation may move the passive ones); the file's locks
 apply in :meth:`assemble_with_rails_locked` and in ``default_constraint_errors``.
 
+A file with the auxiliary wrist body (``physics.wrist_body``: coordinates ``wrist_xc`` ...
+``wrist_gamma``, a WeldConstraint to the ring) is posed the same way: wherever q1..q18 are
+set, the auxiliary coordinates are set to the RPS variables of that configuration
+(``physics.wrist_values``), which closes the weld; :meth:`OpenSimEngine.dynamics` gives the
+dynamics of q1..q18 with the body following the weld (``_common.welded_dynamics``, the weld's
+Jacobian probed from the velocity errors ``getUErr``).
+
 OpenSim is imported lazily. Importing it through this module removes OpenSim's file sink
 (no ``opensim.log`` in the working directory) and sets its log level to "warn" (a quiet
 console).
@@ -46,7 +53,7 @@ from typing import Any
 import numpy as np
 from lxml import etree
 
-from meii_model.engines._common import SAFE_PARSER, dynamics_per_configuration
+from meii_model.engines._common import SAFE_PARSER, dynamics_per_configuration, welded_dynamics
 from meii_model.errors import InputError, SolverError, ValidationFailed, require
 from meii_model.kinematics.serial import (
     COORDINATE_INDEX,
@@ -55,6 +62,7 @@ from meii_model.kinematics.serial import (
     DEPENDENT,
     as_q,
 )
+from meii_model.robot import physics
 
 #: The coordinates the rails set (q12-q14, l1-l3).
 RAIL_COORDINATES = ("rail1_translation", "rail2_translation", "rail3_translation")
@@ -92,6 +100,31 @@ def captured_log() -> Iterator[Any]:
         osim.Logger.removeSink(sink)
 
 
+def speed_slot(state, coordinate) -> int:
+    """The u slot of ``coordinate`` in ``state`` (probed with a unit speed; ``state``'s
+    speeds are left at zero but that one)."""
+    state.updU().setToZero()
+    coordinate.setSpeedValue(state, 1.0)
+    return int(np.flatnonzero(state.getU().to_numpy())[0])
+
+
+def weld_jacobian(model, state, auxiliary_slots) -> np.ndarray:
+    """The wrist body's weld's velocity Jacobian (rows, nu) at ``state``'s pose: the velocity
+    errors (``getUErr``) at unit speeds, the rows that the auxiliary speeds (``auxiliary_slots``)
+    move (the loops' rows do not). ``state``'s speeds are left at zero."""
+    nu = state.getNU()
+    columns = []
+    for slot in range(nu):
+        state.updU().setToZero()
+        state.updU().set(slot, 1.0)
+        model.realizeVelocity(state)
+        columns.append(state.getUErr().to_numpy().copy())
+    state.updU().setToZero()
+    jac = np.array(columns).T
+    rows = np.flatnonzero(np.any(jac[:, list(auxiliary_slots)] != 0.0, axis=1))
+    return jac[rows]
+
+
 @dataclass(eq=False)
 class OpenSimEngine:
     """A loaded ``.osim`` model with cached Coordinate and Body handles."""
@@ -107,11 +140,24 @@ class OpenSimEngine:
     default_constraint_errors: np.ndarray  # getQErr() of that state, the file's locks on
     default_state: Any  # a copy of that state (initSystem's), never modified
     name: str = "opensim"
+    #: The auxiliary wrist coordinates (``physics.WRIST_COORDINATES`` order), or none.
+    auxiliary: tuple[Any, ...] = ()
 
     def _set(self, state, row: np.ndarray) -> None:
         for coordinate, value in zip(self.coordinates, row, strict=True):
             coordinate.setValue(state, float(value), False)
+        if self.auxiliary:
+            values = physics.wrist_values(row)[0]
+            for coordinate, value in zip(self.auxiliary, values, strict=True):
+                coordinate.setValue(state, float(value), False)
         self.model.realizePosition(state)
+
+    @functools.cached_property
+    def auxiliary_speed_index(self) -> tuple[int, ...]:
+        """The u slots of the auxiliary coordinates (empty without the wrist body)."""
+        osim = opensim_module()
+        state = osim.State(self.state)
+        return tuple(speed_slot(state, c) for c in self.auxiliary)
 
     def link_poses(self, q) -> dict[str, np.ndarray]:
         """World pose (N, 4, 4) of every body (and ``"world"``) at coordinates ``q`` (N, 18)."""
@@ -159,7 +205,8 @@ class OpenSimEngine:
 
         g is the residual ``calcResidualForceIgnoringConstraints`` of the gravity body forces
         alone at zero speeds and accelerations: the generalized force that holds the tree
-        against gravity, the sign of Pinocchio's ``computeGeneralizedGravity``."""
+        against gravity, the sign of Pinocchio's ``computeGeneralizedGravity``. The wrist
+        body, if any, follows its weld (the loops stay open)."""
         osim = opensim_module()
         matter = self.model.getMatterSubsystem()
         nu = self.state.getNU()
@@ -175,9 +222,15 @@ class OpenSimEngine:
             matter.calcResidualForceIgnoringConstraints(
                 self.state, none, gravity, zero_udot, residual
             )
-            return matrix.to_numpy(), residual.to_numpy()
+            full, force = matrix.to_numpy(), residual.to_numpy()
+            index = list(self.speed_index)
+            if not self.auxiliary:
+                return full[np.ix_(index, index)], force[index]
+            return welded_dynamics(full, force, weld_jacobian(self.model, self.state,
+                                                 self.auxiliary_speed_index), index,
+                                   self.auxiliary_speed_index)  # fmt: skip
 
-        return dynamics_per_configuration(q, compute, self.speed_index)
+        return dynamics_per_configuration(q, compute, range(18))
 
     def constraint_errors(self, q) -> np.ndarray:
         """``State.getQErr()`` (N, k) at coordinates ``q`` (N, 18): k = 3 per PointConstraint,
@@ -264,6 +317,11 @@ def load(path, meshes: bool = False) -> OpenSimEngine:
     if missing:
         raise ValidationFailed(f"{path}: no coordinate {', '.join(missing)} in the model")
     coordinates = tuple(coordinate_set.get(name) for name in COORDINATE_NAMES)
+    auxiliary = tuple(coordinate_set.get(name) for name in physics.WRIST_COORDINATES
+                      if coordinate_set.contains(name))  # fmt: skip
+    if auxiliary and len(auxiliary) != len(physics.WRIST_COORDINATES):
+        count = f"{len(auxiliary)} of {len(physics.WRIST_COORDINATES)}"
+        raise ValidationFailed(f"{path}: the wrist body's coordinates are incomplete ({count})")
     locked = tuple(bool(c.getLocked(state)) for c in coordinates)
     default_q = np.array([c.getValue(state) for c in coordinates])
     default_errors = state.getQErr().to_numpy().copy()
@@ -276,7 +334,7 @@ def load(path, meshes: bool = False) -> OpenSimEngine:
     return OpenSimEngine(
         path=path, model=model, state=state, coordinates=coordinates, locked=locked,
         bodies=bodies, log=log, default_q=default_q, default_constraint_errors=default_errors,
-        default_state=default_state,
+        default_state=default_state, auxiliary=auxiliary,
     )  # fmt: skip
 
 
@@ -434,6 +492,5 @@ def _same_text(ours: str | None, theirs: str | None) -> bool:
 
 __all__ = [
     "OpenSimEngine", "captured_log", "exception_reason", "ground_pose", "load", "load_model",
-    "opensim_module",
-    "reload_differences", "reprint_differences",
+    "opensim_module", "reload_differences", "reprint_differences", "speed_slot", "weld_jacobian",
 ]  # fmt: skip

@@ -6,7 +6,9 @@ so it is read by name, not as q1..q18: :func:`load` gives a :class:`MocoModelEng
 - poses the model at full configurations q (N, 18), setting only the coordinates it has
   (:meth:`~MocoModelEngine.link_poses`, :meth:`~MocoModelEngine.constraint_errors`);
 - gives M and g of the open tree in the order of :attr:`~MocoModelEngine.names`
-  (:meth:`~MocoModelEngine.dynamics`, as ``opensim_engine.OpenSimEngine.dynamics``);
+  (:meth:`~MocoModelEngine.dynamics`, as ``opensim_engine.OpenSimEngine.dynamics``: the
+  auxiliary wrist body, if the model has one, set to the RPS variables of each
+  configuration and following its weld);
 - reads every body's mass properties and every force's and constraint's kind;
 - asks Moco itself (:func:`moco_refusal`): a plain ``opensim.MocoStudy`` with the file's
   model, its problem's representation created (where Moco checks the model, locked
@@ -21,15 +23,19 @@ from typing import Any
 
 import numpy as np
 
+from meii_model.engines._common import welded_dynamics
 from meii_model.engines.opensim_engine import (
     captured_log,
     exception_reason,
     ground_pose,
     load_model,
     opensim_module,
+    speed_slot,
+    weld_jacobian,
 )
 from meii_model.errors import InputError
 from meii_model.kinematics.serial import COORDINATE_INDEX, as_q
+from meii_model.robot import physics
 
 
 @dataclass(frozen=True)
@@ -54,6 +60,9 @@ class MocoModelEngine:
     locked: tuple[str, ...]  # coordinates locked in the file (a Moco-ready model has none)
     bodies: dict[str, Any]
     log: str
+    #: The auxiliary wrist coordinates (``physics.WRIST_COORDINATES`` order), or none; not
+    #: in :attr:`names`.
+    auxiliary: tuple[Any, ...] = ()
 
     @property
     def index(self) -> list[int]:
@@ -63,6 +72,10 @@ class MocoModelEngine:
     def _set(self, row: np.ndarray) -> None:
         for coordinate, k in zip(self.coordinates, self.index, strict=True):
             coordinate.setValue(self.state, float(row[k]), False)
+        if self.auxiliary:
+            for coordinate, value in zip(self.auxiliary, physics.wrist_values(row)[0],
+                                         strict=True):  # fmt: skip
+                coordinate.setValue(self.state, float(value), False)
         self.model.realizePosition(self.state)
 
     def link_poses(self, q) -> dict[str, np.ndarray]:
@@ -125,12 +138,16 @@ class MocoModelEngine:
 
         q = as_q(q)
         order = list(self.speed_order())
-        grid = np.ix_(order, order)
         n = len(order)
+        aux = [speed_slot(osim.State(self.state), c) for c in self.auxiliary]
         mass, force = np.empty((q.shape[0], n, n)), np.empty((q.shape[0], n))
         for k, row in enumerate(q):
             full_mass, full_force = compute(row)
-            mass[k], force[k] = full_mass[grid], full_force[order]
+            if aux:
+                jac = weld_jacobian(self.model, self.state, aux)
+                mass[k], force[k] = welded_dynamics(full_mass, full_force, jac, order, aux)
+            else:
+                mass[k], force[k] = full_mass[np.ix_(order, order)], full_force[order]
         return mass, force
 
     def mass_properties(self) -> dict[str, MassProperties]:
@@ -175,12 +192,16 @@ def load(path) -> MocoModelEngine:
     model, state, log = load_model(path)
     path = Path(path)
     coordinate_set = model.getCoordinateSet()
-    coordinates = tuple(coordinate_set.get(i) for i in range(coordinate_set.getSize()))
+    every = tuple(coordinate_set.get(i) for i in range(coordinate_set.getSize()))
+    locked = tuple(c.getName() for c in every if c.getLocked(state))
+    coordinates = tuple(c for c in every if c.getName() not in physics.WRIST_COORDINATES)
+    auxiliary = tuple(coordinate_set.get(name) for name in physics.WRIST_COORDINATES
+                      if coordinate_set.contains(name))  # fmt: skip
     names = tuple(c.getName() for c in coordinates)
-    locked = tuple(c.getName() for c in coordinates if c.getLocked(state))
     body_set = model.getBodySet()
     bodies = {body_set.get(i).getName(): body_set.get(i) for i in range(body_set.getSize())}
-    return MocoModelEngine(path, model, state, names, coordinates, locked, bodies, log)
+    return MocoModelEngine(path, model, state, names, coordinates, locked, bodies, log,
+                           auxiliary)
 
 
 def joint_transforms(path) -> dict[str, np.ndarray]:

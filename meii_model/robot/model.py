@@ -170,14 +170,21 @@ class CoordinateSpec:
         return self.role == PASSIVE
 
 
+def saturate(x):
+    """``min(1, max(-1, x))``: the smoothing of Table 2's static friction (any array shape)."""
+    return np.clip(np.asarray(x, dtype=float), -1.0, 1.0)
+
+
 @dataclass(frozen=True)
 class FrictionSpec:
     """Friction about one anatomical direction of Table 2 (the paper's identified values).
 
-    ``torque(v) = -(viscous v + static tanh(v / smoothing_velocity))``, a generalized force on
-    ``variable``: a coordinate of the serial chain (the elbow q6, the forearm q8) or one of the
-    RPS wrist variables of Eq. 4 (``alpha`` for wrist flexion, ``beta`` for deviation), whose
-    force reaches the rails through the velocity map rho*.
+    ``torque(v) = -(viscous v + static sat(v / smoothing_velocity))`` with ``sat(x) =
+    min(1, max(-1, x))``, a generalized force on ``variable``: a coordinate of the serial chain
+    (the elbow q6, the forearm q8) or one of the RPS wrist variables of Eq. 4 (``alpha`` for
+    wrist flexion, ``beta`` for deviation), whose force reaches the rails through the velocity
+    map rho*. The static term is Table 2's Coulomb friction smoothed over ``|v| <= v0``
+    (``params.FRICTION_SMOOTHING_VELOCITY``).
     """
 
     direction: str  # Table 2's row: elbow, forearm, wrist_flexion, wrist_deviation
@@ -189,7 +196,7 @@ class FrictionSpec:
     def torque(self, velocity):
         """The friction force (N m) at ``velocity`` (rad/s), any array shape."""
         v = np.asarray(velocity, dtype=float)
-        return -(self.viscous * v + self.static * np.tanh(v / self.smoothing_velocity))
+        return -(self.viscous * v + self.static * saturate(v / self.smoothing_velocity))
 
 
 #: Table 2's rows and the variable each acts on.
@@ -478,5 +485,5 @@ __all__ = [
     "PASSIVE", "STAND_IN_INERTIA", "STAND_IN_MASS", "Body", "CoordinateSpec", "FrictionSpec",
     "Inertial", "LoopClosure", "RobotModel",
     "arm_pair", "build_model", "check_arm", "friction_specs", "mirror_axis", "mirror_inertia",
-    "mirror_model", "mirror_transform", "neutral_coordinates",
+    "mirror_model", "mirror_transform", "neutral_coordinates", "saturate",
 ]  # fmt: skip

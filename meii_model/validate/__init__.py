@@ -91,9 +91,19 @@ def _crashed(group: str, step: str, exc: BaseException) -> CheckResult:
                        (Failure("(validator)", step, message),))  # fmt: skip
 
 
-def _steps(ctx: Context, results: list[CheckResult]) -> list[tuple[str, Callable[[], None]]]:
-    """The work, in order: hashes, parsing, engines, poses, then the checks. A step that
-    raises becomes a failed row, so that the report is always complete."""
+#: The files each check needs engines for, when only some checks run (``validate_build``'s
+#: ``checks``); a check not listed needs every engine.
+CHECK_FILES = {"drop": ("mjcf", "osim"), "friction": ("osim",), "mjcf": ("mjcf",),
+               "coordinates": ("osim",), "inertia": ("osim",)}  # fmt: skip
+#: The checks that compare the poses every engine computes at the sampled configurations.
+POSE_CHECKS = frozenset({"poses", "closures", "mirror"})
+
+
+def _steps(ctx: Context, results: list[CheckResult],
+           checks: tuple[str, ...] | None = None) -> list[tuple[str, Callable[[], None]]]:
+    """The work, in order: hashes, parsing, engines, poses, then the checks (``checks``: only
+    those, with only the engines and poses they need). A step that raises becomes a failed
+    row, so that the report is always complete."""
 
     def guard(name: str, group: str, work: Callable[[], list[CheckResult] | None]):
         def step() -> None:
@@ -107,13 +117,18 @@ def _steps(ctx: Context, results: list[CheckResult]) -> list[tuple[str, Callable
     steps = [guard("check hashes", "hashes", lambda: hashes.run(ctx)),
              guard("parse files", "load", lambda: loading.parse_files(ctx))]  # fmt: skip
     specs = loading.engines_for(ctx)
+    chosen = CHECKS if checks is None else {name: CHECKS[name] for name in checks}
+    if checks is not None and all(name in CHECK_FILES for name in checks):
+        roles = {role for name in checks for role in CHECK_FILES[name]}
+        specs = [s for s in specs if s.role in roles]
     steps += [guard(f"load {s.key}", "load", lambda s=s: loading.load_engine(ctx, s))
               for s in specs]  # fmt: skip
-    keys = [REFERENCE] + [s.key for s in specs]
-    steps += [guard(f"poses {k}", "poses", lambda k=k: loading.compute_poses(ctx, k))
-              for k in keys]  # fmt: skip
+    if checks is None or POSE_CHECKS.intersection(checks):
+        keys = [REFERENCE] + [s.key for s in specs]
+        steps += [guard(f"poses {k}", "poses", lambda k=k: loading.compute_poses(ctx, k))
+                  for k in keys]  # fmt: skip
     steps += [
-        guard(f"check {name}", name, lambda run=run: run(ctx)) for name, run in CHECKS.items()
+        guard(f"check {name}", name, lambda run=run: run(ctx)) for name, run in chosen.items()
     ]
     return steps
 
@@ -124,27 +139,37 @@ def validate_build(
     seed: int = 0,
     progress: bool = False,
     json_path: str | Path | None = None,
+    checks: tuple[str, ...] | None = None,
+    drop_duration: float = drop.DURATION,
 ) -> ValidationReport:
     """Validate the build folder ``build_dir`` at ``samples`` seeded configurations.
 
     Writes ``validation.json`` (or ``json_path``) and returns the report; ``report.passed``
     says whether every check passed. ``progress`` shows a progress bar on stderr. Raises
     InputError only when ``build_dir`` is not a build or the arguments are invalid: a file
-    that fails to load is a failure in the report.
+    that fails to load is a failure in the report. ``checks`` (names of :data:`CHECKS`) runs
+    only those, with the engines they need (a library call; the command runs every check);
+    ``drop_duration``: the passive drop's simulated seconds.
     """
+    unknown = sorted(set(checks or ()) - set(CHECKS))
+    if unknown:
+        from meii_model.errors import InputError
+
+        raise InputError(f"checks: unknown {', '.join(unknown)}; allowed: {', '.join(CHECKS)}")
     build_dir = Path(build_dir)
     folder = BuildFolder.open(build_dir)
     manifest = folder.manifest
     json_out = confine.check_build_files(build_dir, manifest, json_path)
     q = sample_configurations(manifest, int(samples), int(seed))
-    ctx = Context(build_dir, manifest, q, files=folder.format_files)
+    ctx = Context(build_dir, manifest, q, files=folder.format_files,
+                  drop_duration=float(drop_duration))  # fmt: skip
     try:
         ctx.expected = folder.model
     except Exception as exc:  # noqa: BLE001 - a manifest the model cannot be rebuilt from
         ctx.fail_load("manifest.json", f"manifest.json: cannot rebuild the model from its arm "
                       f"and subject: {first_line(exc)}")  # fmt: skip
     results: list[CheckResult] = []
-    steps = _steps(ctx, results)
+    steps = _steps(ctx, results, None if checks is None else tuple(checks))
     with progress_bar(len(steps), progress) as bar:
         for name, step in steps:
             ctx.timed(name, step)

@@ -95,6 +95,8 @@ class Context:
     load_failures: list[Failure] = field(default_factory=list)
     missing: dict[str, MissingEngine] = field(default_factory=dict)  # engine -> what it lacks
     timings: dict[str, float] = field(default_factory=dict)
+    #: Simulated seconds of the passive drop (``checks/drop.py``; 1 s unless asked otherwise).
+    drop_duration: float = 1.0
 
     @property
     def arm(self) -> str:
@@ -134,6 +136,17 @@ class Context:
     def up(self) -> str:
         """The build's up axis of the URDF and the MJCF ("y" unless built with ``--up z``)."""
         return str(self.manifest.get("up", "y"))
+
+    @property
+    def wrist(self):
+        """The auxiliary wrist body the .osim and the MJCF carry (``physics.wrist_body``), or
+        None: a build with ``--wrist-friction rails``, or a manifest from before format 1.1
+        (which had no ``wrist_friction`` key and wrote the per-rail equivalent)."""
+        if self.expected is None or self.manifest.get("wrist_friction", "rails") != "exact":
+            return None
+        from meii_model.robot.physics import wrist_body
+
+        return wrist_body(self.expected)
 
     def frame_poses(self, key: str) -> tuple[dict[str, np.ndarray], list[str]]:
         """frame label -> (N, 4, 4) of one source, and the labels its file lacks."""

@@ -83,9 +83,14 @@ DYNAMICS_DEFINITE = 1e-12
 #: The passive drop (checks/drop.py): every loop gap of MuJoCo's 1 s drop from neutral (m).
 #: The MJCF's solver settings are chosen to meet it (writers/mjcf.py, measured 3.4e-6 m at worst).
 DROP_GAP = 1e-5
-#: How far past its range an actuated coordinate may go in the drop: the stops hold it within
-#: 1 mm (rails) and 1 deg (elbow, forearm).
-STOP_LENGTH = 1e-3
+#: How far past its range an actuated coordinate may go in the drop: what the lab's stop law
+#: (K = 20000, B = 100, ``robot.physics.hard_stops``) lets an impact at the hardware's speed
+#: limit do, ``v sqrt(m / K)`` with the largest inertia the joint has (undamped, a bound):
+#: 0.4 m/s on 0.65 kg, 2.3 mm, for a rail; 250 deg/s on 0.21 kg m^2, 0.8 deg, for the elbow.
+#: Measured in the drop over the subject range, both engines alike (they hold that law):
+#: 1.29 mm (a rail falls onto its stop at about 0.46 m/s) and 0.48 deg. (The former 1 mm was
+#: met by MuJoCo stops 4-6 times stiffer than the law: docs/mujoco.md.) A lost stop is 50 mm.
+STOP_LENGTH = 2e-3
 STOP_ANGLE = math.radians(1.0)
 #: MuJoCo's drop against OpenSim's, actuated coordinates (rad, m). The files carry the same
 #: masses, stops and friction, but not the same friction law: OpenSim's static friction is
@@ -95,6 +100,14 @@ STOP_ANGLE = math.radians(1.0)
 #: 50 mm. The tolerances are about twice the measured.
 DROP_ANGLE = math.radians(1.0)
 DROP_LENGTH = 2e-3
+#: The MJCF's stops and dry friction as MuJoCo compiles them (``MjcfEngine.soft_law``) against
+#: the model's K, B and s / v0 (relative): the writer scales them by the tree's inverse inertia
+#: at qpos0, which MuJoCo recomputes (``dof_invweight0``); the two agree to 1.6e-14 (measured,
+#: both arms), and a stiffness off by the impedance's (1 - d) is 1e-3.
+SOFT_LAW = 1e-9
+#: ... and the inertia each of those soft rows adds to its joint while active, over the joint's
+#: own at qpos0: d / (1 - d) = 1.0e-3 at the file's impedance d = 0.001 (``mjcf.Simulation``).
+SOFT_INERTIA = 2e-3
 #: A rotation block's determinant must be +1 within this (a reflection gives -1): the test
 #: that the left arm's frames are right-handed.
 DETERMINANT = 1e-12
@@ -112,5 +125,5 @@ __all__ = [
     "COORDINATE_VALUES", "DETERMINANT", "DROP_ANGLE", "DROP_GAP", "DROP_LENGTH", "DYNAMICS",
     "DYNAMICS_DEFINITE", "DYNAMICS_MUJOCO", "DYNAMICS_SAMPLES", "DYNAMICS_SYMMETRY",
     "FRICTION_POWER", "FRICTION_SAMPLES", "MASS_RELATIVE", "POSE_POSITION", "POSE_ROTATION",
-    "STOP_ANGLE", "STOP_LENGTH", "TOTAL_MASS", "TRIANGLE_SLACK",
+    "SOFT_INERTIA", "SOFT_LAW", "STOP_ANGLE", "STOP_LENGTH", "TOTAL_MASS", "TRIANGLE_SLACK",
 ]  # fmt: skip

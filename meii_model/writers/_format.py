@@ -8,6 +8,8 @@ from pathlib import Path
 import numpy as np
 from lxml import etree
 
+from meii_model.params import ZERO_SNAP  # noqa: F401 - the writers' name for it
+
 #: ``--up``: "y" (frame 0 as the paper and OpenSim have it, y up) or "z" (REP-103: the URDF
 #: and the MJCF rooted in a frame turned so that +z is up; the .osim stays y-up).
 UP_AXES = ("y", "z")
@@ -19,8 +21,6 @@ Z_UP_FRAME0 = "world_y_up"
 Z_UP_JOINT = "world_y_up_joint"
 Z_UP_ROTATION = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
 
-#: Magnitudes below this are written as 0 (round-off such as cos(pi/2) = 6e-17).
-ZERO_SNAP = 1e-15
 
 
 def fmt(value: float) -> str:
@@ -41,6 +41,12 @@ def fmt_vec(values) -> str:
 MESH_URIS: tuple[str, ...] = ("relative", "package")
 #: The package of ``--mesh-uri package`` URIs when ``--package-name`` is not given.
 DEFAULT_PACKAGE = "meii_exo_description"
+#: Where the .osim and the MJCF carry Table 2's wrist rows (``build --wrist-friction``):
+#: "exact", about alpha and beta on an auxiliary body welded to the ring (six auxiliary
+#: coordinates), or "rails", their per-rail equivalent (the 18 coordinates of Table 6 only;
+#: docs/opensim.md measures what it misses).
+WRIST_FRICTION: tuple[str, ...] = ("exact", "rails")
+EXACT_WRIST_FRICTION = "exact"
 
 
 @dataclass(frozen=True)
@@ -52,12 +58,19 @@ class WriteOptions:
     arm in ``meshes/<arm>``, so that both arms can live in one package). ``package_name``:
     ``--package-name``, None when not given (then :data:`DEFAULT_PACKAGE` for the URIs, and
     ``meii_exo_<arm>_description`` for the ROS 2 package). ``up``: one of :data:`UP_AXES`.
+    ``wrist_friction``: one of :data:`WRIST_FRICTION`.
     """
 
     mesh_uri: str = "relative"
     package_name: str | None = None
     mesh_dir: str = "meshes"
     up: str = "y"
+    wrist_friction: str = EXACT_WRIST_FRICTION
+
+    @property
+    def exact_wrist_friction(self) -> bool:
+        """The .osim and the MJCF carry the auxiliary wrist body (``physics.wrist_body``)."""
+        return self.wrist_friction == EXACT_WRIST_FRICTION
 
     def frame0_link(self, root: str = "world") -> str:
         """The link (MJCF body) that carries frame 0: the root, or :data:`Z_UP_FRAME0`."""

@@ -115,6 +115,15 @@ class BuildFolder:
             )
         return tuple(sorted((self._coordinate(e) for e in entries), key=lambda c: c.q))
 
+    @functools.cached_property
+    def auxiliary_coordinates(self) -> tuple[str, ...]:
+        """The names of the auxiliary coordinates the manifest records (the wrist body's,
+        ``physics.WRIST_COORDINATES`` order; empty for a build without it)."""
+        entries = self.manifest.get("auxiliary_coordinates", [])
+        if not isinstance(entries, list) or not all(isinstance(e, dict) for e in entries):
+            raise InputError(f"{self.manifest_path}: 'auxiliary_coordinates' is not a list")
+        return tuple(str(e.get("osim_coordinate", e.get("name"))) for e in entries)
+
     def _coordinate(self, entry) -> CoordinateSpec:
         q = entry.get("q", "?") if isinstance(entry, dict) else "?"
         try:

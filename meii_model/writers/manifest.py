@@ -15,6 +15,12 @@ records, in SI units:
   every JSON file) -> its label, URDF link, OpenSim body, MJCF body;
 - ``closures``: the loop closures of the wrist, their points and their names in each format;
 - ``up``: the up axis of the URDF and the MJCF ("y", or "z": rooted in a +z-up frame);
+- ``wrist_friction``: where the .osim and the MJCF carry Table 2's wrist rows ("exact": on
+  the auxiliary wrist body; "rails": their per-rail equivalent), and with "exact"
+  ``wrist_body`` (its name, weld, share of the ring's mass and point on the ring) and
+  ``auxiliary_coordinates``: its six coordinates, each marked ``"role": "auxiliary"`` with
+  the RPS variable it is, its range, default, friction and its names and addresses in the
+  .osim and the MJCF (after q1..q18's);
 - ``files``: role -> relative path and SHA-256;
 - ``xacro_args``: the xacro arguments that expand the build's xacro file into its URDF.
 
@@ -33,6 +39,7 @@ import numpy as np
 
 from meii_model import __version__
 from meii_model.errors import InputError, cut, shown
+from meii_model.robot import physics
 from meii_model.robot.model import RobotModel, build_model, check_arm
 from meii_model.robot.subject import SubjectSettings, settings_fields
 from meii_model.writers import FORMAT_FILES, xacro
@@ -41,7 +48,7 @@ from meii_model.writers._format import ZERO_SNAP, WriteOptions
 MANIFEST_NAME = "manifest.json"
 #: The version of the manifest's layout (its JSON Schema, meii_model/files/schemas/): the major
 #: number changes when a key is removed or changes meaning, the minor when one is added.
-FORMAT_VERSION = "1.0"
+FORMAT_VERSION = "1.1"
 DEFAULT_OPTIONS = WriteOptions()
 TOOL = "meii-model"
 
@@ -139,6 +146,41 @@ def _coordinates(model: RobotModel) -> list[dict]:
     ]  # fmt: skip
 
 
+def _auxiliary_coordinates(model: RobotModel) -> list[dict]:
+    """The auxiliary wrist body's coordinates, after q1..q18 in the MJCF's qpos."""
+    wrist = physics.wrist_body(model)
+    friction = {row.variable: row for row in wrist.friction}
+    start = len(model.depth_first_coordinates)
+    out = []
+    for k, c in enumerate(wrist.coordinates):
+        row = friction.get(c.name)
+        out.append({
+            "name": c.name, "variable": c.variable, "type": c.kind, "unit": c.unit,
+            "range": [number(c.lower), number(c.upper)], "default": number(c.default),
+            "role": physics.AUXILIARY, "locked": False,
+            "damping": number(row.viscous if row else 0.0),
+            "friction": number(row.static if row else 0.0),
+            "description": c.description,
+            "osim_coordinate": c.name, "mjcf_joint": c.name,
+            "mjcf_qpos_address": start + k, "mjcf_dof_address": start + k,
+        })  # fmt: skip
+    return out
+
+
+def _wrist_body(model: RobotModel) -> dict:
+    wrist = physics.wrist_body(model)
+    return {
+        "name": wrist.name, "parent": wrist.parent, "ring": wrist.ring,
+        "osim_body": wrist.name, "mjcf_body": wrist.name,
+        "osim_constraint": wrist.weld, "mjcf_equality": wrist.weld,
+        "mass_fraction": number(physics.WRIST_MASS_FRACTION),
+        "ring_centre": _vector(wrist.centre),
+        "description": "auxiliary body on the RPS variables (Eq. 1), welded to the ring at "
+        "the RPS ring centre; it carries Table 2's wrist rows on wrist_alpha and wrist_beta "
+        "and mass_fraction of the ring's mass and inertia, which the ring gives up",
+    }  # fmt: skip
+
+
 def _frames(model: RobotModel, options: WriteOptions) -> dict[str, dict]:
     out = {}
     for body in model.bodies:
@@ -220,7 +262,12 @@ def manifest_dict(
     model: RobotModel, out_dir: Path, options: WriteOptions = DEFAULT_OPTIONS, files=None
 ) -> dict:
     """The manifest of ``model`` built into ``out_dir`` (see the module docstring)."""
+    wrist = {"wrist_friction": options.wrist_friction}
+    if options.exact_wrist_friction:
+        wrist["wrist_body"] = _wrist_body(model)
+        wrist["auxiliary_coordinates"] = _auxiliary_coordinates(model)
     return {
+        **wrist,
         "format_version": FORMAT_VERSION,
         "arm": model.arm,
         "tool": TOOL,

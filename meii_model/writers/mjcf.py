@@ -43,8 +43,8 @@ from lxml import etree
 from meii_model.kinematics.serial import ACTUATED, FIXED, PASSIVE, PRISMATIC, REVOLUTE
 from meii_model.params import GRAVITY
 from meii_model.robot import physics
-from meii_model.robot.model import Inertial, RobotModel
-from meii_model.writers import srdf, urdf
+from meii_model.robot.model import FrictionSpec, Inertial, RobotModel
+from meii_model.writers import urdf
 from meii_model.writers._format import (
     Z_UP_FRAME0,
     Z_UP_ROTATION,
@@ -67,35 +67,40 @@ VISUAL, COLLISION = "visual", "collision"
 @dataclass(frozen=True)
 class Simulation:
     """Solver options and timestep, chosen by measurement (benchmarks/bench_mjcf.py,
-    docs/mujoco.md): the cheapest settings whose 1 s passive drop from neutral keeps every
-    loop gap within 1e-5 m / 1.5 on both arms, for the default subject, examples/subject.toml
-    and extreme passive settings (measured 3.4e-6 m at worst, RK4 at 2 ms).
+    docs/mujoco.md).
 
-    ``timestep`` (s) and ``integrator``: the gap is a discretisation error, largest when the
-    elbow lands on its stop, and RK4 at 2 ms holds it as low as Euler at 0.5 ms (3.4e-6 m on
-    examples/subject.toml) for 60% of its wall time; the closures and the locks are soft
-    constraints whose time constant MuJoCo bounds below by two timesteps (``refsafe``): they
-    get that bound, the stiffest the step allows; ``solimp`` impedance 0.9999 (at 0.99 a
-    loaded loop rests open by 1.6e-6 m and the worst gap is 3.5x larger); ``iterations`` of
-    the Newton solver.
+    ``timestep`` (s) and ``integrator``: MuJoCo integrates a soft constraint's damping
+    explicitly, and the files hold two stiff ones: the stops' damping (B = 100 N m s/rad on
+    the forearm's 0.025 kg m^2: 4000 /s) and Table 2's static friction's ramp on the wrist
+    (0.109 N m / v0 on alpha's 0.002 kg m^2: 5400 /s). RK4 at 0.25 ms keeps both well inside
+    its stability bound (2.8 / dt = 11000 /s) and follows OpenSim's drop within 0.2 mm; at
+    0.5 ms it is at the bound, and a 2 ms step diverges. ``solimp`` of the closures, the
+    locks and the weld, at the stiffest time constant the step allows (two timesteps,
+    ``refsafe``): impedance 0.9999. ``iterations`` of the Newton solver.
+
+    ``impedance``: the stops and the dry friction are MuJoCo's soft limits and frictionloss
+    in direct form (``solref = (-k, -b)``), whose force is ``k r / ((1 - d) a0)`` and
+    ``b v / ((1 - d) a0)`` with d this impedance and a0 the joint's inverse inertia at
+    qpos0 (``dof_invweight0``), plus ``d / ((1 - d) a0)`` times the joint's acceleration: at
+    d = 0.001 that added inertia is 0.1% of a0's inertia, and k, b are set from a0 so that the
+    force is the model's (:func:`limit_solref`, :func:`friction_solref`).
     """
 
-    timestep: float = 0.002
+    timestep: float = 0.00025
     integrator: str = "RK4"
     solimp: tuple[float, float, float] = (0.9999, 0.9999, 0.0001)
     iterations: int = 50
-    #: Joint limits (the stops): MuJoCo's default time constant is 0.02 s; 0.005 s keeps a
-    #: fall onto a stop within 1 mm / 1 deg of it.
-    limit_solref: tuple[float, float] = (0.005, 1.0)
-    #: Dry friction (frictionloss) is a soft constraint too, which lets a loaded joint creep
-    #: (at MuJoCo's defaults the wrist creeps 10 mm/s under its own weight): two timesteps
-    #: and impedance 0.99 make it hold as Table 2's static friction does.
-    friction_solimp: tuple[float, float, float] = (0.99, 0.99, 0.001)
+    impedance: float = 0.001
 
     @property
     def stiff_solref(self) -> tuple[float, float]:
         """(2 timesteps, critical damping): the stiffest soft constraint the step allows."""
         return (2 * self.timestep, 1.0)
+
+    @property
+    def direct_solimp(self) -> tuple[float, float, float, float, float]:
+        """A constant impedance d (``solimp = d d width 0.5 2``) for the direct-form rows."""
+        return (self.impedance, self.impedance, 0.001, 0.5, 2.0)
 
 
 SIMULATION = Simulation()
@@ -156,6 +161,57 @@ def tendon_name(direction: str) -> str:
 
 
 # --------------------------------------------------------------------------------------
+# The tree MuJoCo compiles: what its soft constraints are scaled by.
+
+
+def tree(model: RobotModel, wrist: physics.WristBody | None):
+    """(joints, masses) of the file's body tree: the model's joints (and the wrist body's),
+    every inertial as written (the stand-in on a massless moving body, the ring's remainder
+    and the wrist body's share with the wrist body)."""
+    joints = list(model.joints) + list(wrist.joints if wrist else ())
+    moving = {j.child for j in model.joints if j.kind != FIXED}
+    masses = []
+    for body in model.bodies:
+        inertial = body.inertial
+        if wrist is not None and body.name == wrist.ring:
+            inertial = wrist.ring_inertial
+        if inertial is None and body.name in moving:
+            inertial = Inertial.stand_in()
+        if inertial is not None:
+            masses.append((body.name, inertial))
+    if wrist is not None:
+        masses.append((wrist.name, wrist.inertial))
+    return joints, masses
+
+
+def inverse_weights(model: RobotModel, wrist: physics.WristBody | None) -> dict[str, float]:
+    """Joint -> MuJoCo's ``dof_invweight0``: the diagonal of M^-1 of the file's tree at
+    qpos0 (every joint at 0), which MuJoCo scales a limit's and a frictionloss's softness by
+    (``R = (1 - d) / d dof_invweight0``; tests/writers/test_mjcf.py compares with MuJoCo's)."""
+    from meii_model.dynamics.open_tree import tree_dynamics, tree_poses
+
+    joints, masses = tree(model, wrist)
+    names = [j.coordinate for j in joints if j.coordinate is not None]
+    index = {name: k for k, name in enumerate(names)}
+    mass, _ = tree_dynamics(joints, masses, tree_poses(joints, {}, 1), index)
+    diagonal = np.diag(np.linalg.inv(mass[0]))
+    return {name: float(diagonal[k]) for name, k in index.items()}
+
+
+def limit_solref(stop: physics.HardStop, weight: float, sim: Simulation) -> tuple[float, float]:
+    """``solreflimit`` (direct form) that makes MuJoCo's limit the stop's spring-damper:
+    ``(-K (1 - d) a0, -B (1 - d) a0)``, a0 the joint's ``dof_invweight0``."""
+    scale = (1.0 - sim.impedance) * weight
+    return (-stop.stiffness * scale, -stop.damping * scale)
+
+
+def friction_solref(row: FrictionSpec, weight: float, sim: Simulation) -> tuple[float, float]:
+    """``solreffriction`` (direct form) that makes MuJoCo's frictionloss the static term
+    ``s sat(v / v0)``: a viscous ramp of slope s / v0 up to s, ``(0, -(s / v0) (1 - d) a0)``."""
+    return (0.0, -row.static / row.smoothing_velocity * (1.0 - sim.impedance) * weight)
+
+
+# --------------------------------------------------------------------------------------
 # Elements.
 
 
@@ -176,11 +232,6 @@ def _option(options: WriteOptions, sim: Simulation) -> etree._Element:
 
 def _defaults(sim: Simulation) -> etree._Element:
     default = etree.Element("default")
-    etree.SubElement(default, "joint", solreflimit=fmt_vec(sim.limit_solref),
-                     solreffriction=fmt_vec(sim.stiff_solref),
-                     solimpfriction=fmt_vec(sim.friction_solimp))  # fmt: skip
-    etree.SubElement(default, "tendon", solreffriction=fmt_vec(sim.stiff_solref),
-                     solimpfriction=fmt_vec(sim.friction_solimp))  # fmt: skip
     etree.SubElement(default, "equality", solref=fmt_vec(sim.stiff_solref),
                      solimp=fmt_vec(sim.solimp))  # fmt: skip
     visual = etree.SubElement(default, "default", attrib={"class": VISUAL})
@@ -214,36 +265,93 @@ def rail_static_friction(model: RobotModel) -> dict[str, float]:
     return {rail.coordinate: float(sum(rail.static)) for rail in physics.rail_friction(model)}
 
 
-def _joint(joint, coordinate, rail_static: dict[str, float]) -> etree._Element:
-    el = etree.Element("joint", name=joint.name, type=JOINT_TYPE[joint.kind],
-                       axis=fmt_vec(joint.axis))  # fmt: skip
-    el.set("range", fmt_vec([coordinate.lower, coordinate.upper]))
-    el.set("limited", "true" if coordinate.role == ACTUATED else "false")
-    if coordinate.damping:
-        el.set("damping", fmt(coordinate.damping))
-    friction = coordinate.friction + rail_static.get(coordinate.name, 0.0)
-    if friction:
-        el.set("frictionloss", fmt(friction))
+def joint_friction(model: RobotModel, exact: bool) -> dict[str, FrictionSpec]:
+    """Joint -> the friction row MuJoCo's ``damping`` and ``frictionloss`` carry on it: the
+    elbow and forearm rows; the wrist rows on ``wrist_alpha``, ``wrist_beta`` (``exact``) or
+    else, as a static row on each rail, their per-rail equivalent (its viscous part is the
+    tendons'), whose ramp ``sum_k s_k / v0_k`` is the per-rail law's slope at rest."""
+    rows = {row.variable: row for row in physics.coordinate_friction(model)}
+    if exact:
+        rows.update({row.variable: row for row in physics.wrist_body(model).friction})
+        return rows
+    for rail in physics.rail_friction(model):
+        static = float(sum(rail.static))
+        slope = float(sum(s / v0 for s, v0 in zip(rail.static, rail.smoothing, strict=True)))
+        rows[rail.coordinate] = FrictionSpec("wrist", rail.coordinate, 0.0, static,
+                                             static / slope)  # fmt: skip
+    return rows
+
+
+@dataclass(frozen=True)
+class _JointPhysics:
+    """What the file's joints carry beyond their axes: the friction rows, the stops, and
+    the inverse weights their direct-form soft constraints are scaled by."""
+
+    friction: dict
+    stops: dict
+    weights: dict
+    sim: Simulation
+
+
+def _joint_element(name: str, kind: str, axis, lower: float, upper: float,
+                   physics_: _JointPhysics) -> etree._Element:  # fmt: skip
+    el = etree.Element("joint", name=name, type=JOINT_TYPE[kind], axis=fmt_vec(axis))
+    el.set("range", fmt_vec([lower, upper]))
+    stop = physics_.stops.get(name)
+    el.set("limited", "true" if stop is not None else "false")
+    sim = physics_.sim
+    if stop is not None:
+        el.set("solreflimit", fmt_vec(limit_solref(stop, physics_.weights[name], sim)))
+        el.set("solimplimit", fmt_vec(sim.direct_solimp))
+    row = physics_.friction.get(name)
+    if row is not None:
+        if row.viscous:
+            el.set("damping", fmt(row.viscous))
+        el.set("frictionloss", fmt(row.static))
+        el.set("solreffriction", fmt_vec(friction_solref(row, physics_.weights[name], sim)))
+        el.set("solimpfriction", fmt_vec(sim.direct_solimp))
     return el
 
 
-def _body_element(model: RobotModel, name: str, joint, rail_static) -> etree._Element:
+def _body_element(model: RobotModel, name: str, joint, physics_: _JointPhysics,
+                  inertial: Inertial | None) -> etree._Element:  # fmt: skip
     body = model.body(name)
     el = etree.Element("body", name=name)
     _pose(el, joint.origin)
-    inertial = body.inertial
     if inertial is None and joint.kind != FIXED:
         inertial = Inertial.stand_in()
     if inertial is not None:
         el.append(_inertial(inertial))
     if joint.kind != FIXED:
-        coordinate = model.coordinate(joint.coordinate)
-        el.append(_joint(joint, coordinate, rail_static))
+        c = model.coordinate(joint.coordinate)
+        el.append(_joint_element(joint.name, joint.kind, joint.axis, c.lower, c.upper,
+                                 physics_))  # fmt: skip
     if body.mesh is not None:
         etree.SubElement(el, "geom", mesh=_mesh_name(body.mesh), attrib={"class": VISUAL})
     if body.collision_mesh is not None:
         etree.SubElement(el, "geom", mesh=_mesh_name(body.collision_mesh),
                          attrib={"class": COLLISION})  # fmt: skip
+    return el
+
+
+#: The weld's sites: bearing 1 on the ring, and the same point on the wrist body (away from
+#: both origins: MuJoCo treats a site within 1e-6 m of its body's origin as at the origin).
+RING_WELD_SITE = "wrist_ring_b1"
+WRIST_WELD_SITE = "wrist_rps_b1"
+
+
+def _wrist_element(wrist: physics.WristBody, physics_: _JointPhysics,
+                   bearing1: np.ndarray) -> etree._Element:  # fmt: skip
+    """The auxiliary wrist body: its six joints in one body (MuJoCo composes them in order,
+    ``Trans(xc, yc, zc) R_Y(alpha) R_Z(beta) R_X(gamma)``), at frame 5's origin."""
+    el = etree.Element("body", name=wrist.name, pos="0 0 0")
+    el.append(_inertial(wrist.inertial))
+    specs = {c.name: c for c in wrist.coordinates}
+    for joint in wrist.joints:
+        c = specs[joint.coordinate]
+        el.append(_joint_element(joint.name, joint.kind, joint.axis, c.lower, c.upper,
+                                 physics_))  # fmt: skip
+    etree.SubElement(el, "site", name=WRIST_WELD_SITE, pos=fmt_vec(bearing1 - wrist.centre))
     return el
 
 
@@ -255,7 +363,14 @@ def _sites(model: RobotModel) -> dict[str, list[tuple[str, np.ndarray]]]:
     return out
 
 
-def _worldbody(model: RobotModel, options: WriteOptions) -> etree._Element:
+def _bearing1(model: RobotModel) -> np.ndarray:
+    """Bearing 1 (frame 12's origin) in frame 13."""
+    mount = model.joint("wrist_ring_mount").origin
+    return -(mount[:3, :3] * mount[:3, 3][:, None]).sum(axis=0)
+
+
+def _worldbody(model: RobotModel, options: WriteOptions, wrist: physics.WristBody | None,
+               physics_: _JointPhysics) -> etree._Element:  # fmt: skip
     world = etree.Element("worldbody")
     parent = world
     if options.up == "z":
@@ -267,21 +382,38 @@ def _worldbody(model: RobotModel, options: WriteOptions) -> etree._Element:
     for joint in model.joints:
         children.setdefault(joint.parent, []).append(joint)
     sites = _sites(model)
-    rail_static = rail_static_friction(model)
+    bearing1 = _bearing1(model)
+    if wrist is not None:
+        sites.setdefault(wrist.ring, []).append((RING_WELD_SITE, bearing1))
 
     def visit(link: str, el: etree._Element) -> None:
         for name, point in sites.get(link, ()):
             etree.SubElement(el, "site", name=name, pos=fmt_vec(point))
         for joint in children.get(link, ()):
-            child = _body_element(model, joint.child, joint, rail_static)
+            inertial = model.body(joint.child).inertial
+            if wrist is not None and joint.child == wrist.ring:
+                inertial = wrist.ring_inertial
+            child = _body_element(model, joint.child, joint, physics_, inertial)
             el.append(child)
             visit(joint.child, child)
+        if wrist is not None and link == wrist.parent:  # last: its qpos after q1..q18's
+            el.append(_wrist_element(wrist, physics_, bearing1))
 
     visit(model.root, parent)
     return world
 
 
+def _joint_physics(model: RobotModel, wrist: physics.WristBody | None,
+                   sim: Simulation) -> _JointPhysics:  # fmt: skip
+    return _JointPhysics(
+        friction=joint_friction(model, wrist is not None),
+        stops={stop.coordinate: stop for stop in physics.hard_stops(model)},
+        weights=inverse_weights(model, wrist), sim=sim,
+    )  # fmt: skip
+
+
 def _tendons(model: RobotModel) -> etree._Element | None:
+    """The per-rail build's two fixed tendons: the wrist rows' viscous part."""
     rows = wrist_friction_map(model)
     tendon = etree.Element("tendon")
     for spec in model.friction:
@@ -298,10 +430,13 @@ def lock_name(coordinate: str) -> str:
     return f"{coordinate}_lock"
 
 
-def _equality(model: RobotModel) -> etree._Element:
+def _equality(model: RobotModel, wrist: physics.WristBody | None) -> etree._Element:
     eq = etree.Element("equality")
     for c in model.closures:
         etree.SubElement(eq, "connect", name=c.name, site1=c.frame_1, site2=c.frame_2)
+    if wrist is not None:
+        etree.SubElement(eq, "weld", name=wrist.weld, site1=WRIST_WELD_SITE,
+                         site2=RING_WELD_SITE)  # fmt: skip
     for c in model.coordinates:
         if c.role == PASSIVE:
             etree.SubElement(eq, "joint", name=lock_name(c.name), joint1=c.name,
@@ -325,16 +460,12 @@ def _actuators(model: RobotModel) -> etree._Element:
 
 
 def excluded_pairs(model: RobotModel) -> list[tuple[str, str]]:
-    """The SRDF's disabled collision pairs between bodies (the closure frames are sites)."""
-    bodies = {b.name for b in model.bodies}
-    pairs = srdf.adjacent_pairs(model) + list(model.designed_contacts)
-    out, seen = [], set()
-    for a, b in pairs:
-        key = frozenset((a, b))
-        if a in bodies and b in bodies and key not in seen:
-            seen.add(key)
-            out.append((a, b))
-    return out
+    """Every pair of the exo's bodies that carry collision geometry: the robot's own parts
+    never touch within its travel (its stops hold it), and their convex hulls overlap where
+    the real parts pass through each other's openings (docs/mujoco.md); contacts with
+    anything else (a person, the world) stay on."""
+    bodies = [b.name for b in model.bodies if b.collision_mesh is not None]
+    return [(a, b) for i, a in enumerate(bodies) for b in bodies[i + 1:]]
 
 
 def _contact(model: RobotModel) -> etree._Element:
@@ -344,15 +475,27 @@ def _contact(model: RobotModel) -> etree._Element:
     return contact
 
 
-def neutral_qpos(model: RobotModel) -> np.ndarray:
-    """The ``neutral`` keyframe's qpos: ``model.default_q`` in MuJoCo's order."""
+def qpos_coordinates(model: RobotModel, exact: bool = True) -> tuple[str, ...]:
+    """The file's joints in qpos (and dof) order: the tree depth first, q1..q18 first and
+    then (``exact``) the auxiliary wrist coordinates, the last child of frame 5's body."""
+    extra = physics.WRIST_COORDINATES if exact else ()
+    return tuple(model.depth_first_coordinates) + extra
+
+
+def neutral_qpos(model: RobotModel, exact: bool = True) -> np.ndarray:
+    """The ``neutral`` keyframe's qpos: ``model.default_q`` in MuJoCo's order, then the
+    auxiliary coordinates at the RPS variables of that pose (their defaults)."""
     index = {c.name: i for i, c in enumerate(model.coordinates)}
-    return np.array([model.default_q[index[name]] for name in model.depth_first_coordinates])
+    values = [model.default_q[index[name]] for name in model.depth_first_coordinates]
+    if exact:
+        values += [c.default for c in physics.wrist_body(model).coordinates]
+    return np.array(values)
 
 
-def _keyframe(model: RobotModel) -> etree._Element:
+def _keyframe(model: RobotModel, exact: bool) -> etree._Element:
     keyframe = etree.Element("keyframe")
-    etree.SubElement(keyframe, "key", name=NEUTRAL_KEY, qpos=fmt_vec(neutral_qpos(model)))
+    etree.SubElement(keyframe, "key", name=NEUTRAL_KEY,
+                     qpos=fmt_vec(neutral_qpos(model, exact)))  # fmt: skip
     return keyframe
 
 
@@ -361,19 +504,20 @@ def to_element(
 ) -> etree._Element:
     """The ``<mujoco>`` element; the leading comment is its preceding sibling."""
     options = options or WriteOptions()
+    wrist = physics.wrist_body(model) if options.exact_wrist_friction else None
     root = etree.Element("mujoco", model=model.robot_name)
     root.append(_compiler(options))
     root.append(_option(options, sim))
     root.append(_defaults(sim))
     root.append(_assets(model))
-    root.append(_worldbody(model, options))
-    tendon = _tendons(model)
+    root.append(_worldbody(model, options, wrist, _joint_physics(model, wrist, sim)))
+    tendon = None if wrist is not None else _tendons(model)
     if tendon is not None:
         root.append(tendon)
-    root.append(_equality(model))
+    root.append(_equality(model, wrist))
     root.append(_actuators(model))
     root.append(_contact(model))
-    root.append(_keyframe(model))
+    root.append(_keyframe(model, wrist is not None))
     root.addprevious(etree.Comment(urdf.header_text(model, "MJCF (MuJoCo)")))
     return root
 
@@ -390,7 +534,9 @@ def write(model: RobotModel, out_dir: Path, options: WriteOptions | None = None)
 
 
 __all__ = [
-    "FILENAME", "NEUTRAL_KEY", "SIMULATION", "Simulation", "excluded_pairs", "lock_name",
-    "motor_name", "neutral_qpos", "quaternion", "rail_static_friction", "tendon_name",
-    "to_bytes", "to_element", "wrist_friction_map", "write",
+    "FILENAME", "NEUTRAL_KEY", "RING_WELD_SITE", "SIMULATION", "Simulation", "WRIST_WELD_SITE",
+    "excluded_pairs", "friction_solref", "inverse_weights", "joint_friction", "limit_solref",
+    "lock_name", "motor_name", "neutral_qpos", "qpos_coordinates", "quaternion",
+    "rail_static_friction", "tendon_name", "to_bytes", "to_element", "tree",
+    "wrist_friction_map", "write",
 ]  # fmt: skip

@@ -15,6 +15,13 @@ the tests that hold them: ``docs/opensim.md``.
 - Loop closures are PointConstraints; Table 2's friction (``model.friction``) and the hard
   stops (``meii_model.robot.physics``) are forces OpenSim applies; the five actuated coordinates
   have CoordinateActuators.
+- With ``WriteOptions.wrist_friction`` "exact" (the default), the auxiliary wrist body
+  (``physics.wrist_body``): a Body on a CustomJoint from frame 5 whose six coordinates are the
+  RPS variables (``wrist_xc`` ... ``wrist_gamma``), welded to the ring (WeldConstraint), with
+  Table 2's wrist rows on ``wrist_alpha`` and ``wrist_beta``; it carries a share of the ring's
+  mass, which the ring's Body gives up. With "rails": the 18 coordinates of Table 6 only, the
+  wrist rows' viscous part as a BushingForce about (alpha, beta) and their static part as its
+  per-rail equivalent.
 """
 
 from __future__ import annotations
@@ -30,7 +37,7 @@ from meii_model.kinematics.rotations import rot_x, rot_y, rot_z, xyz_body_fixed_
 from meii_model.kinematics.serial import FIXED, PRISMATIC, REVOLUTE, JointSpec
 from meii_model.params import GRAVITY
 from meii_model.robot import physics
-from meii_model.robot.model import ACTUATED, DEPENDENT, Body, CoordinateSpec, RobotModel
+from meii_model.robot.model import ACTUATED, DEPENDENT, Body, CoordinateSpec, Inertial, RobotModel
 from meii_model.writers._format import WriteOptions, fmt, fmt_vec, write_file, xml_bytes
 
 #: The file's name in a build folder (the same for both arms; the arm is in the model's name).
@@ -213,9 +220,11 @@ def _frame_path(body: str) -> str:
     return GROUND_PATH if body == "world" else f"/bodyset/{body}"
 
 
-def _body(parent: etree._Element, body: Body, options: WriteOptions) -> None:
+def _body(parent: etree._Element, body: Body, options: WriteOptions,
+          inertial: Inertial | None = None) -> None:  # fmt: skip
+    """A Body; ``inertial`` (default: the body's own) is what the file gives it."""
     element = _sub(parent, "Body", name=body.name)
-    inertial = body.inertial
+    inertial = body.inertial if inertial is None else inertial
     if inertial is None:  # frame 12 (errata 16): a massless frame
         mass, com, inertia = 0.0, np.zeros(3), np.zeros((3, 3))
     else:
@@ -245,6 +254,59 @@ def _coordinate(parent: etree._Element, spec: CoordinateSpec) -> None:
     # to close the loops, while it keeps the rails (and everything else) where they are set.
     free = "true" if spec.role == DEPENDENT else "false"
     _sub(element, "is_free_to_satisfy_constraints", free)
+
+
+def _aux_coordinate(parent: etree._Element, spec: physics.AuxiliaryCoordinate) -> None:
+    """An auxiliary coordinate: never locked, never clamped, free to close the weld."""
+    element = _sub(parent, "Coordinate", name=spec.name)
+    _sub(element, "default_value", fmt(spec.default))
+    _sub(element, "default_speed_value", "0")
+    _sub(element, "range", fmt_vec([spec.lower, spec.upper]))
+    _sub(element, "clamped", "false")
+    _sub(element, "locked", "false")
+    _sub(element, "is_free_to_satisfy_constraints", "true")
+
+
+def _mass_element(parent: etree._Element, inertial: Inertial) -> None:
+    _sub(parent, "mass", fmt(inertial.mass))
+    _sub(parent, "mass_center", fmt_vec(inertial.com))
+    i = inertial.inertia
+    _sub(parent, "inertia", fmt_vec([i[0, 0], i[1, 1], i[2, 2], i[0, 1], i[0, 2], i[1, 2]]))
+
+
+def _wrist_body(bodies: etree._Element, joints: etree._Element,
+                wrist: physics.WristBody) -> None:  # fmt: skip
+    """The auxiliary wrist body and its six-coordinate CustomJoint from frame 5."""
+    _mass_element(_sub(bodies, "Body", name=wrist.name), wrist.inertial)
+    merged = _merge(list(wrist.joints))
+    element = _sub(joints, "CustomJoint", name=wrist.name)
+    offset = f"{merged.parent}_offset"
+    _sub(element, "socket_parent_frame", offset)
+    _sub(element, "socket_child_frame", _frame_path(wrist.name))
+    axes = spatial_transform(merged.motions)
+    coordinates = _sub(element, "coordinates")
+    specs = {c.name: c for c in wrist.coordinates}
+    for axis in axes:
+        if axis.coordinate:
+            _aux_coordinate(coordinates, specs[axis.coordinate])
+    _offset_frame(_sub(element, "frames"), offset, merged.parent, merged.origin)
+    transform = _sub(element, "SpatialTransform")
+    for axis in axes:
+        _transform_axis(transform, axis)
+
+
+#: The weld's frame on the ring: at the RPS ring centre, the ring's axes.
+RING_CENTRE_FRAME = "wrist_ring_centre"
+
+
+def _wrist_weld(objects: etree._Element, wrist: physics.WristBody) -> None:
+    element = _sub(objects, "WeldConstraint", name=wrist.weld)
+    _sub(element, "socket_frame1", _frame_path(wrist.name))
+    _sub(element, "socket_frame2", RING_CENTRE_FRAME)
+    frame = _sub(_sub(element, "frames"), "PhysicalOffsetFrame", name=RING_CENTRE_FRAME)
+    _sub(frame, "socket_parent", _frame_path(wrist.ring))
+    _sub(frame, "translation", fmt_vec(wrist.centre))
+    _sub(frame, "orientation", "0 0 0")
 
 
 def _offset_frame(parent: etree._Element, name: str, body: str, origin: np.ndarray) -> None:
@@ -286,7 +348,8 @@ def _transform_axis(parent: etree._Element, axis: TransformAxis) -> None:
         _sub(function, "value", "0")
 
 
-def _constraints(parent: etree._Element, model: RobotModel) -> None:
+def _constraints(parent: etree._Element, model: RobotModel,
+                 wrist: physics.WristBody | None) -> None:  # fmt: skip
     objects = _set(parent, "ConstraintSet", "constraintset")
     for closure in model.closures:
         element = _sub(objects, "PointConstraint", name=closure.name)
@@ -294,11 +357,14 @@ def _constraints(parent: etree._Element, model: RobotModel) -> None:
         _sub(element, "socket_body_2", _frame_path(closure.body_2))
         _sub(element, "location_body_1", fmt_vec(closure.point_1))
         _sub(element, "location_body_2", fmt_vec(closure.point_2))
+    if wrist is not None:
+        _wrist_weld(objects, wrist)
 
 
-def _forces(parent: etree._Element, model: RobotModel) -> None:
+def _forces(parent: etree._Element, model: RobotModel,
+            wrist: physics.WristBody | None) -> None:  # fmt: skip
     objects = _set(parent, "ForceSet", "forceset")
-    _friction_forces(objects, model)
+    _friction_forces(objects, model, wrist)
     _stop_forces(objects, model)
     for spec in model.coordinates:
         if spec.role == ACTUATED:
@@ -321,18 +387,21 @@ RPS_FRAME_ORIENTATION = (np.pi / 2, np.pi / 2, 0.0)
 WRIST_BUSHING = "wrist_rps_friction"
 
 
-def _friction_forces(objects: etree._Element, model: RobotModel) -> None:
+def _friction_forces(objects: etree._Element, model: RobotModel,
+                     wrist: physics.WristBody | None) -> None:  # fmt: skip
     """Table 2 (``model.friction``): the elbow and forearm rows as ExpressionBasedCoordinate
-    Forces ``-b*qdot-s*tanh(qdot/v0)``; the wrist rows' viscous part exactly, as a
-    BushingForce whose deflection angles are (alpha, beta, gamma); their static part as its
-    per-rail equivalent (``physics.rail_friction``) on q12-q14."""
-    for row in physics.coordinate_friction(model):
+    Forces ``-b*qdot-s*min(1,max(-1,qdot/v0))``; the wrist rows the same on the auxiliary
+    body's ``wrist_alpha`` and ``wrist_beta`` (``wrist`` given), or else their viscous part as
+    a BushingForce whose deflection angles are (alpha, beta, gamma) and their static part as
+    its per-rail equivalent (``physics.rail_friction``) on q12-q14."""
+    rows = list(physics.coordinate_friction(model)) + list(wrist.friction if wrist else ())
+    for row in rows:
         element = _sub(objects, "ExpressionBasedCoordinateForce", name=f"{row.variable}_friction")
         _sub(element, "coordinate", row.variable)
-        _sub(element, "expression", physics.coordinate_expression(row, fmt))
-    rows = {row.variable: row for row in physics.rps_friction(model)}
-    if rows:
-        _wrist_bushing(objects, model, rows)
+        _sub(element, "expression", physics.friction_expression(row, fmt))
+    wrist_rows = {row.variable: row for row in physics.rps_friction(model)}
+    if wrist_rows and wrist is None:
+        _wrist_bushing(objects, model, wrist_rows)
         for rail in physics.rail_friction(model):
             name = f"{rail.coordinate}_static_friction"
             element = _sub(objects, "ExpressionBasedCoordinateForce", name=name)
@@ -359,26 +428,19 @@ def _wrist_bushing(objects: etree._Element, model: RobotModel, rows: dict) -> No
     _sub(element, "translational_damping", "0 0 0")
 
 
-def limit_force_unit(stop: physics.HardStop) -> float:
-    """SI units per CoordinateLimitForce unit: OpenSim reads a rotational coordinate's limits
-    and transition in degrees, its stiffness in N m/deg and its damping in N m s/deg (rad per
-    deg); a translational one's in SI (1)."""
-    return 1.0 if physics.is_prismatic(stop) else np.pi / 180.0
-
-
 def _stop_forces(objects: etree._Element, model: RobotModel) -> None:
-    """A CoordinateLimitForce per hard stop (:func:`limit_force_unit`)."""
+    """An ExpressionBasedCoordinateForce ``<coordinate>_stop`` per hard stop: the
+    one-sided spring-damper of ``physics.HardStop.force`` (a CoordinateLimitForce's damping
+    pulls a joint back into its stop on the way out, which no MuJoCo limit can)."""
     for stop in physics.hard_stops(model):
-        w = limit_force_unit(stop)
-        element = _sub(objects, "CoordinateLimitForce", name=f"{stop.coordinate}_stop")
+        element = _sub(objects, "ExpressionBasedCoordinateForce", name=stop_name(stop.coordinate))
         _sub(element, "coordinate", stop.coordinate)
-        _sub(element, "upper_stiffness", fmt(stop.stiffness * w))
-        _sub(element, "upper_limit", fmt(stop.upper / w))
-        _sub(element, "lower_stiffness", fmt(stop.stiffness * w))
-        _sub(element, "lower_limit", fmt(stop.lower / w))
-        _sub(element, "damping", fmt(stop.damping * w))
-        _sub(element, "transition", fmt(stop.transition / w))
-        _sub(element, "compute_dissipation_energy", "false")
+        _sub(element, "expression", physics.stop_expression(stop, fmt))
+
+
+def stop_name(coordinate: str) -> str:
+    """The stop force of a coordinate: ``<coordinate>_stop``."""
+    return f"{coordinate}_stop"
 
 
 def to_element(model: RobotModel, options: WriteOptions | None = None) -> etree._Element:
@@ -392,16 +454,20 @@ def to_element(model: RobotModel, options: WriteOptions | None = None) -> etree.
     _sub(element, "force_units", "N")
     _sub(element, "gravity", fmt_vec(GRAVITY))
     _sub(element, "Ground", name="ground")
+    wrist = physics.wrist_body(model) if options.exact_wrist_friction else None
     bodies = _set(element, "BodySet", "bodyset")
     helpers = helper_links(model)
     for body in model.bodies:
         if body.name != "world" and body.name not in helpers:
-            _body(bodies, body, options)
+            ring = wrist is not None and body.name == wrist.ring
+            _body(bodies, body, options, wrist.ring_inertial if ring else None)
     joints = _set(element, "JointSet", "jointset")
     for joint in osim_joints(model):
         _joint(joints, joint, model)
-    _constraints(element, model)
-    _forces(element, model)
+    if wrist is not None:
+        _wrist_body(bodies, joints, wrist)
+    _constraints(element, model, wrist)
+    _forces(element, model, wrist)
     return root
 
 
@@ -411,7 +477,7 @@ def write(model: RobotModel, out_dir: Path, options: WriteOptions | None = None)
 
 
 __all__ = [
-    "DOCUMENT_VERSION", "FILENAME", "RPS_FRAME_ORIENTATION", "WRIST_BUSHING",
-    "limit_force_unit", "OsimJoint", "TransformAxis", "osim_joints",
-    "orientation", "spatial_transform", "to_element", "write",
+    "DOCUMENT_VERSION", "FILENAME", "RING_CENTRE_FRAME", "RPS_FRAME_ORIENTATION",
+    "WRIST_BUSHING", "OsimJoint", "TransformAxis", "osim_joints", "orientation",
+    "spatial_transform", "stop_name", "to_element", "write",
 ]  # fmt: skip

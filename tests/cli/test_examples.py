@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import contextlib
 import importlib.util
+import json
 import re
 import shlex
+import shutil
 
 import click
 import pytest
@@ -28,12 +31,46 @@ def test_example_files_are_a_fresh_generation():
         assert (EXAMPLES / name).read_text(encoding="utf-8") == text, name
 
 
+def readme_build_example() -> list[str]:
+    """The README's build example, the command line of the ``sh`` block under ``### build``
+    that builds the example subject, as its arguments."""
+    text = (REPO / "README.md").read_text(encoding="utf-8")
+    section = text.split("### build\n", 1)[1].split("\n### ", 1)[0]
+    lines = re.findall(r"^meii-model build [^\n]*--config examples/subject\.toml[^\n]*$", section,
+                       re.M)  # fmt: skip
+    assert len(lines) == 1, lines
+    return shlex.split(lines[0])[1:]
+
+
 @pytest.fixture(scope="module")
-def left_build(tmp_path_factory):
-    out = tmp_path_factory.mktemp("examples") / "left"
-    result = run("build", "--arm", "left", "--config", EXAMPLES / "subject.toml", "--out", out)
+def readme_build(tmp_path_factory):
+    """The README's build example run exactly as written (``--validate`` and all), in a
+    working directory that has the examples/ folder: (the build folder, the result)."""
+    cwd = tmp_path_factory.mktemp("readme")
+    shutil.copytree(EXAMPLES, cwd / "examples")
+    with contextlib.chdir(cwd):
+        result = CliRunner().invoke(cli, readme_build_example())
+    return cwd / "build" / "left", result
+
+
+@pytest.fixture(scope="module")
+def left_build(readme_build):
+    return readme_build[0]
+
+
+def test_the_readme_build_example_validates(readme_build):
+    """The left arm of examples/subject.toml, every file validated (the passive drop in
+    MuJoCo against OpenSim's included), exit code 0."""
+    assert readme_build_example() == ["build", "--arm", "left", "--config",
+                                      "examples/subject.toml", "--out", "build/left", "--force",
+                                      "--validate"]  # fmt: skip
+    folder, result = readme_build
     assert result.exit_code == 0, result.output
-    return out
+    assert "FAIL" not in result.output
+    report = json.loads((folder / "validation.json").read_text(encoding="utf-8"))
+    assert report["passed"] and report["arm"] == "left"
+    drop = [c for c in report["checks"] if c["name"].startswith("drop: mjcf/mujoco ~")]
+    assert len(drop) == 2 and all(c["passed"] for c in drop)
 
 
 def test_readme_motion_example(left_build, tmp_path, monkeypatch):

@@ -39,14 +39,17 @@ def models():
 
 @pytest.fixture(scope="session")
 def dynamics(models):
-    """arm -> Dynamics with the model's friction (Table 2)."""
-    return {arm: Dynamics(model) for arm, model in models.items()}
+    """arm -> Dynamics with the model's friction (Table 2) and stops. The properties hold
+    everywhere, and their finite differences step past the range's edges: these dynamics
+    take states beyond the travel (``beyond_travel``; the refusal has a test of its own)."""
+    return {arm: Dynamics(model, beyond_travel=True) for arm, model in models.items()}
 
 
 @pytest.fixture(scope="session")
 def frictionless(models):
-    """arm -> Dynamics with friction off."""
-    return {arm: Dynamics(model, friction=False) for arm, model in models.items()}
+    """arm -> Dynamics with friction off (states beyond the travel taken, as above)."""
+    return {arm: Dynamics(model, friction=False, beyond_travel=True)
+            for arm, model in models.items()}  # fmt: skip
 
 
 def anatomical_ranges(model) -> dict[str, tuple[float, float]]:
@@ -104,7 +107,7 @@ _DYNAMICS = {}
 
 def _default_dynamics() -> Dynamics:
     if "right" not in _DYNAMICS:
-        _DYNAMICS["right"] = Dynamics(build_model("right"))
+        _DYNAMICS["right"] = Dynamics(build_model("right"), beyond_travel=True)
     return _DYNAMICS["right"]
 
 

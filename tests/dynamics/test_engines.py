@@ -1,13 +1,12 @@
 """The closed-chain dynamics against two independent engines reading the written files.
 
 - OpenSim (Simbody's constrained dynamics) on the .osim: the state set from our RPS
-  solution (positions and speeds consistent with the loops), our inverse-dynamics forces
-  applied through the file's CoordinateActuators, accelerations realized. The file's
-  friction acts too: Table 2's elbow and forearm rows (viscous + tanh static) and the wrist
-  rows' viscous part about alpha and beta (a BushingForce), which our dynamics carries the
-  same way (the wrist rows reaching the rails through the velocity map). The file's
-  per-rail equivalents of the wrist's static friction and its hard stops are switched off
-  in OpenSim, and the wrist's static rows in ours: those two are not the same law.
+  solution (positions and speeds consistent with the loops, the wrist body's coordinates at
+  the RPS variables and their rates, so that its weld holds), our inverse-dynamics forces
+  applied through the file's CoordinateActuators, accelerations realized. Every force of the
+  file acts: Table 2's friction (viscous + ramped static, the wrist rows on the wrist body's
+  alpha and beta) and the hard stops, the laws our dynamics carries (the wrist rows
+  reaching the rails through the velocity map; the stops zero within the travel).
 - Pinocchio on the URDF: passive joints locked (``buildReducedModel``), the closure frame
   pairs as ``RigidConstraintModel``s (3D), constrained forward dynamics. The URDF's
   stand-in inertials on the model's massless links (there for Gazebo and pybullet) are
@@ -16,35 +15,22 @@
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import numpy as np
 import pytest
 
 from meii_model.dynamics import ACTUATED_COORDINATES, Dynamics
+from meii_model.kinematics.rps import FORWARD, VARIABLE_INDEX, velocity_map
 from meii_model.kinematics.serial import COORDINATE_INDEX, COORDINATE_NAMES
+from meii_model.kinematics.serial_map import rps_from_serial
 from meii_model.params import GRAVITY
-from meii_model.robot.model import PASSIVE, FrictionSpec
+from meii_model.robot import physics
+from meii_model.robot.model import PASSIVE
 from meii_model.writers import osim as osim_writer
 from meii_model.writers import urdf as urdf_writer
 from tests.dynamics.conftest import relative, sample_states
 
 STATES = 50
 ARMS = ("right", "left")
-
-
-def file_friction(model) -> tuple[FrictionSpec, ...]:
-    """The friction the .osim applies with its rail statics off: Table 2's rows, the wrist
-    rows without their static term."""
-    return tuple(replace(spec, static=0.0) if spec.variable in ("alpha", "beta") else spec
-                 for spec in model.friction)  # fmt: skip
-
-
-def switched_off(force) -> bool:
-    """The .osim forces that are not the model's friction law: hard stops (outside the
-    range only, but smooth near it) and the rails' static equivalents of the wrist rows."""
-    return (force.getConcreteClassName() == "CoordinateLimitForce"
-            or force.getName().endswith("_static_friction"))  # fmt: skip
 
 
 # --------------------------------------------------------------------------------------
@@ -59,15 +45,10 @@ class OpenSimChain:
 
         osim = opensim_module()
         self.model = osim.Model(str(path))
-        forces = self.model.getForceSet()
-        self.off = []
-        for i in range(forces.getSize()):
-            if switched_off(forces.get(i)):
-                forces.get(i).set_appliesForce(False)
-                self.off.append(forces.get(i).getName())
         self.state = self.model.initSystem()
         coords = self.model.getCoordinateSet()
         self.coordinates = [coords.get(name) for name in COORDINATE_NAMES]
+        self.wrist = [coords.get(name) for name in physics.WRIST_COORDINATES]
         self.actuators = {}
         forces = self.model.getForceSet()
         for i in range(forces.getSize()):
@@ -84,6 +65,13 @@ class OpenSimChain:
             if not coordinate.getLocked(self.state):
                 coordinate.setValue(self.state, float(value), False)
                 coordinate.setSpeedValue(self.state, float(speed))
+        qp = rps_from_serial(q[None, 8:17])
+        rates = velocity_map(qp, FORWARD)[0] @ qdot[11:14]  # the RPS variables' rates
+        values = physics.wrist_values(q)[0]
+        speeds = [rates[VARIABLE_INDEX[v]] for v in physics.WRIST_VARIABLES]
+        for coordinate, value, speed in zip(self.wrist, values, speeds, strict=True):
+            coordinate.setValue(self.state, float(value), False)
+            coordinate.setSpeedValue(self.state, float(speed))
         for name, force in zip(ACTUATED_COORDINATES, tau, strict=True):
             self.actuators[name].setOverrideActuation(self.state, float(force))
         self.model.realizeAcceleration(self.state)
@@ -104,7 +92,10 @@ def test_the_osim_has_an_actuator_on_every_actuated_coordinate_and_locks_the_pas
         opensim_chains, models, arm):  # fmt: skip
     chain = opensim_chains[arm]
     assert sorted(chain.actuators) == sorted(ACTUATED_COORDINATES)
-    assert len(chain.off) >= 3  # the stops and the rails' static equivalents were found
+    forces = chain.model.getForceSet()
+    names = {forces.get(i).getName() for i in range(forces.getSize())}
+    assert {"wrist_alpha_friction", "wrist_beta_friction"} <= names  # Table 2's wrist rows
+    assert not any(name.endswith("_static_friction") for name in names)  # no rail equivalent
     for spec, coordinate in zip(models[arm].coordinates, chain.coordinates, strict=True):
         assert coordinate.getLocked(chain.state) == (spec.role == PASSIVE)
 
@@ -113,7 +104,7 @@ def test_the_osim_has_an_actuator_on_every_actuated_coordinate_and_locks_the_pas
 def test_opensim_realizes_the_accelerations_of_our_inverse_dynamics(opensim_chains, models,
                                                                     arm):  # fmt: skip
     model = models[arm]
-    dyn = Dynamics(model, friction=file_friction(model))
+    dyn = Dynamics(model)
     u, du, ddu = sample_states(dyn, STATES, seed=1)
     state = dyn.state(u)
     tau = dyn.inverse(u, du, ddu)
@@ -133,7 +124,7 @@ def test_opensim_forward_dynamics_equals_ours(opensim_chains, models, arm):
     """Forces drawn within the actuators' limits; OpenSim's accelerations of all 18
     coordinates equal ours, the dependent ones through T u_ddot + T_dot u_dot."""
     model = models[arm]
-    dyn = Dynamics(model, friction=file_friction(model))
+    dyn = Dynamics(model)
     u, du, _ = sample_states(dyn, STATES, seed=2)
     rng = np.random.default_rng(3)
     effort = np.array([model.coordinate(name).effort for name in ACTUATED_COORDINATES])

@@ -22,6 +22,7 @@ from meii_model.kinematics.serial import (
     frame_poses,
 )
 from meii_model.kinematics.serial_map import serial_from_rps
+from meii_model.robot import physics
 from meii_model.robot.model import DEPENDENT, MIRROR_TRANSFORM, PASSIVE, build_model
 from meii_model.writers import osim
 from tests.conftest import ALPHA_BETA, XC, configurations
@@ -84,9 +85,9 @@ def wrist_rails(draw):
 def test_loads_without_warning_and_default_pose_closes_the_loops(engines, models, arm):
     engine, model = engines[arm], models[arm]
     assert engine.log == ""
-    # 3 per PointConstraint, 1 per locked (passive) coordinate.
+    # 3 per PointConstraint, 6 for the wrist body's weld, 1 per locked (passive) coordinate.
     n_passive = sum(c.role == PASSIVE for c in model.coordinates)
-    assert engine.default_constraint_errors.shape == (6 + n_passive,)
+    assert engine.default_constraint_errors.shape == (6 + 6 + n_passive,)
     assert np.max(np.abs(engine.default_constraint_errors)) < 1e-9
     assert engine.locked == tuple(c.role == PASSIVE for c in model.coordinates)
     passive = [c.q - 1 for c in model.coordinates if c.role == PASSIVE]
@@ -143,7 +144,11 @@ def test_link_poses_equal_the_models_joints_and_mirror(engines, models, q):
     right = engines["right"].link_poses(q)
     left = engines["left"].link_poses(q)
     expected = models["right"].link_poses(q)
-    assert set(right) == set(left) == set(models["right"].frame_bodies.values())
+    wrist = physics.wrist_body(models["right"])
+    assert set(right) == set(left) == set(models["right"].frame_bodies.values()) | {wrist.name}
+    centre = np.eye(4)
+    centre[:3, 3] = wrist.centre
+    expected[wrist.name] = expected[wrist.ring] @ centre  # the wrist body: on the ring's centre
     for name, pose in right.items():
         assert pose.shape == (len(q), 4, 4)
         np.testing.assert_allclose(pose, expected[name], rtol=0, atol=1e-9, err_msg=name)
@@ -156,7 +161,7 @@ def test_link_poses_equal_the_models_joints_and_mirror(engines, models, q):
 def test_loops_close_where_the_rps_solver_says_and_not_elsewhere(engines, arm, q):
     engine = engines[arm]
     errors = engine.constraint_errors(q)
-    assert errors.shape == (1, 6)
+    assert errors.shape == (1, 6 + 6)  # the loops' points, the wrist body's weld
     assert np.max(np.abs(errors)) < 1e-9
     tampered = q.copy()
     tampered[COORDINATE_INDEX["slider2_rotation"]] += 1e-3

@@ -18,12 +18,12 @@ from meii_model.engines import opensim_analysis  # noqa: E402
 from meii_model.engines.opensim_simulation import LOOP_TOLERANCE, simulate  # noqa: E402
 from meii_model.robot import physics  # noqa: E402
 from meii_model.robot.model import build_model  # noqa: E402
+from meii_model.validate import tolerances  # noqa: E402
 from tests.conftest import REPO  # noqa: E402
 
 ARMS = ("right", "left")
-FRICTION = ("elbow_flexion_friction", "forearm_pronation_friction", "wrist_rps_friction",
-            "rail1_translation_static_friction", "rail2_translation_static_friction",
-            "rail3_translation_static_friction")  # fmt: skip
+FRICTION = ("elbow_flexion_friction", "forearm_pronation_friction", "wrist_alpha_friction",
+            "wrist_beta_friction")  # fmt: skip
 
 
 @pytest.fixture(scope="session")
@@ -34,8 +34,10 @@ def osim_builds(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def drops(osim_builds):
-    """arm -> a 1 s passive drop from neutral at the recommended settings."""
-    return {arm: simulate(osim_builds[arm] / "meii_exo.osim", 1.0) for arm in ARMS}
+    """arm -> a 0.5 s passive drop from neutral at the recommended settings (the wrist lands
+    on rail 1's stop by 0.06 s and is at rest by 0.3 s; benchmarks/bench_opensim.py runs the
+    whole second)."""
+    return {arm: simulate(osim_builds[arm] / "meii_exo.osim", 0.5) for arm in ARMS}
 
 
 def _excursion(model, sim):
@@ -54,18 +56,21 @@ def test_passive_drop_stays_within_the_stops_with_the_loops_closed(drops, arm):
     assert sim.log == ""
     over = _excursion(model, sim)
     for name, value in over.items():
-        limit = 1e-3 if name.startswith("rail") else math.radians(1.0)
+        limit = tolerances.STOP_LENGTH if name.startswith("rail") else tolerances.STOP_ANGLE
         assert value <= limit, (name, value)
     # The wrist does fall onto a rail's stop (rail 1 reaches its upper limit).
     assert sim.coordinate("rail1_translation").max() > model.coordinate("rail1_translation").upper
     assert sim.loop_gap.max() < LOOP_TOLERANCE
-    assert np.all(np.diff(sim.energy) < 1e-6)  # passive: friction and stops only dissipate
+    # passive: friction and the stops' damping only dissipate (the energy counts the stops'
+    # springs, which OpenSim does not: opensim_simulation.stop_springs)
+    assert np.all(np.diff(sim.energy) < 1e-6)
 
 
 def test_the_drop_loses_energy_exactly_as_its_friction_and_stops_say(osim_builds):
-    """E(0) - E(t) equals the work of Table 2's friction (the model's law, the wrist rows as
-    the file carries them) and of the stops' damping, integrated along the trajectory: no
-    force in the file does work the model does not give it."""
+    """E(0) - E(t) equals the work of Table 2's friction (the model's law, the wrist rows
+    about alpha and beta) and of the stops' dissipation (their force minus their spring's),
+    integrated along the trajectory: no force in the file does work the model does not give
+    it."""
     from meii_model.kinematics.rps import VARIABLE_INDEX
     from meii_model.kinematics.velocities import coordinate_velocity_map
     from meii_model.validate.checks.friction import model_power
@@ -81,7 +86,7 @@ def test_the_drop_loses_energy_exactly_as_its_friction_and_stops_say(osim_builds
         p = model_power(model, q, u, qp_dot)
         for stop in physics.hard_stops(model):
             k = names.index(stop.coordinate)
-            p += float(stop.damping_force(q[k], u[k])) * u[k]
+            p += float(stop.force(q[k], u[k]) - stop.force(q[k], 0.0)) * u[k]
         power.append(p)
     power = np.array(power)
     work = np.sum((power[1:] + power[:-1]) / 2 * np.diff(sim.time))
@@ -93,7 +98,7 @@ def test_the_drop_loses_energy_exactly_as_its_friction_and_stops_say(osim_builds
 def test_the_stops_alone_hold_the_joints(osim_builds):
     """Friction off: the fall is faster, and the stops still stop it near the limits."""
     model = build_model("right")
-    sim = simulate(osim_builds["right"] / "meii_exo.osim", 1.0, disabled=FRICTION)
+    sim = simulate(osim_builds["right"] / "meii_exo.osim", 0.5, disabled=FRICTION)
     over = _excursion(model, sim)
     elbow = sim.coordinate("elbow_flexion")
     assert elbow.max() > model.coordinate("elbow_flexion").upper  # it reached the stop
@@ -103,18 +108,18 @@ def test_the_stops_alone_hold_the_joints(osim_builds):
     assert abs(elbow[-1] - model.coordinate("elbow_flexion").upper) < math.radians(0.1)
 
 
-def _friction_power(path, q, u, only):
+def _friction_power(path, q, u, only, qp_dot):
     """Power (W) of the named forces as OpenSim applies them (validation's own probe)."""
     from meii_model.engines.opensim_engine import load
     from meii_model.validate.checks.friction import opensim_power
 
-    return opensim_power(load(path), q, u, sorted(only))
+    return opensim_power(load(path), q, u, sorted(only), qp_dot)
 
 
 @pytest.mark.parametrize("arm", ARMS)
 def test_osim_friction_is_table2(osim_builds, arm):
-    """Elbow and forearm rows exactly; the wrist rows' viscous part exactly about alpha and
-    beta (the BushingForce), at a tilted wrist moving on all three rails."""
+    """Elbow and forearm rows exactly, inside their static ramp too; the wrist rows exactly
+    about alpha and beta (on the wrist body), at a tilted wrist moving on all three rails."""
     from meii_model.kinematics.rps import FORWARD, solve_rps, velocity_map
     from meii_model.kinematics.serial_map import serial_from_rps
     from meii_model.kinematics.velocities import serial_rates
@@ -128,17 +133,19 @@ def test_osim_friction_is_table2(osim_builds, arm):
     rails_dot = np.array([0.03, -0.02, 0.01])
     qp_dot = velocity_map(qp[None], FORWARD)[0] @ rails_dot
     u = np.zeros(18)
-    u[5], u[7] = 0.7, -0.013  # the forearm inside its tanh transition
+    u[5], u[7] = 0.7, -0.0013  # the forearm inside its static ramp (|v| < v0)
     u[8:17] = serial_rates(qp[None], qp_dot[None])[0]
     rows = {row.variable: row for row in model.friction}
     for force, name in (("elbow_flexion_friction", "elbow_flexion"),
                         ("forearm_pronation_friction", "forearm_pronation")):  # fmt: skip
         speed = u[[c.name for c in model.coordinates].index(name)]
         want = float(rows[name].torque(speed)) * speed
-        assert _friction_power(path, q, u, {force}) == pytest.approx(want, rel=1e-12)
+        assert _friction_power(path, q, u, {force}, qp_dot) == pytest.approx(want, rel=1e-12)
     alpha_dot, beta_dot = qp_dot[6], qp_dot[7]
-    want = -(rows["alpha"].viscous * alpha_dot**2 + rows["beta"].viscous * beta_dot**2)
-    assert _friction_power(path, q, u, {"wrist_rps_friction"}) == pytest.approx(want, rel=1e-12)
+    want = (float(rows["alpha"].torque(alpha_dot)) * alpha_dot
+            + float(rows["beta"].torque(beta_dot)) * beta_dot)  # fmt: skip
+    wrist = {"wrist_alpha_friction", "wrist_beta_friction"}
+    assert _friction_power(path, q, u, wrist, qp_dot) == pytest.approx(want, rel=1e-12)
 
 
 def test_rail_equivalent_is_exact_for_one_rail_alone():
@@ -192,8 +199,9 @@ def test_states_file_route_to_reporter_and_analyze_tool(osim_builds, route, arm)
     full.initSystem()
     for state in opensim_analysis.states_trajectory(full, states):
         full.realizeVelocity(state)
-        assert np.max(np.abs(state.getQErr().to_numpy())) < 1e-12
-        assert np.max(np.abs(state.getUErr().to_numpy())) < 1e-12
+        assert np.max(np.abs(state.getQErr().to_numpy())) < 5e-12
+        # the loops' and the wrist body's weld's velocity errors: the file's 12 digits
+        assert np.max(np.abs(state.getUErr().to_numpy())) < 5e-12
     api, api_log = opensim_analysis.analyze(osim_builds[arm] / "meii_exo.osim", states,
                                             folder / "api")  # fmt: skip
     xml, xml_log = opensim_analysis.run_setup(folder / "trial_analyze.xml")
@@ -206,14 +214,50 @@ def test_states_file_route_to_reporter_and_analyze_tool(osim_builds, route, arm)
     assert np.max(np.abs(a[:, x:x + 3] - com)) < 1e-12
 
 
-def test_example_script_simulates_a_build(osim_builds):
+def test_example_script_simulates_a_build_within_the_effort_limits(osim_builds):
+    """A control of 3 on the elbow asks for 30 N m, which OpenSim would apply (below); the
+    example's controller applies the actuator's bound, 1: the motor's 10 N m."""
     script = REPO / "examples" / "simulate_opensim.py"
     result = subprocess.run(
-        [sys.executable, str(script), str(osim_builds["right"]), "--duration", "0.1"],
-        capture_output=True, text=True, timeout=60, check=False,
+        [sys.executable, str(script), str(osim_builds["right"]), "--duration", "0.05",
+         "--control", "elbow_flexion_actuator=3"],
+        capture_output=True, text=True, timeout=120, check=False,
     )  # fmt: skip
     assert result.returncode == 0, result.stderr
+    assert "control 3 asked, 1 applied (bounds -1 .. 1), 10 N m or N" in result.stdout
     assert "loop gap" in result.stdout
+
+
+def test_opensim_applies_a_control_beyond_its_bounds_and_the_bounded_controller_does_not(
+        osim_builds):  # fmt: skip
+    """What OpenSim 4.6 does with a CoordinateActuator's min_control / max_control in a
+    forward simulation: nothing (a control of 3 applies 3 times optimal_force);
+    ``bounded_controller`` clips it to the bound (both arms' files hold the same actuators)."""
+    from meii_model.engines.opensim_engine import opensim_module
+    from meii_model.engines.opensim_simulation import bounded_controller
+
+    osim = opensim_module()
+    for arm in ARMS:
+        applied = {}
+        for bounded in (False, True):
+            model = osim.Model(str(osim_builds[arm] / "meii_exo.osim"))
+            controls = {"elbow_flexion_actuator": 3.0, "rail2_translation_actuator": -2.0}
+            if bounded:
+                bounded_controller(model, controls)
+            else:
+                controller = osim.PrescribedController()
+                for name, value in controls.items():
+                    controller.addActuator(model.getActuators().get(name))
+                    controller.prescribeControlForActuator(name, osim.Constant(value))
+                model.addController(controller)
+            state = model.initSystem()
+            model.realizeDynamics(state)
+            applied[bounded] = {name: osim.ScalarActuator.safeDownCast(
+                model.getActuators().get(name)).getActuation(state) for name in controls}
+        assert applied[False] == pytest.approx({"elbow_flexion_actuator": 30.0,
+                                                "rail2_translation_actuator": -100.0})
+        assert applied[True] == pytest.approx({"elbow_flexion_actuator": 10.0,
+                                               "rail2_translation_actuator": -50.0})
 
 
 def test_motion_command_writes_the_states_and_the_setup(osim_builds, tmp_path):
@@ -227,7 +271,10 @@ def test_motion_command_writes_the_states_and_the_setup(osim_builds, tmp_path):
         str(osim_builds["left"]), "-o", str(mot), "--states", str(states)])  # fmt: skip
     assert result.exit_code == 0, result.output
     labels, values = opensim_analysis.read_table(states)
-    assert len(labels) == 37 and values.shape == (200, 37)
+    # the values and speeds of q1..q18 and of the wrist body's six coordinates
+    assert len(labels) == 48 and values.shape == (200, 48)
     assert labels[0] == "/jointset/cart/cart_rotation/value"
+    assert labels[18] == "/jointset/wrist_rps/wrist_xc/value"
+    assert labels[47] == "/jointset/wrist_rps/wrist_gamma/speed"
     assert (tmp_path / "trial_analyze.xml").is_file()
     assert (tmp_path / "trial_analysis.osim").is_file()

@@ -92,19 +92,20 @@ def test_the_manifest_maps_every_coordinate_to_its_mujoco_joint_and_addresses(bu
     for arm, folder in builds.items():
         manifest = read_manifest(folder)
         model = mujoco.MjModel.from_xml_path(str(folder / manifest["files"]["mjcf"]["path"]))
-        for entry in manifest["coordinates"]:
+        entries = manifest["coordinates"] + manifest["auxiliary_coordinates"]
+        for entry in entries:
             joint = model.joint(entry["mjcf_joint"])
             assert entry["mjcf_qpos_address"] == int(joint.qposadr[0]), (arm, entry["name"])
             assert entry["mjcf_dof_address"] == int(joint.dofadr[0]), (arm, entry["name"])
-        assert len({e["mjcf_qpos_address"] for e in manifest["coordinates"]}) == model.nq == 18
+        assert len({e["mjcf_qpos_address"] for e in entries}) == model.nq == 18 + 6
+        assert {e["role"] for e in manifest["auxiliary_coordinates"]} == {"auxiliary"}
 
 
 @pytest.mark.parametrize(("xpath", "attribute", "element"), [
     ("//joint[@name='elbow_flexion']", "frictionloss", "joint elbow_flexion"),
     ("actuator/motor[@joint='rail2_translation']", "ctrlrange", "motor rail2_translation"),
     ("equality/joint[@joint1='slide_height']", "polycoef", "lock slide_height"),
-    ("tendon/fixed[@name='wrist_flexion_friction']/joint[@joint='rail3_translation']", "coef",
-     "tendon wrist_flexion_friction"),
+    ("//joint[@name='wrist_alpha']", "frictionloss", "joint wrist_alpha"),
 ])  # fmt: skip
 def test_an_edited_mjcf_value_fails_its_coordinates_row_naming_it(builds, tmp_path, xpath,
                                                                   attribute, element):  # fmt: skip

@@ -15,7 +15,7 @@ import pytest
 from click.testing import CliRunner
 
 from meii_model.params import MASS_PROPERTIES
-from meii_model.validate import validate_build
+from meii_model.validate import CHECKS, validate_build
 from meii_model.writers import manifest as manifest_writer
 from meii_model.writers import urdf as urdf_writer
 from meii_model_cli.main import cli
@@ -23,6 +23,11 @@ from meii_model_cli.main import cli
 from .tamper import copy_build, edit_xml, negate, rehash, rename, replace_text, retag, shift
 
 HASH_CHECK = "file hashes (SHA-256) vs manifest.json"
+
+#: Every check but the passive drop: a tampered file is caught by what reads its content
+#: (an edit gives the drop new bytes, so it would run again for each case; the drop has its
+#: own tests, tests/validate/checks/test_drop.py).
+CONTENT_CHECKS = tuple(name for name in CHECKS if name != "drop")
 
 
 @dataclass(frozen=True)
@@ -120,14 +125,14 @@ TAMPERS = {
         "meii_exo.urdf", "joint[@name='slider2_rotation']/origin", shift("xyz", 2, 1e-4),
         "slider2_rotation", arm="left",
     ),
-    # Friction: an engine-level change the text checks do not read (the bushing's frame on
-    # frame 5 turned, so its angles are no longer alpha, beta, gamma; turning the ring's
-    # frame about the ring's x axis would only shift the undamped gamma), and a URDF rail's
-    # share.
+    # Friction: an engine-level change the text checks do not read (the wrist body's weld
+    # frame on the ring turned about the ring's z axis: the body, at the RPS variables,
+    # leaves its weld open, so Table 2's wrist rows would act about other axes; OpenSim's
+    # constraint errors see it), and a URDF rail's share.
     "osim wrist friction frame turned": Tamper(
         "meii_exo.osim",
-        "//BushingForce/frames/PhysicalOffsetFrame[@name='wrist_base_rps_frame']/orientation",
-        shift(None, 0, 0.3), "friction power",
+        "//WeldConstraint/frames/PhysicalOffsetFrame[@name='wrist_ring_centre']/orientation",
+        shift(None, 2, 0.3), "wrist_rps_weld",
     ),
     "left urdf rail damping": Tamper(
         "meii_exo.urdf", "joint[@name='rail3_translation']/dynamics", shift("damping", 0, 0.01),
@@ -159,7 +164,8 @@ def _names_it(report, tamper: Tamper) -> bool:
 @pytest.mark.parametrize("name", list(TAMPERS))
 def test_content_checks_catch_it_with_the_hashes_updated(builds, tmp_path, name):
     tamper = TAMPERS[name]
-    report = validate_build(_tampered(builds, tmp_path, tamper, True), samples=4)
+    report = validate_build(_tampered(builds, tmp_path, tamper, True), samples=4,
+                            checks=CONTENT_CHECKS)
     assert not report.passed
     assert report.check(HASH_CHECK).passed  # the hashes match: the content checks caught it
     assert _names_it(report, tamper), "\n".join(report.failure_lines(50))
@@ -168,7 +174,8 @@ def test_content_checks_catch_it_with_the_hashes_updated(builds, tmp_path, name)
 @pytest.mark.parametrize("name", ["urdf joint origin +0.1 mm", "osim mass", "xacro property"])
 def test_the_hash_check_catches_it_without_the_manifest(builds, tmp_path, name):
     tamper = TAMPERS[name]
-    report = validate_build(_tampered(builds, tmp_path, tamper, False), samples=4)
+    report = validate_build(_tampered(builds, tmp_path, tamper, False), samples=4,
+                            checks=CONTENT_CHECKS)
     failures = report.check(HASH_CHECK).failures
     assert [f.file for f in failures] == [tamper.file]
 
@@ -177,7 +184,7 @@ def test_an_edit_that_changes_nothing_fails_only_the_hash_check(builds, tmp_path
     copy = copy_build(builds["right"], tmp_path / "build")
     with open(copy / "meii_exo.srdf", "a", encoding="utf-8") as fh:
         fh.write("<!-- edited by hand -->\n")
-    report = validate_build(copy, samples=4)
+    report = validate_build(copy, samples=4, checks=CONTENT_CHECKS)
     assert [c.name for c in report.checks if not c.passed] == [HASH_CHECK]
 
 
@@ -236,7 +243,7 @@ def test_a_rotated_urdf_inertial_fails_the_dynamics_naming_the_urdf(builds, tmp_
     edit_xml(copy / "meii_exo.urdf", "link[@name='forearm']/inertial/origin",
              shift("rpy", 0, 0.3))  # fmt: skip
     rehash(copy)
-    report = validate_build(copy, samples=4)
+    report = validate_build(copy, samples=4, checks=CONTENT_CHECKS)
     assert report.check(HASH_CHECK).passed
     failed = _dynamics_failures(report)
     expected = {f"dynamics M(q): {a} ~ {b}" for a, b in (
@@ -264,7 +271,7 @@ def test_a_moved_osim_mass_center_fails_the_dynamics_naming_the_osim(builds, tmp
     copy = copy_build(builds["right"], tmp_path / "build")
     edit_xml(copy / "meii_exo.osim", "//Body[@name='forearm']/mass_center", shift(None, 1, 1e-3))
     rehash(copy)
-    report = validate_build(copy, samples=4)
+    report = validate_build(copy, samples=4, checks=CONTENT_CHECKS)
     failed = _dynamics_failures(report)
     assert set(failed) == {f"dynamics {m}(q): {a} ~ osim/opensim" for m in "Mg"
                            for a in ("reference", "urdf/pinocchio", "urdf/mujoco")} | {
@@ -278,7 +285,7 @@ def test_a_wrong_osim_gravity_is_named_in_the_gravity_failures(builds, tmp_path)
     copy = copy_build(builds["right"], tmp_path / "build")
     edit_xml(copy / "meii_exo.osim", "Model/gravity", shift(None, 1, 0.00335))  # -9.8033
     rehash(copy)
-    report = validate_build(copy, samples=2)
+    report = validate_build(copy, samples=2, checks=CONTENT_CHECKS)
     failed = _dynamics_failures(report)
     assert set(failed) == {f"dynamics g(q): {a} ~ osim/opensim"
                            for a in ("reference", "urdf/pinocchio", "urdf/mujoco")} | {
@@ -295,7 +302,7 @@ def test_an_edited_manifest_is_caught_against_the_model(builds, tmp_path):
     entry = next(c for c in data["coordinates"] if c["name"] == "elbow_flexion")
     entry["range"][1] += 0.01
     path.write_bytes(manifest_writer.to_bytes(data))
-    report = validate_build(copy, samples=4)
+    report = validate_build(copy, samples=4, checks=CONTENT_CHECKS)
     failures = report.check("coordinates & names: manifest.json").failures
     assert len(failures) == 1 and "elbow_flexion" in failures[0].message
     assert failures[0].file == "manifest.json"
@@ -309,7 +316,7 @@ def test_a_tampered_derived_table5_value_in_the_manifest_is_caught(builds, tmp_p
     data = json.loads(path.read_text(encoding="utf-8"))
     data["parameters"]["table5"][key]["value"] += 1e-6
     path.write_bytes(manifest_writer.to_bytes(data))
-    report = validate_build(copy, samples=2)
+    report = validate_build(copy, samples=2, checks=CONTENT_CHECKS)
     failures = report.check("coordinates & names: manifest.json").failures
     assert [f.element for f in failures] == [f"parameter {key}"]
     assert "2 pi / 3" in failures[0].message and failures[0].file == "manifest.json"
@@ -326,7 +333,7 @@ def test_an_unknown_subject_key_in_the_manifest_is_a_load_failure(builds, tmp_pa
     data = json.loads(path.read_text(encoding="utf-8"))
     data["subject"]["knee"] = 0.0
     path.write_bytes(manifest_writer.to_bytes(data))
-    report = validate_build(copy, samples=2)
+    report = validate_build(copy, samples=2, checks=CONTENT_CHECKS)
     failures = report.check("load: every file in every engine").failures
     assert [f.file for f in failures] == ["manifest.json"]
     assert "unknown key 'knee'" in failures[0].message
@@ -350,7 +357,7 @@ def test_a_reprint_that_reloads_differently_fails_the_round_trip_naming_the_osim
 
     copy = copy_build(builds["right"], tmp_path / "build")
     monkeypatch.setattr(opensim_engine, "reload_differences", reload_edited)
-    report = validate_build(copy, samples=2)
+    report = validate_build(copy, samples=2, checks=CONTENT_CHECKS)
     check = report.check("load: meii_exo.osim round trip (printToXML, reload)")
     assert not check.passed
     assert all(f.file == "meii_exo.osim" for f in check.failures)

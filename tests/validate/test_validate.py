@@ -32,8 +32,12 @@ def test_a_clean_build_passes(clean_reports, arm):
 @pytest.mark.parametrize("arm", ARMS)
 def test_every_pair_of_sources_is_compared_on_every_frame(clean_reports, arm):
     report = clean_reports[arm]
-    pairs = [c for c in report.checks if c.group == "poses"]
+    poses = [c for c in report.checks if c.group == "poses"]
+    pairs = [c for c in poses if "wrist body" not in c.name]
     assert len(pairs) == 2 * 21  # 7 sources, all pairs, position and rotation
+    wrist = sorted(c.name for c in poses if "wrist body" in c.name)  # in the two that carry it
+    assert wrist == [f"poses {q}: {s} wrist body on the ring centre"
+                     for q in ("position", "rotation") for s in ("mjcf/mujoco", "osim/opensim")]
     for check in pairs:
         assert set(check.details["frames"]) == {f.id for f in FRAMES}
         assert check.tolerance in (tol.POSE_POSITION, tol.POSE_ROTATION)

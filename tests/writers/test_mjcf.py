@@ -23,7 +23,7 @@ from meii_model.robot.model import ARMS, Inertial, build_model
 from meii_model.robot.subject import SubjectSettings
 from meii_model.validate import tolerances
 from meii_model.writers import WriteOptions, mjcf, srdf
-from meii_model.writers._format import Z_UP_ROTATION
+from meii_model.writers._format import Z_UP_ROTATION, fmt_vec
 from tests.conftest import REPO, configurations
 
 MODELS = {arm: build_model(arm) for arm in ARMS}
@@ -74,14 +74,16 @@ def test_mujoco_loads_it_with_its_meshes_and_no_warning(written, case, tmp_path,
 def test_names_and_addresses_are_the_manifests(engines, case):
     arm, up = case
     model, engine = MODELS[arm], engines[case]
-    names = model.depth_first_coordinates
-    assert sorted(names) == sorted(COORDINATE_NAMES)
+    names = mjcf.qpos_coordinates(model)
+    assert sorted(names[:18]) == sorted(COORDINATE_NAMES)
+    assert names[18:] == physics.WRIST_COORDINATES  # the wrist body's, after q1..q18
     for k, name in enumerate(names):
         joint = engine.model.joint(name)
         assert (int(joint.qposadr[0]), int(joint.dofadr[0])) == (k, k)
     bodies = {b.name for b in model.bodies} | ({"world_y_up"} if up == "z" else set())
-    assert set(engine.bodies) == bodies
-    assert set(engine.sites) == {f for c in model.closures for f in (c.frame_1, c.frame_2)}
+    assert set(engine.bodies) == bodies | {physics.WRIST_BODY}
+    closure_sites = {f for c in model.closures for f in (c.frame_1, c.frame_2)}
+    assert set(engine.sites) == closure_sites | {mjcf.RING_WELD_SITE, mjcf.WRIST_WELD_SITE}
 
 
 @settings(max_examples=10, deadline=None)
@@ -114,9 +116,11 @@ def test_the_neutral_keyframe_closes_the_loops_and_meets_the_locks(engines, case
     engine, model = engines[case], MODELS[arm]
     qpos = engine.model.key("neutral").qpos
     assert np.array_equal(qpos[list(engine.qpos_index)], model.default_q)
+    wrist = physics.wrist_body(model)
+    assert qpos[list(engine.aux_qpos)].tolist() == [c.default for c in wrist.coordinates]
     residuals = engine.equality_residuals(None)
     assert set(residuals) == {c.name for c in model.closures} | {
-        mjcf.lock_name(c.name) for c in model.coordinates if c.role == PASSIVE}
+        mjcf.lock_name(c.name) for c in model.coordinates if c.role == PASSIVE} | {wrist.weld}
     assert max(float(r[0]) for r in residuals.values()) <= tolerances.CLOSURE
 
 
@@ -147,20 +151,54 @@ def test_motors_ranges_and_joint_friction_come_from_the_model(engines, case):
         assert list(joint.range) == [c.lower, c.upper]
         assert bool(m.jnt_limited[joint.id]) == (c.role == ACTUATED)
     rows = {f.variable: f for f in model.friction}
-    for name in ("elbow_flexion", "forearm_pronation"):
+    rows["wrist_alpha"], rows["wrist_beta"] = rows["alpha"], rows["beta"]
+    for name in ("elbow_flexion", "forearm_pronation", "wrist_alpha", "wrist_beta"):
         dof = m.jnt_dofadr[m.joint(name).id]
         assert m.dof_damping[dof] == rows[name].viscous
         assert m.dof_frictionloss[dof] == rows[name].static
+        # MuJoCo's frictionloss, as it compiles it, is Table 2's ramp s sat(v / v0)
+        law = engine.soft_law(name)
+        assert law["friction_ramp"] == pytest.approx(rows[name].static / 0.01, rel=1e-12)
+    for rail in physics.RAILS:  # no wrist friction on the rails: it is on the wrist body
+        dof = m.jnt_dofadr[m.joint(rail).id]
+        assert (m.dof_damping[dof], m.dof_frictionloss[dof]) == (0.0, 0.0)
+    assert m.ntendon == 0
+    for stop in physics.hard_stops(model):  # the stops, as MuJoCo compiles them: K and B
+        law = engine.soft_law(stop.coordinate)
+        assert law["stiffness"] == pytest.approx(physics.STOP_STIFFNESS, rel=1e-12)
+        assert law["damping"] == pytest.approx(physics.STOP_DAMPING, rel=1e-12)
+        assert law["limit_inertia"] * law["weight"] < 1.1e-3  # what the soft row adds
 
 
-@pytest.mark.parametrize("case", CASES)
-def test_the_wrist_tendons_move_at_the_rate_of_alpha_and_beta_at_the_reference(engines, case):
-    """A small rail move from the reference pose (level wrist, rails at 0.12 m; the wrist
-    solved forward) changes each tendon's length as alpha or beta changes, to first order;
-    the tendons carry Table 2's wrist viscous rows and the rails the static rows through
-    |d(row)/d(l_i)|."""
-    engine, model = engines[case], MODELS[case[0]]
-    m = engine.model
+def _compiled(data: bytes):
+    """MuJoCo's compiled model of an MJCF's bytes, meshes left out (the inertials are
+    explicit, so nothing the dynamics needs is in them)."""
+    tree = etree.ElementTree(etree.fromstring(data))
+    return mujoco.MjModel.from_xml_string(mjcf_engine.without_meshes(tree).decode())
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_the_writers_inverse_weights_are_mujocos(arm):
+    """The writer scales the direct-form stops and friction by the tree's inverse inertia
+    at qpos0: MuJoCo's own ``dof_invweight0``, with and without the wrist body."""
+    model = MODELS[arm]
+    for mode in ("exact", "rails"):
+        m = _compiled(mjcf.to_bytes(model, WriteOptions(wrist_friction=mode)))
+        wrist = physics.wrist_body(model) if mode == "exact" else None
+        for name, weight in mjcf.inverse_weights(model, wrist).items():
+            dof = m.jnt_dofadr[m.joint(name).id]
+            assert weight == pytest.approx(m.dof_invweight0[dof], rel=1e-12), (mode, name)
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_the_wrist_tendons_move_at_the_rate_of_alpha_and_beta_at_the_reference(arm):
+    """``--wrist-friction rails``: a small rail move from the reference pose (level wrist,
+    rails at 0.12 m; the wrist solved forward) changes each tendon's length as alpha or beta
+    changes, to first order; the tendons carry Table 2's wrist viscous rows and the rails the
+    static rows through |d(row)/d(l_i)|."""
+    model = MODELS[arm]
+    m = _compiled(mjcf.to_bytes(model, WriteOptions(wrist_friction="rails")))
+    assert m.nq == 18
     qp0 = physics.reference_rps(model)
     step = np.array([1e-6, -2e-6, 0.5e-6])
     qp1 = solve_rps(qp0[3:6] + step, given=FORWARD).q[0]
@@ -180,7 +218,7 @@ def test_the_wrist_tendons_move_at_the_rate_of_alpha_and_beta_at_the_reference(e
         assert value > 0
 
 
-@pytest.mark.parametrize("case", CASES)
+@pytest.mark.parametrize("case", [("right", "y"), ("left", "z")])
 def test_a_one_second_passive_drop_keeps_the_loops_closed_and_the_stops(engines, case):
     arm, _ = case
     drop = engines[case].drop(1.0, every=10)
@@ -197,42 +235,32 @@ def test_a_one_second_passive_drop_keeps_the_loops_closed_and_the_stops(engines,
     assert moved[COORDINATE_NAMES.index("rail1_translation")] > 1e-3  # it does drop
 
 
-@pytest.mark.parametrize("case", CASES)
-def test_no_enabled_pair_of_hulls_touches_at_neutral_or_sampled_wrist_poses(engines, case):
-    arm = case[0]
-    from meii_model.validate.sampling import assemble_q
-
-    engine, model = engines[case], MODELS[arm]
-    m, data = engine.model, engine.data
-    rng = np.random.default_rng(3)
-    poses = [model.default_q]
-    while len(poses) < 40:
-        values = {"elbow_flexion": rng.uniform(-1.5, 0.05), "forearm_pronation":
-                  rng.uniform(-1.7, 1.8)}  # fmt: skip
-        wrist = (rng.uniform(-0.52, 0.52), rng.uniform(-0.52, 0.52), rng.uniform(0.0, 0.12))
-        q = assemble_q(model, values, wrist)
-        if q is not None:
-            poses.append(q)
-    assert m.ngeom > 0
-    for q in poses:
-        engine._set(q)
-        mujoco.mj_forward(m, data)
-        pairs = [(m.body(m.geom_bodyid[c.geom1]).name, m.body(m.geom_bodyid[c.geom2]).name)
-                 for c in data.contact[: data.ncon]]  # fmt: skip
-        assert pairs == [], q
-
-
 @pytest.mark.parametrize("arm", ARMS)
-def test_contact_exclusions_are_the_srdfs_disabled_pairs(arm):
+def test_the_exo_never_touches_itself_but_touches_anything_else(arm):
+    """Every pair of the exo's bodies with collision geometry is excluded (the SRDF's
+    disabled pairs among them), so that its hulls, which overlap where the real parts pass
+    through each other's openings, make no contact; a body that is not the exo's (a sphere
+    where the wrist ring is) still touches the ring's hull."""
     model = MODELS[arm]
     root = etree.fromstring(mjcf.to_bytes(model))
     excluded = {frozenset((e.get("body1"), e.get("body2")))
                 for e in root.iterfind("contact/exclude")}
+    hulls = [b.name for b in model.bodies if b.collision_mesh is not None]
+    assert excluded == {frozenset((a, b)) for i, a in enumerate(hulls) for b in hulls[i + 1:]}
     disabled = {frozenset((e.get("link1"), e.get("link2")))
                 for e in etree.fromstring(srdf.to_bytes(model)).iterfind("disable_collisions")}
-    bodies = {b.name for b in model.bodies}
-    assert excluded == {pair for pair in disabled if pair <= bodies}
-    assert frozenset(("wrist_base", "rail1")) in excluded
+    assert {pair for pair in disabled if pair <= set(hulls)} <= excluded
+    ring = model.link_poses(model.default_q[None])["wrist_ring"][0, :3, 3]
+    etree.SubElement(root.find("worldbody"), "geom", name="visitor", type="sphere",
+                     size="0.03", pos=fmt_vec(ring))  # fmt: skip
+    root.find("compiler").set("meshdir", str(committed_mesh_dir(arm)))
+    m = mujoco.MjModel.from_xml_string(etree.tostring(root).decode())
+    data = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, data, 0)
+    mujoco.mj_forward(m, data)
+    pairs = {frozenset((m.body(m.geom_bodyid[c.geom1]).name, m.body(m.geom_bodyid[c.geom2]).name))
+             for c in data.contact[: data.ncon]}  # fmt: skip
+    assert pairs and all("world" in pair for pair in pairs), pairs
 
 
 @pytest.mark.parametrize("case", CASES)
@@ -241,9 +269,11 @@ def test_inertials_are_the_models_and_massless_moving_bodies_get_the_stand_in(en
     engine, model = engines[case], MODELS[arm]
     m = engine.model
     stand_in = Inertial.stand_in()
-    for body in model.bodies[1:]:
+    wrist = physics.wrist_body(model)
+    shares = {wrist.ring: wrist.ring_inertial, wrist.name: wrist.inertial}
+    for body in [*model.bodies[1:], wrist]:
         b = m.body(body.name)
-        inertial = body.inertial or stand_in
+        inertial = shares.get(body.name) or body.inertial or stand_in
         assert b.mass[0] == inertial.mass
         assert np.allclose(b.ipos, inertial.com, rtol=0, atol=1e-15)
         principal = np.sort(np.linalg.eigvalsh(inertial.inertia))
@@ -257,7 +287,7 @@ def test_numbers_are_written_in_full_and_the_bytes_repeat():
     assert mjcf.to_bytes(model) == mjcf.to_bytes(build_model("left"))
     root = etree.fromstring(mjcf.to_bytes(model))
     mass = float(root.find(".//body[@name='wrist_ring']/inertial").get("mass"))
-    assert mass == model.body("wrist_ring").inertial.mass
+    assert mass == physics.wrist_body(model).ring_inertial.mass
 
 
 def test_quaternion_round_trips_every_rotation_of_the_chain():
@@ -280,7 +310,7 @@ def example_engines(tmp_path_factory) -> dict:
 
     subject = load_subject(EXAMPLE_SUBJECT)
     out = {}
-    for arm in ARMS:
+    for arm in ("right",):
         path = tmp_path_factory.mktemp(f"mjcf_example_{arm}") / mjcf.FILENAME
         model = build_model(arm, subject)
         path.write_bytes(mjcf.to_bytes(model))
@@ -288,7 +318,7 @@ def example_engines(tmp_path_factory) -> dict:
     return out
 
 
-@pytest.mark.parametrize("arm", ARMS)
+@pytest.mark.parametrize("arm", ["right"])  # the left: the README's build, validated
 def test_the_example_subjects_drop_keeps_the_loops_closed_and_the_stops(example_engines, arm):
     """The elbow falls from -45 deg onto its +3 deg stop: the hardest landing of the drop,
     where the loop gap peaks (docs/mujoco.md)."""

@@ -17,6 +17,7 @@ from lxml import etree
 
 from meii_model.kinematics.rotations import rot_x, rot_y, rot_z
 from meii_model.robot.model import PASSIVE, build_model
+from meii_model.robot.physics import WRIST_COORDINATES
 from meii_model.robot.subject import SCHEMA, SubjectSettings
 from meii_model.writers import DEFAULT_FORMATS, FORMATS, moco, osim
 
@@ -55,8 +56,9 @@ def test_the_passive_joints_are_welds_and_everything_else_is_the_osim(arm):
             assert joints[name].findtext(tag) == osim_joints[name].findtext(tag)
     coordinates = list(ours.iter("Coordinate"))
     assert sorted(c.get("name") for c in coordinates) == sorted(
-        c.name for c in model.coordinates if c.role != PASSIVE)  # fmt: skip
-    assert len(coordinates) == 11 and all(c.findtext("locked") == "false" for c in coordinates)
+        [c.name for c in model.coordinates if c.role != PASSIVE] + list(WRIST_COORDINATES))
+    assert len(coordinates) == 11 + 6
+    assert all(c.findtext("locked") == "false" for c in coordinates)
     for path in ("BodySet", "ConstraintSet", "ForceSet"):  # bodies, loops, friction, stops,
         a = [etree.tostring(e) for e in _children(ours, path).values()]  # actuators
         b = [etree.tostring(e) for e in _children(theirs, path).values()]

@@ -7,6 +7,7 @@ warning and keeps every value written (a reprint catches elements it would drop 
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -17,6 +18,7 @@ from lxml import etree
 from meii_model.kinematics.rotations import rot_x, rot_y, rot_z
 from meii_model.kinematics.serial import FRAMES, HELPER_LINKS
 from meii_model.params import MASS_PROPERTIES
+from meii_model.robot import physics
 from meii_model.robot.model import ACTUATED, DEPENDENT, MIRROR, PASSIVE, build_model
 from meii_model.writers import WriteOptions, osim
 
@@ -115,9 +117,12 @@ def test_header_units_gravity_and_citations(trees, models, arm):
 @pytest.mark.parametrize("arm", ARMS)
 def test_one_body_per_table7_frame_and_no_helper_links(trees, arm):
     names = set(bodies(trees[arm]))
-    assert names == {f.link for f in FRAMES[1:]}  # frames 1..14 (and 4'); 0 is ground
+    # frames 1..14 (and 4'); 0 is ground; and the wrist body (physics.wrist_body)
+    assert names == {f.link for f in FRAMES[1:]} | {physics.WRIST_BODY}
     assert not names & set(HELPER_LINKS)
     assert trees[arm].find("Model/Ground").get("name") == "ground"
+    rails = osim.to_element(build_model(arm), WriteOptions(wrist_friction="rails"))
+    assert set(bodies(rails)) == {f.link for f in FRAMES[1:]}
 
 
 @pytest.mark.parametrize("arm", ARMS)
@@ -125,20 +130,33 @@ def test_mass_properties_are_section_4_exactly(trees, arm):
     """Mass and COM as printed, inertia "Ixx Iyy Izz Ixy Ixz Iyz" the COM tensor converted from
     the printed one (docs/errata.md item 18), exactly (left arm: M c, M I M)."""
     mirror = np.eye(3) if arm == "right" else MIRROR
-    by_name = bodies(trees[arm])
-    for frame in FRAMES[1:]:
-        element = by_name[frame.link]
-        props = MASS_PROPERTIES.get(frame.id)
-        if props is None:  # frames 1, 2 and 12 (errata 16)
-            assert float(element.findtext("mass")) == 0.0
-            assert not floats(element.find("inertia")).any()
-            continue
-        i = mirror @ props.com_inertia @ mirror
-        assert float(element.findtext("mass")) == props.mass
-        assert floats(element.find("mass_center")).tolist() == (mirror @ props.com).tolist()
-        expected = [i[0, 0], i[1, 1], i[2, 2], i[0, 1], i[0, 2], i[1, 2]]
-        assert floats(element.find("inertia")).tolist() == expected
-    assert float(by_name["bearing_housing1"].findtext("mass")) == 0.0
+    share = physics.WRIST_MASS_FRACTION
+    for mode in ("exact", "rails"):
+        tree = trees[arm] if mode == "exact" else osim.to_element(
+            build_model(arm), WriteOptions(wrist_friction="rails"))  # fmt: skip
+        by_name = bodies(tree)
+        for frame in FRAMES[1:]:
+            element = by_name[frame.link]
+            props = MASS_PROPERTIES.get(frame.id)
+            if props is None:  # frames 1, 2 and 12 (errata 16)
+                assert float(element.findtext("mass")) == 0.0
+                assert not floats(element.find("inertia")).any()
+                continue
+            # the ring gives the wrist body its share (physics.WRIST_MASS_FRACTION)
+            keep = 1.0 - share if (frame.id, mode) == ("13", "exact") else 1.0
+            i = keep * (mirror @ props.com_inertia @ mirror)
+            assert float(element.findtext("mass")) == keep * props.mass
+            assert floats(element.find("mass_center")).tolist() == (mirror @ props.com).tolist()
+            expected = [i[0, 0], i[1, 1], i[2, 2], i[0, 1], i[0, 2], i[1, 2]]
+            assert floats(element.find("inertia")).tolist() == expected
+        assert float(by_name["bearing_housing1"].findtext("mass")) == 0.0
+    ring = MASS_PROPERTIES["13"]
+    wrist = bodies(trees[arm])[physics.WRIST_BODY]
+    assert float(wrist.findtext("mass")) == pytest.approx(share * ring.mass, rel=1e-15)
+    i = floats(wrist.find("inertia"))
+    expected = share * (mirror @ ring.com_inertia @ mirror)
+    np.testing.assert_allclose(i, [expected[0, 0], expected[1, 1], expected[2, 2],
+                                   expected[0, 1], expected[0, 2], expected[1, 2]], rtol=1e-15)
 
 
 def test_meshes_are_relative_to_the_model_file_whatever_the_uri_option(models):
@@ -148,6 +166,7 @@ def test_meshes_are_relative_to_the_model_file_whatever_the_uri_option(models):
             b.get("name"): b.findtext("attached_geometry/Mesh/mesh_file")
             for b in tree.iterfind("Model/BodySet/objects/Body")
         }
+        assert files.pop(physics.WRIST_BODY) is None  # the wrist body has no geometry
         assert files["upper_arm"] == f"{options.mesh_dir}/upper_arm.stl"
         assert len(files) == len(FRAMES) - 1 and all(files.values())
 
@@ -160,7 +179,15 @@ def test_meshes_are_relative_to_the_model_file_whatever_the_uri_option(models):
 def test_coordinates_ranges_defaults_and_locks(trees, models, arm):
     elements = coordinates(trees[arm])
     model = models[arm]
-    assert list(elements) != [] and set(elements) == {c.name for c in model.coordinates}
+    wrist = physics.wrist_body(model)
+    assert list(elements) != [] and set(elements) == ({c.name for c in model.coordinates}
+                                                      | set(wrist.names))  # fmt: skip
+    for spec in wrist.coordinates:  # the wrist body's: never locked or clamped, free
+        element = elements[spec.name]
+        assert float(element.findtext("default_value")) == spec.default
+        assert floats(element.find("range")).tolist() == [spec.lower, spec.upper]
+        assert (element.findtext("clamped"), element.findtext("locked"),
+                element.findtext("is_free_to_satisfy_constraints")) == ("false", "false", "true")
     for spec in model.coordinates:
         element = elements[spec.name]
         low, high = floats(element.find("range"))
@@ -274,15 +301,23 @@ def test_table2_friction_and_actuators_at_the_effort_limits(trees, arm):
         e.get("name"): (e.findtext("coordinate"), e.findtext("expression"))
         for e in forces.iterfind("ExpressionBasedCoordinateForce")
     }
-    static = {"elbow_flexion": 0.9491, "forearm_pronation": 0.139}  # Table 2, N m
-    for name, b in TABLE2_VISCOUS.items():  # viscous plus smoothed static, v0 = 0.01 rad/s
+    static = {"elbow_flexion": 0.9491, "forearm_pronation": 0.139,  # Table 2, N m
+              "wrist_alpha": 0.109, "wrist_beta": 0.112}  # fmt: skip
+    viscous = {**TABLE2_VISCOUS, "wrist_alpha": 0.0283, "wrist_beta": 0.0225}
+    for name, b in viscous.items():  # viscous plus ramped static, v0 = 0.01 rad/s
         assert friction.pop(f"{name}_friction") == (name, f"-{b}*qdot-{static[name]}"
-                                                           "*tanh(qdot/0.01)")  # fmt: skip
-    # the rest: the wrist rows' static part on each rail (tests/engines/test_opensim_physics)
-    assert sorted(friction) == [f"rail{i}_translation_static_friction" for i in (1, 2, 3)]
-    for name, (coordinate, expression) in friction.items():
-        assert name == f"{coordinate}_static_friction"
-        assert expression.startswith("-(") and expression.count("tanh(qdot/") == 2
+                                                           "*min(1,max(-1,qdot/0.01))")  # fmt: skip
+    assert sorted(friction) == sorted(f"{name}_stop" for name in EFFORT)  # the rest: stops
+    assert not list(forces.iterfind("BushingForce"))
+    rails = osim.to_element(build_model(arm), WriteOptions(wrist_friction="rails"))
+    forces_rails = {e.get("name"): e.findtext("expression") for e in
+                    rails.iterfind(".//ExpressionBasedCoordinateForce")}  # fmt: skip
+    # with --wrist-friction rails: the wrist rows' static part on each rail (two terms each)
+    for i in (1, 2, 3):
+        expression = forces_rails[f"rail{i}_translation_static_friction"]
+        assert expression.startswith("-(") and expression.count("min(1,max(-1,qdot/") == 2
+    assert "wrist_alpha_friction" not in forces_rails
+    assert [b.get("name") for b in rails.iterfind(".//BushingForce")] == [osim.WRIST_BUSHING]
     actuators = {e.get("name"): e for e in forces.iterfind("CoordinateActuator")}
     assert set(actuators) == {f"{name}_actuator" for name in EFFORT}
     for name, effort in EFFORT.items():
@@ -326,9 +361,10 @@ def test_opensim_loads_it_without_a_warning(written, arm):
     loaded = engine.load(written[arm])
     assert loaded.log == ""
     assert loaded.model.getName() == f"meii_exo_{arm}"
-    assert loaded.model.getNumBodies() == len(FRAMES) - 1
-    assert loaded.model.getNumCoordinates() == 18
-    assert loaded.model.getConstraintSet().getSize() == 2
+    assert loaded.model.getNumBodies() == len(FRAMES) - 1 + 1  # and the wrist body
+    assert loaded.model.getNumCoordinates() == 18 + 6  # and its six auxiliary coordinates
+    assert loaded.model.getConstraintSet().getSize() == 2 + 1  # and its weld
+    assert [c.getName() for c in loaded.auxiliary] == list(physics.WRIST_COORDINATES)
 
 
 def test_missing_meshes_are_warned_about(models, tmp_path):
@@ -365,25 +401,38 @@ def test_reprint_catches_what_opensim_drops_or_changes(written, tmp_path):
     assert "Coordinate[elbow_flexion]/clamped" in differences[1]
 
 
+def _evaluate(osim_module, function, q: float, v: float) -> float:
+    return function.calcValue(osim_module.Vector([float(q), float(v)]))
+
+
 @pytest.mark.parametrize("arm", ["right", "left"])
-def test_hard_stops_at_the_hardware_limits_in_opensim_units(trees, arm):
-    """CoordinateLimitForce reads a rotational coordinate's limits in deg, K in N m/deg and
-    B in N m s/deg: K = 20000 N m/rad, B = 100 N m s/rad (the lab's simulator)."""
+def test_hard_stops_at_the_hardware_limits_as_one_sided_expressions(trees, arm):
+    """An ExpressionBasedCoordinateForce per actuated coordinate whose force, as OpenSim's
+    own expression parser evaluates it, is zero within the hardware limits and beyond them
+    K = 20000, B = 100 pushing back, never pulling (the lab's simulator; physics.HardStop)."""
+    pytest.importorskip("opensim")
+    from meii_model.engines.opensim_engine import opensim_module
+
+    osim_module = opensim_module()
     forces = trees[arm].find("Model/ForceSet/objects")
-    stops = {e.findtext("coordinate"): e for e in forces.iterfind("CoordinateLimitForce")}
+    stops = {e.findtext("coordinate"): e.findtext("expression")
+             for e in forces.iterfind("ExpressionBasedCoordinateForce")
+             if e.get("name").endswith("_stop")}  # fmt: skip
     limits = {"elbow_flexion": (-91.5, 3.0), "forearm_pronation": (-99.0, 108.0)}
     assert set(stops) == set(EFFORT)
-    for name, element in stops.items():
-        value = {k: float(element.findtext(k)) for k in (
-            "lower_limit", "upper_limit", "lower_stiffness", "upper_stiffness", "damping")}
+    assert not list(forces.iterfind("CoordinateLimitForce"))
+    for name, expression in stops.items():
+        low, high = limits.get(name, (0.05, 0.133))
         if name in limits:
-            assert (value["lower_limit"], value["upper_limit"]) == pytest.approx(limits[name])
-            w = math.pi / 180
-        else:
-            assert (value["lower_limit"], value["upper_limit"]) == (0.05, 0.133)
-            w = 1.0
-        assert value["lower_stiffness"] == value["upper_stiffness"] == pytest.approx(20000 * w)
-        assert value["damping"] == pytest.approx(100 * w)
+            low, high = math.radians(low), math.radians(high)
+        function = osim_module.ExpressionBasedFunction(expression, osim_module.StdVectorString(
+            ["q", "qdot"]))
+        force = functools.partial(_evaluate, osim_module, function)
+        assert force((low + high) / 2, 3.0) == 0.0
+        assert force(high + 1e-3, 0.0) == pytest.approx(-20000 * 1e-3, rel=1e-9)
+        assert force(low - 1e-3, 0.0) == pytest.approx(20000 * 1e-3, rel=1e-9)
+        assert force(high + 1e-3, 0.05) == pytest.approx(-(20 + 100 * 0.05), rel=1e-9)
+        assert force(high + 1e-3, -1.0) == 0.0  # leaving fast: the damper would pull
 
 
 def test_wrist_bushing_frames_turn_alpha_beta_gamma_into_x_y_z():

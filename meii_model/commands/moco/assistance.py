@@ -58,6 +58,7 @@ from meii_model.errors import InputError, StudyFailed
 from meii_model.kinematics.rps import VARIABLE_INDEX
 from meii_model.kinematics.serial import COORDINATE_INDEX
 from meii_model.kinematics.serial_map import rps_from_serial
+from meii_model.robot import physics
 from meii_model.writers._format import fmt, xml_bytes
 from meii_model.writers.build_folder import BuildFolder
 from meii_model.writers.moco import weld_locked_joints
@@ -386,6 +387,8 @@ def run(recording, folder: Path, out, human_motion: Path | None = None,
     span = check_span(time, settings.mesh_interval, recording)
     renamed = report.get("renamed", {})
     exo_names = {renamed.get(c.name, c.name): c.name for c in exo_model.coordinates}
+    # the exo's wrist body (its coordinates the RPS variables of the motion), not the person's
+    exo_names |= {renamed.get(n, n): n for n in physics.WRIST_COORDINATES}
     cuffs = sorted(report.get("cuffs", {}))
     if progress:
         progress("making the coupled model ready for Moco")
@@ -410,7 +413,11 @@ def _solve_and_write(work: Path, root, handled, free, muscles, dropped, human, e
     with captured_log():
         model = _model_processor_model(model_path, muscles)
     paths = coordinate_paths(model)
-    values = {name: q[:, COORDINATE_INDEX[exo_names[name]]] for name in paths if name in exo_names}
+    wrist = physics.wrist_values(q)
+    values = {name: (wrist[:, physics.WRIST_COORDINATES.index(exo_names[name])]
+                     if exo_names[name] in physics.WRIST_COORDINATES else
+                     q[:, COORDINATE_INDEX[exo_names[name]]])
+              for name in paths if name in exo_names}  # fmt: skip
     fixed = []
     for name in paths:
         if name not in values:

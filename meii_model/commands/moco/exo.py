@@ -86,6 +86,14 @@ def per_rail_friction(model) -> tuple[FrictionSpec, ...]:
     return tuple(out)
 
 
+def carries_wrist_body(model) -> bool:
+    """Whether an initialised ``opensim.Model`` has the auxiliary wrist body's coordinates
+    (``physics.wrist_body``: Table 2's wrist rows exactly), rather than their per-rail
+    equivalent (``build --wrist-friction rails``)."""
+    coordinates = model.getCoordinateSet()
+    return all(coordinates.contains(name) for name in physics.WRIST_COORDINATES)
+
+
 def motor_actuators(model) -> dict[str, Actuator]:
     """Actuated coordinate -> its CoordinateActuator in an initialised ``opensim.Model``."""
     osim = opensim_module()
@@ -185,6 +193,22 @@ def agreement(time, forces, reference_time, reference, span) -> dict:
     }  # fmt: skip
 
 
+def friction_agreement(time, forces, dynamics, per_rail, span, window: float) -> dict:
+    """The report's agreement rows: ``agreement`` against ``meii-model dynamics`` with the
+    friction law the Moco model carries (Table 2 exactly, or with ``per_rail`` forces when
+    it carries the per-rail equivalent), and then ``agreement_table2`` against Table 2
+    itself, so that what the equivalent misses is a figure."""
+    exact = {"against": f"meii-model dynamics (Table 2's friction), window {window:g} s",
+             **agreement(time, forces, dynamics.time, dynamics.tau, span)}
+    if per_rail is None:
+        return {"agreement": exact}
+    return {"agreement": {"against": "meii-model dynamics with the wrist's static friction as "
+                                     "its per-rail equivalent (robot.physics.rail_friction), "
+                                     f"window {window:g} s",
+                          **agreement(time, forces, per_rail.time, per_rail.tau, span)},
+            "agreement_table2": exact}  # fmt: skip
+
+
 def plot_forces(path: Path, time, forces, reference_time, reference, title: str) -> None:
     plt = outputs.figure()
     fig, axes = plt.subplots(len(FORCE_COLUMNS), 1, figsize=(7, 9), sharex=True)
@@ -206,11 +230,15 @@ def _motion_values(model, motion) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     time, q = motion.recording.time[ok], motion.q[ok]
     coordinates = model.getCoordinateSet()
     names = [coordinates.get(i).getName() for i in range(coordinates.getSize())]
-    foreign = [n for n in names if n not in COORDINATE_INDEX]
+    foreign = [n for n in names if n not in COORDINATE_INDEX and n not in physics.WRIST_COORDINATES]
     if foreign:
         raise InputError(f"the Moco model has coordinates the recording cannot set: "
                          f"{', '.join(foreign)}")  # fmt: skip
-    return time, {n: q[:, COORDINATE_INDEX[n]] for n in names}
+    values = {n: q[:, COORDINATE_INDEX[n]] for n in names if n in COORDINATE_INDEX}
+    if any(n in physics.WRIST_COORDINATES for n in names):  # the wrist body: the RPS variables
+        wrist = physics.wrist_values(q)
+        values |= {n: wrist[:, k] for k, n in enumerate(physics.WRIST_COORDINATES) if n in names}
+    return time, values
 
 
 def check_span(time: np.ndarray, interval: float, where) -> tuple[float, float]:
@@ -242,11 +270,13 @@ def run(recording, folder, out, source: str | None = None, skip_bad: bool = Fals
         progress("reading the recording")
     motion = solved_recording(recording, model, source, skip_bad)
     dynamics = actuator_forces(model, motion, window)
-    per_rail = actuator_forces(model, motion, window, per_rail_friction(model))
     osim = opensim_module()
     with captured_log():
         moco_model = osim.Model(str(moco_file))
         moco_model.initSystem()
+    # The law the file carries: Table 2 exactly on its wrist body, or the per-rail equivalent.
+    per_rail = None if carries_wrist_body(moco_model) else \
+        actuator_forces(model, motion, window, per_rail_friction(model))
     time, values = _motion_values(moco_model, motion)
     span = check_span(time, settings.mesh_interval, recording)
     actuators = motor_actuators(moco_model)
@@ -292,13 +322,8 @@ def _write(work: Path, model, motion, result: SolveResult, actuators, moco_model
                              "velocity_m_per_s": errors["velocity"],
                              "by_constraint": errors.get("by_constraint")},
         "limits": limit_report(result, actuators),
-        "agreement": {"against": "meii-model dynamics (Table 2's friction), window "
-                                 f"{window:g} s", **agreement(time, forces, dynamics.time,
-                                                             dynamics.tau, span)},
-        "agreement_per_rail_friction": {
-            "against": "meii-model dynamics with the wrist's static friction as its per-rail "
-                       "equivalent (robot.physics.rail_friction), window " f"{window:g} s",
-            **agreement(time, forces, per_rail.time, per_rail.tau, span)},
+        "wrist_friction": "rails" if per_rail is not None else "exact",
+        **friction_agreement(time, forces, dynamics, per_rail, span, window),
         "units": {"forces": "N m for elbow_flexion and forearm_pronation, N for the rails"},
         "plot": FORCES_PLOT,
     }  # fmt: skip
@@ -307,5 +332,6 @@ def _write(work: Path, model, motion, result: SolveResult, actuators, moco_model
 __all__ = [
     "BINDS", "CLEAR_EXCESS", "INTERIOR", "MESH_INTERVAL", "Actuator", "agreement",
     "cannot_follow", "check_limits", "check_span", "common_samples", "limit_report",
-    "motor_actuators", "per_rail_friction", "plot_forces", "run",
+    "carries_wrist_body", "friction_agreement", "motor_actuators", "per_rail_friction",
+    "plot_forces", "run",
 ]  # fmt: skip

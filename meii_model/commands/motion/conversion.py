@@ -20,6 +20,7 @@ from meii_model.commands.motion.model_info import ModelInfo, load_model_info
 from meii_model.commands.motion.mot_format import Progress, write_mot_blocks
 from meii_model.commands.motion.recording import read_recording_blocks
 from meii_model.commands.motion.solve import REPORT_ROWS, BadRow, Motion, Problem, solve_motion
+from meii_model.commands.motion.states import auxiliary_values
 from meii_model.errors import InputError
 from meii_model.files import csv_input
 from meii_model.files.output import create_temporary, remove_stale_temporaries
@@ -97,7 +98,8 @@ def _add_block(motion: Motion, tally: _Tally, store, skip_bad: bool, where) -> N
         k = int(finite[np.argmax(rec.time[finite])])
         if tally.latest is None or rec.time[k] > tally.latest[0]:
             tally.latest = (float(rec.time[k]), tally.rows + k + 1, int(rec.lines[k]))
-    table = np.column_stack([rec.time[ok], motion.q[ok]])
+    table = np.column_stack([rec.time[ok], motion.q[ok],
+                             auxiliary_values(motion.q[ok], motion.info)])  # fmt: skip
     if table.shape[0]:
         _check_time(where, table[:, 0])
         low, high = table.min(axis=0), table.max(axis=0)
@@ -211,7 +213,7 @@ def convert(
                 raise InputError(f"{STATES_OPTION} {states_path}: {tally.frames} frames: at "
                                  f"least {MIN_SAMPLES} are needed to differentiate")  # fmt: skip
             times = np.memmap(store_path, dtype=float, mode="r",
-                              shape=(tally.frames, 1 + len(info.names)))[:, 0].copy()
+                              shape=(tally.frames, 1 + len(info.columns)))[:, 0].copy()
             samples = window_samples(times, window)
         metadata = {
             "model": info.robot_name or "unknown",
@@ -222,7 +224,7 @@ def convert(
             "units": "SI: time in s, revolute coordinates in rad, prismatic coordinates in m",
             "generator": f"meii-model {__version__} motion",
         }
-        width = 1 + len(info.names)
+        width = 1 + len(info.columns)
 
         def blocks():
             with open(store_path, "rb") as fh:
@@ -233,7 +235,7 @@ def convert(
                     yield table.reshape(-1, width)
 
         ranges = list(zip(tally.lowest.tolist(), tally.highest.tolist(), strict=True))
-        path = write_mot_blocks(out_path, blocks, tally.frames, ranges, info.names, metadata,
+        path = write_mot_blocks(out_path, blocks, tally.frames, ranges, info.columns, metadata,
                                 progress, OUTPUT_OPTION, inputs=inputs,
                                 folders=folders)  # fmt: skip
         if states_path is not None:  # streamed too: the speeds of a frame need its window

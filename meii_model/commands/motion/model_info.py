@@ -26,10 +26,18 @@ class ModelInfo:
     arm: str | None = None
     robot_name: str | None = None
     source: str = ""
+    #: The auxiliary coordinates of the build's .osim (the wrist body's, in
+    #: ``physics.WRIST_COORDINATES`` order): the RPS variables of each frame, after q1..q18.
+    auxiliary: tuple[str, ...] = ()
 
     @property
     def names(self) -> tuple[str, ...]:
         return tuple(c.name for c in self.coordinates)
+
+    @property
+    def columns(self) -> tuple[str, ...]:
+        """Every coordinate a motion file holds: q1..q18, then the auxiliary ones."""
+        return self.names + self.auxiliary
 
     @property
     def defaults(self) -> np.ndarray:
@@ -44,9 +52,13 @@ class ModelInfo:
         return np.array([c.upper for c in self.coordinates])
 
 
-def model_info(model) -> ModelInfo:
-    """The :class:`ModelInfo` of a :class:`~meii_model.robot.model.RobotModel` (no files needed)."""
-    return _checked(ModelInfo(tuple(model.coordinates), model.arm, model.robot_name, "model"))
+def model_info(model, auxiliary: bool = True) -> ModelInfo:
+    """The :class:`ModelInfo` of a :class:`~meii_model.robot.model.RobotModel` (no files needed),
+    with the wrist body's auxiliary coordinates (``auxiliary``, as a default build has them)."""
+    from meii_model.robot.physics import WRIST_COORDINATES
+
+    return _checked(ModelInfo(tuple(model.coordinates), model.arm, model.robot_name, "model",
+                              WRIST_COORDINATES if auxiliary else ()))  # fmt: skip
 
 
 def load_model_info(path: str | Path) -> ModelInfo:
@@ -56,10 +68,11 @@ def load_model_info(path: str | Path) -> ModelInfo:
 
     try:
         folder = BuildFolder.open(path)
-        coords = folder.coordinates
+        coords, auxiliary = folder.coordinates, folder.auxiliary_coordinates
     except InputError as exc:
         raise InputError(f"--model {exc}") from None
-    return _checked(ModelInfo(coords, folder.arm, folder.robot_name, str(folder.manifest_path)))
+    return _checked(ModelInfo(coords, folder.arm, folder.robot_name, str(folder.manifest_path),
+                              auxiliary))  # fmt: skip
 
 
 def _checked(info: ModelInfo) -> ModelInfo:
@@ -82,4 +95,9 @@ def _checked(info: ModelInfo) -> ModelInfo:
             )
     if len(set(info.names)) != 18:
         raise InputError(f"{where}: coordinate names repeat: {', '.join(info.names)}")
+    from meii_model.robot.physics import WRIST_COORDINATES
+
+    if info.auxiliary not in ((), WRIST_COORDINATES):
+        raise InputError(f"{where}: auxiliary coordinates {', '.join(info.auxiliary)}; "
+                         f"expected none or {', '.join(WRIST_COORDINATES)}")  # fmt: skip
     return info

@@ -11,10 +11,14 @@ variable; a ``.mot`` holds values only. :func:`motion_speeds` gives the speeds:
   ``serial_from_rps``);
 - the passive (locked) coordinates at their values, speed 0.
 
+- the auxiliary wrist coordinates (a build with the wrist body: ``ModelInfo.auxiliary``) at
+  the RPS variables and their rates from the same map, which keeps its weld closed.
+
 The speeds are therefore consistent with the loops (the PointConstraints' velocity errors
 vanish to round-off) and the values close them: OpenSim needs no reassembly of these states.
 Columns are named by OpenSim's state paths, ``/jointset/<joint>/<coordinate>/value`` and
-``.../speed``; :func:`write_states` writes them (SI units, ``inDegrees=no``).
+``.../speed``, q1..q18 and then the auxiliary coordinates; :func:`write_states` writes them
+(SI units, ``inDegrees=no``).
 """
 
 from __future__ import annotations
@@ -37,10 +41,11 @@ def motion_speeds(
     time: np.ndarray, q: np.ndarray, given: tuple[str, ...], info: ModelInfo,
     params: Params = DEFAULT, window: int = DEFAULT_WINDOW,
 ) -> np.ndarray:  # fmt: skip
-    """Speeds (N, 18) of the motion ``q`` (N, 18) at ``time`` (N,): see the module docstring.
-    ``given`` names the three RPS variables the recording set (``FORWARD`` or ``INVERSE``)."""
-    q = np.asarray(q, dtype=float)
-    u = np.zeros_like(q)
+    """Speeds (N, 18 + auxiliary) of the motion ``q`` (N, 18) at ``time`` (N,): see the module
+    docstring. ``given`` names the three RPS variables the recording set (``FORWARD`` or
+    ``INVERSE``)."""
+    q = np.asarray(q, dtype=float)[:, :18]
+    u = np.zeros((q.shape[0], 18))
     measured = list(SERIAL_MEASURED)
     u[:, measured] = differentiate(time, q[:, measured], window)[0]
     qp = rps_from_serial(q[:, 8:17], params)
@@ -50,18 +55,33 @@ def motion_speeds(
     u[:, 8:17] = serial_rates(qp, qp_dot, params)
     locked = np.array([c.role == "passive" for c in info.coordinates])
     u[:, locked] = 0.0
+    if info.auxiliary:
+        from meii_model.robot.physics import WRIST_VARIABLES  # here: the model is heavy
+
+        u = np.concatenate([u, qp_dot[:, [VARIABLE_INDEX[v] for v in WRIST_VARIABLES]]], axis=1)
     return u
+
+
+def auxiliary_values(q: np.ndarray, info: ModelInfo) -> np.ndarray:
+    """The auxiliary coordinates (N, 6 or 0) of the motion ``q`` (N, 18)."""
+    q = np.asarray(q, dtype=float)
+    if not info.auxiliary:
+        return np.zeros((q.shape[0], 0))
+    from meii_model.robot.physics import wrist_values  # here: the model is heavy
+
+    return wrist_values(q)
 
 
 def speed_blocks(frames, count: int, given: tuple[str, ...], info: ModelInfo,
                  params: Params = DEFAULT, rows: int = 65_536, window: int = DEFAULT_WINDOW):
-    """(rows, 1 + 36 + auxiliary) tables of time, values and speeds of a motion too long to
-    hold, block by block: ``frames(start, stop)`` gives the (stop - start, 19) time and q of
-    those frames of ``count``. Each block is differentiated with the ``window // 2`` frames on
-    either side (a sample's fit uses only its window), so the speeds are those
-    :func:`motion_speeds` gives for the whole motion."""
+    """(rows, 1 + 2 k + extra) tables of time, values and speeds of a motion too long to
+    hold (k = 18 and the auxiliary coordinates), block by block: ``frames(start, stop)``
+    gives the time, q1..q18 (and the auxiliary values) of those frames of ``count``. Each
+    block is differentiated with the ``window // 2`` frames on either side (a sample's fit
+    uses only its window), so the speeds are those :func:`motion_speeds` gives for the whole
+    motion."""
     half = window // 2
-    extra = len(auxiliary_states())
+    extra = len(auxiliary_states(info))
     step = max(rows, window)
     for start in range(0, count, step):
         stop = min(count, start + step)
@@ -69,37 +89,43 @@ def speed_blocks(frames, count: int, given: tuple[str, ...], info: ModelInfo,
             stop = count
         lo, hi = max(0, start - half), min(count, stop + half)
         table = frames(lo, hi)
-        u = motion_speeds(table[:, 0], table[:, 1:], given, info, params, window)
+        q = table[:, 1:19]
+        u = motion_speeds(table[:, 0], q, given, info, params, window)
         part = slice(start - lo, stop - lo)
-        yield np.concatenate([table[part], u[part], np.zeros((stop - start, extra))], axis=1)
+        values = np.concatenate([table[part, :19], auxiliary_values(q[part], info)], axis=1)
+        yield np.concatenate([values, u[part], np.zeros((stop - start, extra))], axis=1)
         if stop == count:
             return
 
 
 def state_labels(info: ModelInfo, joints: dict[str, str]) -> list[str]:
-    """OpenSim state paths: every coordinate's value, then every speed (q1..q18 order)."""
-    paths = [f"/jointset/{joints[name]}/{name}" for name in info.names]
+    """OpenSim state paths: every coordinate's value, then every speed (q1..q18 order, then
+    the auxiliary coordinates)."""
+    paths = [f"/jointset/{joints[name]}/{name}" for name in info.columns]
     return [f"{p}/value" for p in paths] + [f"{p}/speed" for p in paths]
 
 
 def osim_joint_names() -> dict[str, str]:
-    """Coordinate name -> the .osim joint that owns it (the writer's merged joints)."""
+    """Coordinate name -> the .osim joint that owns it (the writer's merged joints; the
+    wrist body's CustomJoint owns the auxiliary coordinates)."""
     from meii_model.robot.model import build_model
+    from meii_model.robot.physics import WRIST_BODY, WRIST_COORDINATES
     from meii_model.writers.osim import osim_joints
 
-    out = {}
+    out = dict.fromkeys(WRIST_COORDINATES, WRIST_BODY)
     for joint in osim_joints(build_model("right")):
         for motion in joint.motions:
             out[motion.coordinate] = joint.name
     return out
 
 
-def auxiliary_states() -> list[str]:
-    """The .osim's state variables that are not coordinates: the dissipated energy (J) of the
-    wrist's friction BushingForce (every TwoFrameLinker force has one), written as 0."""
+def auxiliary_states(info: ModelInfo) -> list[str]:
+    """The .osim's state variables that are not coordinates: with the per-rail wrist
+    friction (no wrist body), the dissipated energy (J) of its BushingForce (every
+    TwoFrameLinker force has one), written as 0; none with the wrist body."""
     from meii_model.writers.osim import WRIST_BUSHING
 
-    return [f"/forceset/{WRIST_BUSHING}/dissipated_energy"]
+    return [] if info.auxiliary else [f"/forceset/{WRIST_BUSHING}/dissipated_energy"]
 
 
 def write_states_blocks(path: str | Path, blocks, rows: int, ranges, info: ModelInfo,
@@ -108,7 +134,7 @@ def write_states_blocks(path: str | Path, blocks, rows: int, ranges, info: Model
     """:func:`write_states` of the tables :func:`speed_blocks` yields (``blocks()``), ``rows``
     in all, whose columns span ``ranges``: the same bytes, in bounded memory (never inside
     one of the input ``folders``)."""
-    labels = state_labels(info, osim_joint_names()) + auxiliary_states()
+    labels = state_labels(info, osim_joint_names()) + auxiliary_states(info)
     return write_mot_blocks(path, blocks, rows, ranges, labels, metadata, None, option,
                             folders=folders)  # fmt: skip
 
@@ -117,14 +143,17 @@ def write_states(
     path: str | Path, time: np.ndarray, q: np.ndarray, u: np.ndarray, info: ModelInfo,
     metadata: dict[str, str] | None = None, option: str = "--states",
 ) -> Path:  # fmt: skip
-    """Write the states file (values and speeds of q1..q18) atomically."""
-    extra = auxiliary_states()
-    values = np.concatenate([q, u, np.zeros((q.shape[0], len(extra)))], axis=1)
+    """Write the states file atomically: the values of q1..q18 (``q`` (N, 18)) and of the
+    auxiliary coordinates (from them), and the speeds ``u`` (:func:`motion_speeds`)."""
+    extra = auxiliary_states(info)
+    q = np.asarray(q, dtype=float)[:, :18]
+    values = np.concatenate([q, auxiliary_values(q, info), u, np.zeros((q.shape[0], len(extra)))],
+                            axis=1)  # fmt: skip
     labels = state_labels(info, osim_joint_names()) + extra
     return write_mot(path, time, values, labels, metadata, None, option)
 
 
 __all__ = [
-    "auxiliary_states", "motion_speeds", "osim_joint_names", "speed_blocks",
+    "auxiliary_states", "auxiliary_values", "motion_speeds", "osim_joint_names", "speed_blocks",
     "state_labels", "write_states", "write_states_blocks",
 ]  # fmt: skip

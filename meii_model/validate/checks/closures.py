@@ -109,26 +109,38 @@ def urdf_closures(ctx: Context, key: str) -> CheckResult:
     )  # fmt: skip
 
 
-def _constraint_names(engine) -> list[str]:
+#: getQErr entries per constraint: a PointConstraint's point gap (m); a WeldConstraint's
+#: (the wrist body's) three rotation errors (rad) and point gap (m).
+QERR_SIZE = {"PointConstraint": 3, "WeldConstraint": 6}
+
+
+def _constraints(engine) -> list[tuple[str, str]]:
     cs = engine.model.getConstraintSet()
-    return [cs.get(i).getName() for i in range(cs.getSize())]
+    return [(cs.get(i).getName(), cs.get(i).getConcreteClassName()) for i in range(cs.getSize())]
 
 
 def opensim_closures(ctx: Context) -> list[CheckResult]:
-    """getQErr of the PointConstraints at every configuration and at the default pose."""
+    """getQErr of the PointConstraints (and the wrist body's weld: its largest rotation or
+    position error) at every configuration and at the default pose."""
     engine, source = ctx.engines[OPENSIM], ctx.sources[OPENSIM]
-    names = _constraint_names(engine)
+    constraints = _constraints(engine)
+    names = [name for name, _ in constraints]
     qerr = ctx.timed("opensim getQErr", lambda: engine.constraint_errors(ctx.q))
     extra, distances = [], {}
-    if qerr.shape[1] != 3 * len(names):
+    sizes = [QERR_SIZE.get(kind, 0) for _, kind in constraints]
+    if qerr.shape[1] != sum(sizes) or 0 in sizes:
         extra.append(Failure(
             file=source.file, element="ConstraintSet",
             message=f"{source.file}: getQErr has {qerr.shape[1]} entries for {len(names)} "
-            "constraints; expected 3 per PointConstraint",
+            "constraints; expected 3 per PointConstraint and 6 per WeldConstraint",
         ))  # fmt: skip
     else:
-        for i, name in enumerate(names):
-            distances[name] = np.linalg.norm(qerr[:, 3 * i : 3 * i + 3], axis=-1)
+        start = 0
+        for (name, kind), size in zip(constraints, sizes, strict=True):
+            block = qerr[:, start : start + size]
+            start += size
+            distances[name] = (np.linalg.norm(block, axis=-1) if kind == "PointConstraint"
+                               else np.max(np.abs(block), axis=-1))  # fmt: skip
     for closure in ctx.manifest["closures"]:
         if closure["osim_constraint"] not in names:
             extra.append(Failure(
@@ -138,7 +150,7 @@ def opensim_closures(ctx: Context) -> list[CheckResult]:
             ))  # fmt: skip
     moving = _result(
         ctx, f"closures: {OPENSIM} getQErr", source.file, distances,
-        lambda name: f"{source.file} [opensim]: PointConstraint {name} (getQErr)", extra,
+        lambda name: f"{source.file} [opensim]: constraint {name} (getQErr)", extra,
     )  # fmt: skip
     default = np.abs(np.asarray(engine.default_constraint_errors, dtype=float))
     worst = float(np.max(default, initial=0.0))

@@ -14,7 +14,9 @@ pose solved). Per file:
 - SRDF: the group's joints, the ``subject_neutral`` group_state (every default) and the
   passive joints;
 - .osim (XML and OpenSim's API): every Coordinate's motion type, range, default, lock and
-  whether the assembler may move it; the actuators' optimal force and the damping forces.
+  whether the assembler may move it; the actuators' optimal force and control bounds, the
+  friction forces and the stops (``robot.physics``); with the auxiliary wrist body, its six
+  coordinates (and the manifest's ``auxiliary_coordinates``, ``wrist_body``) and its weld.
 
 Numbers are compared exactly (``COORDINATE_VALUES`` = 0).
 """
@@ -138,6 +140,7 @@ def check_manifest(ctx: Context, model: RobotModel) -> Findings:
         found.expect(element, "urdf_links", entry.get("urdf_links"),
                      [closure.frame_1, closure.frame_2])  # fmt: skip
         found.expect(element, "osim_constraint", entry.get("osim_constraint"), closure.name)
+    check_manifest_wrist(ctx, model, found)
     table5 = manifest.get("parameters", {}).get("table5", {})
     expected_table5 = table5_expected()
     for key in sorted(set(table5) - set(expected_table5)):
@@ -153,6 +156,37 @@ def check_manifest(ctx: Context, model: RobotModel) -> Findings:
             source += f", {base} {'-' if offset < 0 else '+'} 2 pi / 3"
         found.expect(f"parameter {key}", "value", entry.get("value"), want, source)
     return found
+
+
+def check_manifest_wrist(ctx: Context, model: RobotModel, found: Findings) -> None:
+    """The manifest's auxiliary coordinates and wrist body: the model's, marked auxiliary."""
+    manifest = ctx.manifest
+    wrist = ctx.wrist
+    entries = manifest.get("auxiliary_coordinates", [])
+    if wrist is None:
+        found.expect("auxiliary_coordinates", "count", len(entries), 0)
+        return
+    body = manifest.get("wrist_body", {})
+    for key, want in (("name", wrist.name), ("osim_body", wrist.name), ("mjcf_body", wrist.name),
+                      ("osim_constraint", wrist.weld), ("mjcf_equality", wrist.weld),
+                      ("mass_fraction", physics.WRIST_MASS_FRACTION)):  # fmt: skip
+        found.expect("wrist_body", key, body.get(key), want)
+    found.expect("auxiliary_coordinates", "names", [e.get("name") for e in entries],
+                 list(wrist.names))  # fmt: skip
+    friction = {row.variable: row for row in wrist.friction}
+    start = len(model.coordinates)
+    by_name = {e.get("name"): e for e in entries}
+    for k, spec in enumerate(wrist.coordinates):
+        entry = by_name.get(spec.name, {})
+        row = friction.get(spec.name)
+        element = f"auxiliary coordinate {spec.name}"
+        for key, want in (("role", physics.AUXILIARY), ("variable", spec.variable),
+                          ("type", spec.kind), ("default", spec.default),
+                          ("damping", row.viscous if row else 0.0),
+                          ("friction", row.static if row else 0.0),
+                          ("osim_coordinate", spec.name), ("mjcf_joint", spec.name),
+                          ("mjcf_qpos_address", start + k), ("mjcf_dof_address", start + k)):
+            found.expect(element, key, entry.get(key), want)
 
 
 # --------------------------------------------------------------------------------------
@@ -254,15 +288,41 @@ def _flag(text: str | None) -> bool | None:
     return {"true": True, "false": False}.get((text or "").strip().lower())
 
 
-def check_osim_xml(file: str, root: etree._Element, model: RobotModel) -> Findings:
+def check_osim_xml(file: str, root: etree._Element, model: RobotModel,
+                   wrist: physics.WristBody | None = None) -> Findings:  # fmt: skip
     found = Findings(file)
     model_el = root.find("Model")
     found.expect("Model", "name", None if model_el is None else model_el.get("name"),
                  model.robot_name)  # fmt: skip
     coordinates = _osim_coordinates(root)
-    names = {c.name for c in model.coordinates}
+    names = {c.name for c in model.coordinates} | set(wrist.names if wrist else ())
     for extra in sorted(set(coordinates) - names):
-        found.fail(f"Coordinate {extra}", "no coordinate of the model (Table 6) has this name")
+        found.fail(f"Coordinate {extra}", "no coordinate of the model (Table 6) and no "
+                   "auxiliary one has this name")  # fmt: skip
+    for spec in wrist.coordinates if wrist else ():
+        element = f"Coordinate {spec.name} (auxiliary)"
+        el = coordinates.get(spec.name)
+        if el is None:
+            found.fail(element, "missing: the wrist body's coordinate")
+            continue
+        rng = (el.findtext("range") or "").split()
+        found.expect(element, "range lower", rng[0] if rng else None, spec.lower)
+        found.expect(element, "range upper", rng[-1] if rng else None, spec.upper)
+        found.expect(element, "default_value", el.findtext("default_value"), spec.default)
+        for key, want in (("locked", False), ("clamped", False),
+                          ("is_free_to_satisfy_constraints", True)):  # fmt: skip
+            found.expect(element, key, _flag(el.findtext(key)), want)
+    if wrist is not None:
+        weld = root.find(f".//WeldConstraint[@name='{wrist.weld}']")
+        if weld is None:
+            found.fail(f"WeldConstraint {wrist.weld}", "missing (the wrist body's weld)")
+        else:
+            centre = osim_writer.RING_CENTRE_FRAME
+            frame = weld.find(f"frames/PhysicalOffsetFrame[@name='{centre}']")
+            translation = None if frame is None else frame.findtext("translation")
+            found.expect(f"WeldConstraint {wrist.weld}", "ring centre",
+                         [float(v) for v in (translation or "").split()],
+                         [float(v) for v in wrist.centre])  # fmt: skip
     for spec in model.coordinates:
         element = f"Coordinate {spec.name}"
         el = coordinates.get(spec.name)
@@ -285,23 +345,32 @@ def check_osim_xml(file: str, root: etree._Element, model: RobotModel) -> Findin
             if actuator is None:
                 found.fail(f"CoordinateActuator {spec.name}", "missing")
             else:
-                found.expect(f"CoordinateActuator {spec.name}", "optimal_force",
-                             actuator.findtext("optimal_force"), spec.effort)  # fmt: skip
-    check_osim_physics(root, model, found, dampers)
+                element = f"CoordinateActuator {spec.name}"
+                found.expect(element, "optimal_force", actuator.findtext("optimal_force"),
+                             spec.effort)  # fmt: skip
+                found.expect(element, "min_control", actuator.findtext("min_control"), -1.0)
+                found.expect(element, "max_control", actuator.findtext("max_control"), 1.0)
+    check_osim_physics(root, model, found, dampers, wrist)
     return found
 
 
-def check_osim_physics(root, model: RobotModel, found: Findings, forces: dict) -> None:
+def check_osim_physics(root, model: RobotModel, found: Findings, forces: dict,
+                       wrist: physics.WristBody | None = None) -> None:  # fmt: skip
     """Table 2's friction and the hard stops as the .osim's forces.
 
-    The forces come from ``meii_model.robot.physics``.
+    The forces come from ``meii_model.robot.physics``: the wrist rows on the wrist body's
+    coordinates (``wrist``), or else as the bushing and the per-rail equivalent.
     """
-    expected = {f"{row.variable}_friction": (row.variable, physics.coordinate_expression(row, fmt))
-                for row in physics.coordinate_friction(model)}  # fmt: skip
-    if physics.rps_friction(model):
+    rows = list(physics.coordinate_friction(model)) + list(wrist.friction if wrist else ())
+    expected = {f"{row.variable}_friction": (row.variable, physics.friction_expression(row, fmt))
+                for row in rows}  # fmt: skip
+    if physics.rps_friction(model) and wrist is None:
         for rail in physics.rail_friction(model):
             expected[f"{rail.coordinate}_static_friction"] = (
                 rail.coordinate, physics.rail_static_expression(rail, fmt))
+    for stop in physics.hard_stops(model):
+        expected[osim_writer.stop_name(stop.coordinate)] = (
+            stop.coordinate, physics.stop_expression(stop, fmt))
     for name, (coordinate, expression) in expected.items():
         element = f"ExpressionBasedCoordinateForce {name}"
         force = forces.get(name)
@@ -312,7 +381,10 @@ def check_osim_physics(root, model: RobotModel, found: Findings, forces: dict) -
         found.expect(element, "expression", force.findtext("expression"), expression, "Table 2")
     bushings = {b.get("name"): b for b in root.iter("BushingForce")}
     rows = {row.variable: row.viscous for row in physics.rps_friction(model)}
-    if rows:
+    if rows and wrist is not None:
+        found.expect(f"BushingForce {osim_writer.WRIST_BUSHING}", "present",
+                     osim_writer.WRIST_BUSHING in bushings, False)  # fmt: skip
+    elif rows:
         bushing = bushings.get(osim_writer.WRIST_BUSHING)
         element = f"BushingForce {osim_writer.WRIST_BUSHING}"
         if bushing is None:
@@ -322,27 +394,31 @@ def check_osim_physics(root, model: RobotModel, found: Findings, forces: dict) -
             want = [rows.get(v, 0.0) for v in ("alpha", "beta", "gamma")]
             for axis, have, value in zip("xyz", damping + [None] * 3, want, strict=False):
                 found.expect(element, f"rotational_damping {axis}", have, value, "Table 2")
-    stops = {f.findtext("coordinate"): f for f in root.iter("CoordinateLimitForce")}
-    for stop in physics.hard_stops(model):
-        element = f"CoordinateLimitForce {stop.coordinate}"
-        force = stops.get(stop.coordinate)
-        if force is None:
-            found.fail(element, "missing (hard stop)")
-            continue
-        w = osim_writer.limit_force_unit(stop)
-        for key, want in (("upper_limit", stop.upper / w), ("lower_limit", stop.lower / w),
-                          ("upper_stiffness", stop.stiffness * w),
-                          ("lower_stiffness", stop.stiffness * w), ("damping", stop.damping * w)):
-            found.expect(element, key, force.findtext(key), want, "hardware facts")
+    for force in root.iter("CoordinateLimitForce"):
+        found.fail(f"CoordinateLimitForce {force.get('name')}", "a stop whose damping pulls "
+                   "the joint back in; the stops are the one-sided ExpressionBasedCoordinate"
+                   "Forces of physics.HardStop")  # fmt: skip
 
 
-def check_osim_api(file: str, engine, model: RobotModel) -> Findings:
+def check_osim_api(file: str, engine, model: RobotModel,
+                   wrist: physics.WristBody | None = None) -> Findings:  # fmt: skip
     found = Findings(file)
     found.expect("Model", "name", engine.model.getName(), model.robot_name)
     coordinate_set = engine.model.getCoordinateSet()
     names = {coordinate_set.get(i).getName() for i in range(coordinate_set.getSize())}
-    for extra in sorted(names - {c.name for c in model.coordinates}):
-        found.fail(f"Coordinate {extra}", "no coordinate of the model (Table 6) has this name")
+    known = {c.name for c in model.coordinates} | set(wrist.names if wrist else ())
+    for extra in sorted(names - known):
+        found.fail(f"Coordinate {extra}", "no coordinate of the model (Table 6) and no "
+                   "auxiliary one has this name")  # fmt: skip
+    for spec in wrist.coordinates if wrist else ():
+        element = f"Coordinate {spec.name} (auxiliary)"
+        if spec.name not in names:
+            found.fail(element, "missing: the wrist body's coordinate")
+            continue
+        coordinate = coordinate_set.get(spec.name)
+        found.expect(element, "motion type", int(coordinate.getMotionType()),
+                     OSIM_MOTION[spec.kind])  # fmt: skip
+        found.expect(element, "default value", coordinate.getDefaultValue(), spec.default)
     for spec, locked in zip(model.coordinates, engine.locked, strict=True):
         element = f"Coordinate {spec.name}"
         coordinate = coordinate_set.get(spec.name)
@@ -368,10 +444,10 @@ def _checks(ctx: Context, model: RobotModel) -> Iterator[tuple[str, Findings]]:
         yield ctx.files["srdf"], check_srdf(ctx.files["srdf"], ctx.trees["srdf"], model)
     if "osim" in ctx.trees:
         file = f"{ctx.files['osim']} (XML)"
-        yield file, check_osim_xml(file, ctx.trees["osim"], model)
+        yield file, check_osim_xml(file, ctx.trees["osim"], model, ctx.wrist)
     if "osim/opensim" in ctx.engines:
         file = f"{ctx.files['osim']} (OpenSim API)"
-        yield file, check_osim_api(file, ctx.engines["osim/opensim"], model)
+        yield file, check_osim_api(file, ctx.engines["osim/opensim"], model, ctx.wrist)
 
 
 def run(ctx: Context) -> list[CheckResult]:
@@ -382,5 +458,6 @@ def run(ctx: Context) -> list[CheckResult]:
 
 
 __all__ = [
-    "check_manifest", "check_osim_api", "check_osim_xml", "check_srdf", "check_urdf", "run",
+    "check_manifest", "check_manifest_wrist", "check_osim_api", "check_osim_physics",
+    "check_osim_xml", "check_srdf", "check_urdf", "run",
 ]  # fmt: skip

@@ -32,7 +32,8 @@ from itertools import combinations
 
 import numpy as np
 
-from meii_model.kinematics.serial import COORDINATE_INDEX, COORDINATES, PRISMATIC, REVOLUTE, as_q
+from meii_model.dynamics.open_tree import tree_dynamics
+from meii_model.kinematics.serial import COORDINATE_INDEX, COORDINATES, REVOLUTE, as_q
 from meii_model.params import GRAVITY
 from meii_model.robot.model import Inertial, RobotModel, mirror_model
 from meii_model.validate import tolerances
@@ -76,46 +77,12 @@ def model_dynamics(model: RobotModel, q, gravity=GRAVITY,
                    stand_ins: str | None = None) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """M (N, 18, 18) and g (N, 18) of the model's tree at coordinates q (N, 18), from its
     joints and inertials alone (no file, no engine); ``stand_ins``: with the stand-in
-    inertials of that format's file (:func:`mass_bodies`).
-
-    Each body's COM Jacobian: a revolute joint with world axis a through p moves the COM c
-    by a x (c - p) and turns the body by a; a prismatic one moves it by a. Then
-    M = sum_b m Jv^T Jv + Jw^T (R I R^T) Jw and g = -sum_b m Jv^T gravity.
+    inertials of that format's file (:func:`mass_bodies`). The tree's dynamics are
+    ``dynamics.open_tree.tree_dynamics``.
     """
     q = as_q(q)
-    n = q.shape[0]
-    gravity = np.asarray(gravity, dtype=float)
-    poses = model.link_poses(q)
-    by_child = {j.child: j for j in model.joints}
-    axes, points = {}, {}
-    for joint in model.joints:
-        if joint.coordinate is not None:
-            frame = poses[joint.parent] @ joint.origin  # the motion keeps its axis in place
-            axes[joint.name] = frame[:, :3, :3] @ joint.axis
-            points[joint.name] = frame[:, :3, 3]
-    mass = np.zeros((n, 18, 18))
-    force = np.zeros((n, 18))
-    for name, inertial in mass_bodies(model, stand_ins):
-        pose = poses[name]
-        rot = pose[:, :3, :3]
-        com = rot @ inertial.com + pose[:, :3, 3]
-        inertia = rot @ inertial.inertia @ np.swapaxes(rot, -1, -2)
-        jv, jw = np.zeros((n, 3, 18)), np.zeros((n, 3, 18))
-        link = name
-        while link in by_child:
-            joint = by_child[link]
-            if joint.coordinate is not None:
-                k, axis = COORDINATE_INDEX[joint.coordinate], axes[joint.name]
-                if joint.kind == REVOLUTE:
-                    jw[:, :, k] = axis
-                    jv[:, :, k] = np.cross(axis, com - points[joint.name])
-                elif joint.kind == PRISMATIC:
-                    jv[:, :, k] = axis
-            link = joint.parent
-        jv_t, jw_t = np.swapaxes(jv, -1, -2), np.swapaxes(jw, -1, -2)
-        mass += inertial.mass * jv_t @ jv + jw_t @ inertia @ jw
-        force -= inertial.mass * jv_t @ gravity
-    return mass, force
+    return tree_dynamics(model.joints, mass_bodies(model, stand_ins), model.link_poses(q),
+                         COORDINATE_INDEX, gravity)
 
 
 def chosen(q: np.ndarray) -> list[int]:

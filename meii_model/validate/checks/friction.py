@@ -5,10 +5,12 @@ compares what OpenSim makes of them, so a BushingForce frame turned the wrong wa
 about the wrong axis or an expression OpenSim parses differently is seen. At the first
 ``FRICTION_SAMPLES`` configurations, each moving with seeded speeds of q6, q8 and the
 rails (the dependent speeds from the velocity map rho*, Eq. 12, so the loops' velocity
-constraints hold), the power of the ``.osim``'s friction forces as OpenSim computes them
-(the inverse-dynamics residual at zero acceleration with them applied, minus without) must
-equal the model's: Table 2's rows about q6 and q8, the wrist rows' viscous part about alpha
-and beta, and the per-rail static equivalent (``physics.rail_friction``).
+constraints hold; the auxiliary wrist coordinates, where the file has them, at the RPS
+variables and their rates, so that its weld's hold too), the power of the ``.osim``'s
+friction forces as OpenSim computes them (the inverse-dynamics residual at zero acceleration
+with them applied, minus without) must equal the model's: Table 2's rows about q6, q8, alpha
+and beta, exactly (a build with ``--wrist-friction rails``: the wrist rows' viscous part about
+alpha and beta, and the per-rail static equivalent, ``physics.rail_friction``).
 """
 
 from __future__ import annotations
@@ -31,17 +33,22 @@ OPENSIM = "osim/opensim"
 SPEED_SCALE = (0.5, 0.5, 0.02, 0.02, 0.02)
 
 
-def friction_forces(model) -> list[str]:
-    """The names of the .osim's friction forces the writer writes for ``model``."""
+def friction_forces(model, wrist=None) -> list[str]:
+    """The names of the .osim's friction forces the writer writes for ``model`` (``wrist``:
+    the auxiliary wrist body it carries, if any)."""
     names = [f"{row.variable}_friction" for row in physics.coordinate_friction(model)]
+    if wrist is not None:
+        return names + [f"{row.variable}_friction" for row in wrist.friction]
     if physics.rps_friction(model):
         names.append(WRIST_BUSHING)
         names += [f"{rail.coordinate}_static_friction" for rail in physics.rail_friction(model)]
     return names
 
 
-def model_power(model, q: np.ndarray, u: np.ndarray, qp_dot: np.ndarray) -> float:
-    """The model's friction power (W) at speeds ``u`` (18,) with RPS rates ``qp_dot``."""
+def model_power(model, q: np.ndarray, u: np.ndarray, qp_dot: np.ndarray,
+                exact: bool = True) -> float:  # fmt: skip
+    """The model's friction power (W) at speeds ``u`` (18,) with RPS rates ``qp_dot``: Table
+    2's rows (``exact``), or with the wrist rows' static part as the per-rail equivalent."""
     index = {name: k for k, name in enumerate(COORDINATE_NAMES)}
     power = 0.0
     for row in physics.coordinate_friction(model):
@@ -49,7 +56,9 @@ def model_power(model, q: np.ndarray, u: np.ndarray, qp_dot: np.ndarray) -> floa
         power += float(row.torque(v)) * v
     for row in physics.rps_friction(model):
         v = qp_dot[VARIABLE_INDEX[row.variable]]
-        power -= row.viscous * v * v
+        power += float(row.torque(v)) * v if exact else -row.viscous * v * v
+    if exact:
+        return power
     for rail in physics.rail_friction(model):
         v = u[index[rail.coordinate]]
         static = physics.RailFriction(rail.coordinate, 0.0, rail.static, rail.smoothing)
@@ -57,9 +66,11 @@ def model_power(model, q: np.ndarray, u: np.ndarray, qp_dot: np.ndarray) -> floa
     return power
 
 
-def opensim_power(engine, q: np.ndarray, u: np.ndarray, names) -> float:
+def opensim_power(engine, q: np.ndarray, u: np.ndarray, names,
+                  qp_dot: np.ndarray | None = None) -> float:  # fmt: skip
     """The power (W) of the forces ``names`` of an :class:`~meii_model.engines.opensim_engine.
-    OpenSimEngine` as OpenSim applies them at coordinates q (18,) and speeds u (18,)."""
+    OpenSimEngine` as OpenSim applies them at coordinates q (18,) and speeds u (18,); the
+    auxiliary wrist coordinates, if any, at the RPS variables and the rates ``qp_dot`` (12,)."""
     from meii_model.engines.opensim_engine import opensim_module
 
     osim = opensim_module()
@@ -67,6 +78,12 @@ def opensim_power(engine, q: np.ndarray, u: np.ndarray, names) -> float:
     for coordinate, value, speed in zip(engine.coordinates, q, u, strict=True):
         coordinate.setValue(state, float(value), False)
         coordinate.setSpeedValue(state, float(speed))
+    if engine.auxiliary:
+        values = physics.wrist_values(q)[0]
+        speeds = [qp_dot[VARIABLE_INDEX[v]] for v in physics.WRIST_VARIABLES]
+        for coordinate, value, speed in zip(engine.auxiliary, values, speeds, strict=True):
+            coordinate.setValue(state, float(value), False)
+            coordinate.setSpeedValue(state, float(speed))
     forces = engine.model.getForceSet()
     solver = osim.InverseDynamicsSolver(engine.model)
     zero = osim.Vector(state.getNU(), 0.0)
@@ -89,7 +106,8 @@ def run(ctx: Context) -> list[CheckResult]:
     from meii_model.kinematics.velocities import serial_rates
 
     engine, model, file = ctx.engines[OPENSIM], ctx.expected, ctx.sources[OPENSIM].file
-    names = friction_forces(model)
+    wrist = ctx.wrist
+    names = friction_forces(model, wrist)
     forces = engine.model.getForceSet()
     missing = [n for n in names if not forces.contains(n)]
     name = f"friction: {OPENSIM} power ~ model (Table 2)"
@@ -110,8 +128,8 @@ def run(ctx: Context) -> list[CheckResult]:
         u = np.zeros(18)
         u[[index["elbow_flexion"], index["forearm_pronation"]]] = speeds[:2]
         u[8:17] = serial_rates(qp[i : i + 1], qp_dot[None])[0]
-        want = model_power(model, q[i], u, qp_dot)
-        have = opensim_power(engine, q[i], u, names)
+        want = model_power(model, q[i], u, qp_dot, wrist is not None)
+        have = opensim_power(engine, q[i], u, names, qp_dot)
         error = abs(have - want) / max(abs(want), 1e-300)
         errors.append(error)
         if error > worst:

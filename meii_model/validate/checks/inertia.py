@@ -10,8 +10,11 @@ left arm (COM z, Ixz and Iyz negated: M I M with M = diag(1, 1, -1)). Exact
 (``MASS_RELATIVE`` = 0): the files hold those doubles digit for digit. A file with the
 printed (origin) tensor fails. Bodies the paper gives no mass (frames 0, 1, 2, 12, helper and
 closure links) must be massless, or, in the URDF, xacro and MJCF, carry exactly the stated
-stand-in inertial (``model.Inertial.stand_in``, docs/urdf.md). Every file's total mass must
-be the model's within ``tolerances.TOTAL_MASS`` (the stand-ins add at most 12e-9 kg).
+stand-in inertial (``model.Inertial.stand_in``, docs/urdf.md). In a .osim and an MJCF with
+the auxiliary wrist body (``physics.wrist_body``), the ring (frame 13) holds the share of its
+Section 4 values the body does not, and the body the rest, both exactly. Every file's total
+mass must be the model's within ``tolerances.TOTAL_MASS`` (the stand-ins add at most 12e-9
+kg).
 
 Then every inertia read must be physically valid, which OpenSim does not check: positive
 mass, positive definite, principal moments obeying the triangle inequality.
@@ -205,26 +208,36 @@ def compare(found: MassData, expected: MassData):
     return [(q, v, e, _relative(v, e)) for (q, v), (_, e) in pairs]
 
 
-def _check_source(ctx: Context, file: str, bodies: dict, name_of: Callable[[str], str]):
+def _of(inertial) -> MassData:
+    return MassData(inertial.mass, np.asarray(inertial.com, float), np.asarray(inertial.inertia))
+
+
+def _check_source(ctx: Context, file: str, bodies: dict, name_of: Callable[[str], str],
+                  wrist=None):  # fmt: skip
     """One row: every Table 7 frame's body in ``bodies`` vs :func:`expected_mass`; the others
-    massless (or the stand-in, in the files that carry it)."""
+    massless (or the stand-in, in the files that carry it). ``wrist``: the auxiliary wrist
+    body the file carries, which takes its share of the ring's."""
     failures, worst, details = [], 0.0, {}
     stand_ins = file.startswith(STAND_IN_FILES)
     mirrored = " (mirrored for the left arm)" if ctx.arm == "left" else ""
     seen = set()
-    for frame in FRAMES:
-        body = name_of(frame.id)
+    targets = [(frame.id, name_of(frame.id), expected_mass(frame.id, ctx.arm)) for frame in FRAMES]
+    if wrist is not None:
+        targets = [(label, body, _of(wrist.ring_inertial) if body == wrist.ring else want)
+                   for label, body, want in targets]  # fmt: skip
+        targets.append(("13, its share on the wrist body", wrist.name, _of(wrist.inertial)))
+    for label, body, expected in targets:
         seen.add(body)
-        expected = expected_mass(frame.id, ctx.arm)
-        element = f"body {body} (frame {frame.id})"
+        frame_id = label.split(",")[0]
+        element = f"body {body} (frame {label})"
         if body not in bodies:
-            if frame.id != "0" and not expected.massless:
+            if frame_id != "0" and not expected.massless:
                 failures.append(
                     Failure(
                         file,
                         element,
                         f"{file}: no body {body!r} for frame "
-                        f"{frame.id}, which has mass {expected.mass} kg",
+                        f"{label}, which has mass {expected.mass} kg",
                     )
                 )
             continue
@@ -232,7 +245,8 @@ def _check_source(ctx: Context, file: str, bodies: dict, name_of: Callable[[str]
         if stand_ins and expected.massless and is_stand_in(found):
             found = MASSLESS
         rows = compare(found, expected)
-        details[frame_key(frame.id)] = {"body": body, "worst": max(r[3] for r in rows)}
+        key = frame_key(frame_id) if body != getattr(wrist, "name", None) else body
+        details[key] = {"body": body, "worst": max(r[3] for r in rows)}
         for quantity, value, want, rel in rows:
             worst = max(worst, rel)
             if rel > tolerances.MASS_RELATIVE:
@@ -326,22 +340,24 @@ def run(ctx: Context) -> list[CheckResult]:
         return entry.get("mjcf_body", entry["urdf_link"])
 
     readers = []
+    wrist = ctx.wrist
     for role in ("urdf", "xacro"):
         if role in ctx.trees:
             file = ctx.files[role] + (" (expanded)" if role == "xacro" else "")
-            readers.append((file, lambda r=role: read_urdf(ctx.trees[r]), urdf_name))
+            readers.append((file, lambda r=role: read_urdf(ctx.trees[r]), urdf_name, None))
     if "osim" in ctx.trees:
         readers.append((f"{ctx.files['osim']} (XML)", lambda: read_osim_xml(ctx.trees["osim"]),
-                        osim_name))  # fmt: skip
+                        osim_name, wrist))  # fmt: skip
     if "osim/opensim" in ctx.engines:
         engine = ctx.engines["osim/opensim"]
         readers.append((f"{ctx.files['osim']} (OpenSim API)", lambda: read_osim_api(engine),
-                        osim_name))  # fmt: skip
+                        osim_name, wrist))  # fmt: skip
     if "mjcf" in ctx.trees:
-        readers.append((ctx.files["mjcf"], lambda: read_mjcf(ctx.trees["mjcf"]), mjcf_name))
-    readers.append(("manifest.json", lambda: read_manifest(ctx.manifest), urdf_name))
+        readers.append((ctx.files["mjcf"], lambda: read_mjcf(ctx.trees["mjcf"]), mjcf_name,
+                        wrist))  # fmt: skip
+    readers.append(("manifest.json", lambda: read_manifest(ctx.manifest), urdf_name, None))
     results, readings = [], {}
-    for file, read, name_of in readers:
+    for file, read, name_of, split in readers:
         try:
             bodies = read()
         except Exception as exc:  # noqa: BLE001 - an unreadable inertial fails the file
@@ -359,7 +375,7 @@ def run(ctx: Context) -> list[CheckResult]:
             )
             continue
         readings[file] = bodies
-        results.append(_check_source(ctx, file, bodies, name_of))
+        results.append(_check_source(ctx, file, bodies, name_of, split))
     results.append(_total_mass(ctx, readings))
     results.append(_validity(readings))
     return results

@@ -136,9 +136,14 @@ def _accepted(file: str, path, engine, model: RobotModel) -> CheckResult:
                        {"coordinates": list(engine.names)})  # fmt: skip
 
 
-def _mass_row(file: str, engine, model: RobotModel) -> CheckResult:
+def _mass_row(file: str, engine, model: RobotModel, wrist=None) -> CheckResult:
+    """Every body's mass properties against the model's; with the auxiliary wrist body
+    (``wrist``), the ring holds the share of its own the body does not, and the body the
+    rest, as in the .osim."""
     failures = []
     inertials = {b.name: b.inertial for b in model.bodies}
+    if wrist is not None:
+        inertials |= {wrist.ring: wrist.ring_inertial, wrist.name: wrist.inertial}
     for name, found in sorted(engine.mass_properties().items()):
         inertial = inertials.get(name)
         mass, com, inertia = ((0.0, np.zeros(3), np.zeros((3, 3))) if inertial is None else
@@ -209,7 +214,7 @@ def run(ctx: Context) -> list[CheckResult]:
     rows.append(CheckResult(f"moco closures: {file} getQErr", GROUP, worst, tolerances.CLOSURE,
                             "m", failures))  # fmt: skip
     rows += _dynamics_rows(ctx, file, engine, model, q)
-    rows.append(_mass_row(file, engine, model))
+    rows.append(_mass_row(file, engine, model, ctx.wrist))
     rows.append(_forces_row(ctx, file, engine, model))
     return rows
 

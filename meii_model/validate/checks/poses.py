@@ -5,6 +5,10 @@ xacro in yourdfpy, the .osim in OpenSim) two rows: the position error |p_a - p_b
 the rotation error, the angle of R_a^T R_b (rad), each the worst over frames and
 configurations. A failure names the frame, its link, the joints that place it (the first
 wrong frame along the chain points at the culprit) and the worst configuration.
+
+Where the .osim and the MJCF carry the auxiliary wrist body (``physics.wrist_body``), its
+coordinates set to the RPS variables of each configuration put it on the ring: its frame must
+be the ring's frame moved to the RPS ring centre, in each engine, to the same tolerances.
 """
 
 from __future__ import annotations
@@ -114,7 +118,45 @@ def run(ctx: Context) -> list[CheckResult]:
         results.append(
             _pair_result(ctx, a, b, "rotation", rotation, frames, tolerances.POSE_ROTATION, "rad")
         )
+    return results + wrist_rows(ctx)
+
+
+def wrist_rows(ctx: Context) -> list[CheckResult]:
+    """The wrist body's pose against the ring centre's, in each engine that poses it."""
+    wrist = ctx.wrist
+    if wrist is None:
+        return []
+    centre = np.eye(4)
+    centre[:3, 3] = wrist.centre
+    results = []
+    for key in ("osim/opensim", "mjcf/mujoco"):
+        poses = ctx.link_poses.get(key)
+        if poses is None or key not in ctx.sources:
+            continue
+        source = ctx.sources[key]
+        if wrist.name not in poses:
+            results.append(CheckResult(
+                f"poses: {key} wrist body on the ring", GROUP, float("inf"),
+                tolerances.POSE_POSITION, "m", (Failure(source.file, f"body {wrist.name}",
+                f"{source.label}: no body {wrist.name!r} (the auxiliary wrist body)"),)))
+            continue
+        body, ring = {"b": poses[wrist.name]}, {"b": poses[wrist.ring] @ centre}
+        position, rotation = pose_errors(body, ring, ["b"])
+        for quantity, errors, tol, unit in (("position", position, tolerances.POSE_POSITION,
+                                             "m"),
+                                            ("rotation", rotation, tolerances.POSE_ROTATION,
+                                             "rad")):  # fmt: skip
+            errors = np.where(np.isnan(errors[:, 0]), np.inf, errors[:, 0])
+            k = int(np.argmax(errors))
+            failures = () if errors[k] <= tol else (Failure(
+                source.file, f"body {wrist.name}",
+                f"{source.label}: the wrist body ({wrist.name}, its coordinates at the RPS "
+                f"variables) is {errors[k]:.3e} {unit} from the ring centre's frame > {tol:g} "
+                f"{unit}; the worst", configuration=k, q=tuple(map(float, ctx.q[k]))),)
+            results.append(CheckResult(
+                f"poses {quantity}: {key} wrist body on the ring centre", GROUP,
+                float(errors[k]), tol, unit, failures))  # fmt: skip
     return results
 
 
-__all__ = ["placing_joints", "pose_errors", "rotation_angle", "run"]
+__all__ = ["placing_joints", "pose_errors", "rotation_angle", "run", "wrist_rows"]

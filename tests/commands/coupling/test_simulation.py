@@ -17,6 +17,8 @@ import pytest
 
 from meii_model.commands.coupling.couple import COUPLED_NAME
 from meii_model.engines.opensim_engine import opensim_module
+from meii_model.engines.opensim_simulation import stop_springs
+from meii_model.kinematics.serial import COORDINATE_NAMES
 
 #: OpenSim simulations: make test runs them, make test-fast does not.
 pytestmark = pytest.mark.slow
@@ -45,16 +47,21 @@ def _simulate(path, conservative: bool, duration: float, steps: int):
     applied = [forces.get(i) for i in range(forces.getSize())
                if forces.get(i).get_appliesForce()]  # fmt: skip
     # The forces that store energy: the bushings' springs and the stops' (the others,
-    # friction and actuators, store none).
+    # friction and actuators, store none); the stops are expressions, whose springs'
+    # energy OpenSim does not know: their law's (opensim_simulation.stop_springs).
     springs = [cast(f) for f in applied for cast in (osim.BushingForce.safeDownCast,
                osim.CoordinateLimitForce.safeDownCast) if cast(f) is not None]  # fmt: skip
+    stops = stop_springs(model)
+    coordinates = [model.getCoordinateSet().get(n) for n in COORDINATE_NAMES]
 
     def energies(s):
         model.realizeDynamics(s)
         height = sum(bodies.get(i).getMass() * (g @ bodies.get(i).findStationLocationInGround(
             s, bodies.get(i).getMassCenter()).to_numpy()) for i in range(bodies.getSize()))
         mechanical = model.calcKineticEnergy(s) + height
-        return mechanical, mechanical + sum(f.computePotentialEnergy(s) for f in springs)
+        stored = sum(f.computePotentialEnergy(s) for f in springs) + sum(
+            float(stop.potential_energy(coordinates[k].getValue(s))) for k, stop in stops)
+        return mechanical, mechanical + stored
 
     def power(s):
         """Power (W) of every applied force but gravity, through inverse dynamics."""
@@ -70,7 +77,10 @@ def _simulate(path, conservative: bool, duration: float, steps: int):
         return float(generalized @ s.getU().to_numpy())
 
     manager = osim.Manager(model)
-    manager.setIntegratorAccuracy(1e-8)
+    # 1e-8 holds the conservative run's energy to 5e-10 J; with the exo's friction (its
+    # static ramp is stiff) 1e-6 at a tenth of the cost, the work then summed over 400
+    # records (at 200 the trapezoids miss the friction's fast swings by 1.6%)
+    manager.setIntegratorAccuracy(1e-8 if conservative else 1e-6)
     manager.initialize(state)
     records = {"mechanical": [], "total": [], "power": [], "loops": [], "speed": []}
 
@@ -98,7 +108,7 @@ def _simulate(path, conservative: bool, duration: float, steps: int):
 def runs(coupled_embedded):
     path = coupled_embedded["right"].out_dir / COUPLED_NAME
     return {"conservative": _simulate(path, True, 0.2, 10),
-            "full": _simulate(path, False, 0.1, 200)}  # fmt: skip
+            "full": _simulate(path, False, 0.1, 400)}  # fmt: skip
 
 
 def test_the_coupled_model_falls_under_gravity_with_the_loops_closed(runs):
@@ -125,3 +135,21 @@ def test_the_fetched_full_body_model_simulates_with_the_exo(coupled_pose2sim):
     run = _simulate(coupled_pose2sim["right"].out_dir / COUPLED_NAME, False, 0.1, 5)
     assert run["loops"].max() <= LOOP_TOLERANCE
     assert np.all(np.diff(run["total"]) <= 1e-9) and run["speed"].max() > 0.05
+
+
+def test_the_coupled_exo_s_motors_stay_within_their_effort_limits(coupled_embedded):
+    """OpenSim applies a control beyond its bounds as given; the coupled model's motors
+    are the exo's, and ``bounded_controller`` (the project's simulations' controller) holds
+    them to their effort limits there too: 3 asked on the elbow gives its 10 N m."""
+    from meii_model.engines.opensim_simulation import bounded_controller
+
+    osim = opensim_module()
+    model = osim.Model(str(coupled_embedded["right"].out_dir / COUPLED_NAME))
+    bounded_controller(model, {"elbow_flexion_actuator": 3.0, "rail1_translation_actuator": -2.0})
+    state = model.initSystem()
+    model.realizeDynamics(state)
+    applied = {name: osim.ScalarActuator.safeDownCast(model.getActuators().get(name))
+               .getActuation(state) for name in ("elbow_flexion_actuator",
+                                                 "rail1_translation_actuator")}  # fmt: skip
+    assert applied == pytest.approx({"elbow_flexion_actuator": 10.0,
+                                     "rail1_translation_actuator": -50.0})

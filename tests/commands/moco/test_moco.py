@@ -88,32 +88,24 @@ def test_forces_are_in_the_layout_of_meii_model_dynamics(exo_study):
     assert np.isclose(data[0, 0], 0.0) and np.isclose(data[-1, 0], EXO_SLICE)
 
 
-def test_the_forces_agree_with_meii_model_dynamics(exo_study, moco_build):
+def test_the_forces_agree_with_meii_model_dynamics(exo_study):
     """Two routes to one answer, measured here from the files (interior: 0.1 s in from each
-    end): elbow and forearm against meii-model dynamics as it is; the rails against the
-    dynamics with the Moco model's per-rail static friction."""
-    from meii_model.commands.inverse_dynamics import actuator_forces, solved_recording
-    from meii_model.commands.moco.exo import per_rail_friction
-    from meii_model.writers.build_folder import BuildFolder
-
+    end): every motor against meii-model dynamics, Table 2's friction exactly on both sides
+    (the Moco model's wrist body carries the wrist rows)."""
     root, report = exo_study
-    model = BuildFolder.open(moco_build).model
-    motion = solved_recording(root / "slice.csv", model)
     _, _, exact = read_sto(root / "dynamics.sto")
-    per_rail = actuator_forces(model, motion, friction=per_rail_friction(model))
     _, _, moco = read_sto(root / "out" / "forces.sto")
     inside = (exact[:, 0] >= 0.1 - 1e-9) & (exact[:, 0] <= EXO_SLICE - 0.1 + 1e-9)
     shared = np.isclose(exact[:, 0][:, None], moco[:, 0][None, :], rtol=0, atol=1e-9)
     inside &= shared.any(axis=1)  # the instants both computed (every other sample)
     ours = moco[shared.argmax(axis=1)[inside], 1:]
     assert inside.sum() == 11
-    references = [exact[inside, 1], exact[inside, 2], *per_rail.tau[inside, 2:].T]
-    for k, reference in enumerate(references):
+    for k in range(5):
+        reference = exact[inside, 1 + k]
         rms = np.sqrt(np.mean((ours[:, k] - reference) ** 2) / np.mean(reference**2))
         assert rms < COARSE_AGREEMENT, (k, rms)
-    reported = report["agreement_per_rail_friction"]["rms_relative"]
-    assert max(reported.values()) < COARSE_AGREEMENT
-    assert report["agreement"]["rms_relative"]["elbow_flexion_moment"] < COARSE_AGREEMENT
+    assert report["wrist_friction"] == "exact" and "agreement_table2" not in report
+    assert max(report["agreement"]["rms_relative"].values()) < COARSE_AGREEMENT
 
 
 def test_the_report_names_the_solve_and_the_limits(exo_study):
@@ -123,7 +115,7 @@ def test_the_report_names_the_solve_and_the_limits(exo_study):
     assert report["mesh"] == {"interval_s": EXO_MESH, "intervals": 10, "points": 21}
     assert report["wall_time_s"] > 0 and report["objective"] > 0
     loops = report["constraint_error"]["by_constraint"]
-    assert set(loops) == {"rail2_ring_closure", "rail3_ring_closure"}
+    assert set(loops) == {"rail2_ring_closure", "rail3_ring_closure", "wrist_rps_weld"}
     assert max(v["m"] for v in loops.values()) < 1e-6
     limits = report["limits"]
     assert set(limits) == {f"{c}_actuator" for c in ("elbow_flexion", "forearm_pronation",
@@ -224,6 +216,9 @@ def test_assistance_lowers_the_persons_effort_within_the_motors_limits(assistanc
     passive = report["solves"]["passive"]["human_torque_rms_nm"]
     active = report["solves"]["active"]["human_torque_rms_nm"]
     assert active["elbow_flex_r"] < passive["elbow_flex_r"]
+    # the person's reserves are on the person's joints only: the exo's wrist body is the exo's
+    assert set(passive) == set(active) == {"elbow_flex_r", "pro_sup_r", "wrist_flex_r",
+                                            "wrist_dev_r"}  # fmt: skip
     assert (root / "out" / "human_torques.png").is_file()
     assert report["frames"] == 16 and report["mesh"]["intervals"] == 3
 

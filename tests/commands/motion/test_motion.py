@@ -36,6 +36,7 @@ from meii_model.kinematics.rps import FORWARD, Status, solve_rps
 from meii_model.kinematics.serial import COORDINATE_NAMES, COORDINATES, PASSIVE
 from meii_model.kinematics.serial_map import serial_from_rps
 from meii_model.robot.model import build_model
+from meii_model.robot.physics import WRIST_COORDINATES, wrist_values
 from meii_model.writers._format import ZERO_SNAP
 from meii_model_cli.main import cli
 from tests.conftest import REPO
@@ -155,11 +156,13 @@ def test_mot_loads_in_opensim_and_its_frames_close_the_wrist_loops(builds, tmp_p
     assert result.exit_code == 0, result.output + result.stderr
     meta, labels, data = read_mot(out)
     info = motion.load_model_info(builds[arm])
-    assert labels == ["time", *info.names] and list(info.names) == list(COORDINATE_NAMES)
+    assert labels == ["time", *info.columns] and list(info.names) == list(COORDINATE_NAMES)
+    assert info.columns[18:] == WRIST_COORDINATES  # the wrist body's, at the RPS variables
+    np.testing.assert_allclose(data[:, 19:], wrist_values(data[:, 1:19]), atol=1e-9, rtol=0)
     assert meta["inDegrees"] == "no" and meta["arm"] == arm and meta["source"] == "encoders"
 
     table = osim.TimeSeriesTable(str(out))
-    assert list(table.getColumnLabels()) == list(info.names)
+    assert list(table.getColumnLabels()) == list(info.columns)
     assert table.getNumRows() == len(s["time"])
     np.testing.assert_allclose(np.array(table.getIndependentColumn()), s["time"], atol=1e-12)
     assert table.getTableMetaDataAsString("inDegrees") == "no"
@@ -175,8 +178,8 @@ def test_mot_loads_in_opensim_and_its_frames_close_the_wrist_loops(builds, tmp_p
 
     engine = engine_module.load(builds[arm] / "meii_exo.osim")
     frames = np.linspace(0, len(data) - 1, 20).astype(int)
-    errors = engine.constraint_errors(data[frames, 1:])
-    assert errors.shape == (20, 6)
+    errors = engine.constraint_errors(data[frames, 1:19])  # the weld's too: the wrist body
+    assert errors.shape == (20, 6 + 6)
     assert np.max(np.abs(errors)) < 1e-9, np.max(np.abs(errors))
 
 
@@ -186,7 +189,7 @@ def test_a_tampered_frame_opens_the_loops(builds, tmp_path):
     out = tmp_path / "trial.mot"
     motion.convert(encoder_csv(tmp_path / "trial.csv", session(50)), builds["right"], out)
     _, _, data = read_mot(out)
-    q = data[:5, 1:].copy()
+    q = data[:5, 1:19].copy()
     q[:, COORDINATE_NAMES.index("bearing1_yaw")] += 1e-6
     engine = engine_module.load(builds["right"] / "meii_exo.osim")
     assert np.max(np.abs(engine.constraint_errors(q))) > 1e-8
@@ -207,7 +210,7 @@ def test_encoder_and_anatomical_recordings_give_the_same_file(builds, tmp_path):
     meta_e, labels_e, data_e = read_mot(encoders)
     assert labels_a == labels_e
     assert (meta_a["source"], meta_e["source"]) == ("anatomical", "encoders")
-    assert data_a.shape == data_e.shape == (len(s["time"]), 19)
+    assert data_a.shape == data_e.shape == (len(s["time"]), 19 + 6)
     assert np.max(np.abs(data_a - data_e)) < 1e-9
     # and the columns are what they should be: input, inverse rails, defaults
     np.testing.assert_allclose(data_a[:, 0], s["time"], atol=1e-12)

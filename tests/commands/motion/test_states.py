@@ -8,6 +8,7 @@ from meii_model.commands.motion import convert, model_info
 from meii_model.commands.motion.analysis_setup import analysis_paths
 from meii_model.errors import InputError
 from meii_model.robot.model import build_model
+from meii_model.robot.physics import wrist_values
 from tests.conftest import REPO
 
 TRIAL = REPO / "examples" / "trial_encoders.csv"
@@ -47,7 +48,8 @@ def test_a_model_in_memory_gets_the_states_without_a_setup(tmp_path):
     convert(TRIAL, info, mot, states_path=states)
     text = states.read_text().splitlines()
     header = text[text.index("endheader") + 1].split("\t")
-    assert header[0] == "time" and len(header) == 1 + 36 + 1
+    # the values and speeds of q1..q18 and of the wrist body's six coordinates
+    assert header[0] == "time" and len(header) == 1 + 2 * (18 + 6)
     assert not any(p.exists() for p in analysis_paths(mot))
 
 
@@ -87,7 +89,8 @@ def test_speeds_streamed_in_blocks_are_those_of_the_whole_motion(tmp_path, rows)
     assert len(parts) > 1
     streamed = np.concatenate(parts)
     assert np.array_equal(streamed[:, :19], table)
-    assert np.array_equal(streamed[:, 19:37], whole)
+    assert np.array_equal(streamed[:, 19:25], wrist_values(motion.q))  # the wrist body's
+    assert np.array_equal(streamed[:, 25:49], whole)
 
 
 def test_the_streamed_states_file_is_the_one_written_in_memory(tmp_path):
@@ -131,7 +134,7 @@ def test_the_window_is_in_seconds_as_for_the_dynamics(tmp_path, seconds):
     convert(TRIAL, info, tmp_path / "s.mot", states_path=tmp_path / "s.sto", window=seconds)
     text = (tmp_path / "s.sto").read_text()
     table = np.loadtxt(text[text.index("endheader") :].splitlines()[2:])
-    assert np.allclose(table[:, 19:37], expected, rtol=1e-12, atol=1e-12)
+    assert np.allclose(table[:, 25:49], expected, rtol=1e-12, atol=1e-12)
     other = convert(TRIAL, info, tmp_path / "o.mot", states_path=tmp_path / "o.sto")
     assert other.frames == len(time)
     assert (tmp_path / "o.sto").read_text() != text  # the window reaches the speeds

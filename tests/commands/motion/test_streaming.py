@@ -11,6 +11,7 @@ import pytest
 from meii_model.commands import motion, pose_csv
 from meii_model.commands.motion import conversion
 from meii_model.files import csv_input
+from meii_model.robot.physics import wrist_values
 
 
 def _poses(path, rows: int):
@@ -102,8 +103,9 @@ def test_motion_is_the_same_streamed_and_whole(model_dir, tmp_path, monkeypatch)
     assert list(np.flatnonzero(~ok) + 1) == [121, 301]
     meta = streamed.decode().split("endheader")[0]
     header = dict(line.split("=", 1) for line in meta.splitlines() if "=" in line)
-    motion.write_mot(tmp_path / "whole" / "t.mot", whole.recording.time[ok], whole.q[ok],
-                     info.names, {k: v for k, v in header.items()
+    q = np.column_stack([whole.q[ok], wrist_values(whole.q[ok])])  # and the wrist body's
+    motion.write_mot(tmp_path / "whole" / "t.mot", whole.recording.time[ok], q,
+                     info.columns, {k: v for k, v in header.items()
                       if k not in ("version", "nRows", "nColumns", "inDegrees")})  # fmt: skip
     assert (tmp_path / "whole" / "t.mot").read_bytes() == streamed
 

@@ -130,9 +130,11 @@ def test_the_subset_is_the_first_configurations():
 @pytest.mark.parametrize("arm", ["right", "left"])
 def test_opensims_speeds_are_the_coordinate_rates(builds, arm):
     """Each Coordinate's speed is one u slot with qdot = u, so calcM in u order, reordered,
-    is M in q1..q18; and the .osim carries the project's gravity."""
+    is M in q1..q18 (the wrist body's six slots apart, its body following its weld); and the
+    .osim carries the project's gravity."""
     engine = opensim_engine.load(builds[arm] / "meii_exo.osim")
-    assert sorted(engine.speed_index) == list(range(18))
+    slots = sorted(engine.speed_index + engine.auxiliary_speed_index)
+    assert slots == list(range(24)) and len(engine.auxiliary_speed_index) == 6
     assert engine.gravity.tolist() == list(GRAVITY)
     manifest = json.loads((builds[arm] / "manifest.json").read_text(encoding="utf-8"))
     q = sample_configurations(manifest, 3, 0)

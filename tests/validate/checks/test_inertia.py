@@ -11,6 +11,7 @@ from lxml import etree
 
 from meii_model.kinematics.rotations import rot_axis
 from meii_model.params import MASS_PROPERTIES
+from meii_model.robot import physics
 from meii_model.robot.model import MIRROR, build_model
 from meii_model.validate.checks.inertia import (
     MassData,
@@ -96,13 +97,21 @@ def test_readers_return_the_models_values(arm):
     urdf = read_urdf(etree.fromstring(urdf_writer.to_bytes(model)))
     osim = read_osim_xml(osim_writer.to_element(model))
     mjcf = read_mjcf(etree.fromstring(mjcf_writer.to_bytes(model)))
+    wrist = physics.wrist_body(model)
+    for data in (osim, mjcf):  # the .osim's and the MJCF's ring share with the wrist body
+        for name, inertial in ((wrist.ring, wrist.ring_inertial), (wrist.name, wrist.inertial)):
+            assert data[name].mass == inertial.mass
+            assert np.array_equal(data[name].com, inertial.com)
+            assert np.array_equal(data[name].inertia, inertial.inertia)
     for body in model.bodies:
         if body.inertial is None:  # the stand-in in the URDF and the MJCF, none at the root
             stand_in = body.name != model.root
             assert is_stand_in(urdf.get(body.name)) == stand_in
             assert is_stand_in(mjcf.get(body.name)) == stand_in
             continue
-        for data in (urdf[body.name], osim[body.name], mjcf[body.name]):
+        files = (urdf[body.name],) if body.name == wrist.ring else (
+            urdf[body.name], osim[body.name], mjcf[body.name])  # fmt: skip
+        for data in files:
             assert data.mass == body.inertial.mass
             assert np.array_equal(data.com, body.inertial.com)
             assert np.array_equal(data.inertia, body.inertial.inertia)
