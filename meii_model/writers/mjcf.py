@@ -73,7 +73,7 @@ class Simulation:
     explicitly, and the files hold two stiff ones: the stops' damping (B = 100 N m s/rad on
     the forearm's 0.025 kg m^2: 4000 /s) and Table 2's static friction's ramp on the wrist
     (0.109 N m / v0 on alpha's 0.002 kg m^2: 5400 /s). RK4 at 0.25 ms keeps both well inside
-    its stability bound (2.8 / dt = 11000 /s) and follows OpenSim's drop within 0.2 mm; at
+    its stability bound (2.8 / dt = 11000 /s) and follows OpenSim's drop within 0.5 mm; at
     0.5 ms it is at the bound, and a 2 ms step diverges. ``solimp`` of the closures, the
     locks and the weld, at the stiffest time constant the step allows (two timesteps,
     ``refsafe``): impedance 0.9999. ``iterations`` of the Newton solver.
