@@ -84,13 +84,19 @@ $(MYOARM_FILES) &: | $(STAMP)
 
 human-models: $(HUMAN_MODEL_FILES) $(MYOARM_FILES) ## Fetch the third-party human models (Pose2Sim, MyoArm) into .cache/human-models
 
+# The tests keep Python's bytecode (and pytest's rewritten test modules) in __pycache__/, even
+# where the environment says not to (PYTHONDONTWRITEBYTECODE): every test worker and every
+# command a test runs in a child would otherwise compile the package and the tests again
+# (measured: collection 8.8 s -> 4.1 s per worker).
+TEST_ENV = env -u PYTHONDONTWRITEBYTECODE
+
 test: $(STAMP) build human-models ## Run the whole test suite (after building both arms); prints its wall time
-	@start=$$(date +%s.%N); status=0; $(BIN)/python -m pytest $(PYTEST_ARGS) || status=$$?; \
+	@start=$$(date +%s.%N); status=0; $(TEST_ENV) $(BIN)/python -m pytest $(PYTEST_ARGS) || status=$$?; \
 		echo "make test: whole suite in $$(awk "BEGIN {printf \"%.1f\", $$(date +%s.%N) - $$start}") s (limit 120 s)"; \
 		exit $$status
 
 test-fast: $(STAMP) build human-models ## The inner loop: every test not marked slow; prints its wall time
-	@start=$$(date +%s.%N); status=0; $(BIN)/python -m pytest $(PYTEST_ARGS) -m "not slow" || status=$$?; \
+	@start=$$(date +%s.%N); status=0; $(TEST_ENV) $(BIN)/python -m pytest $(PYTEST_ARGS) -m "not slow" || status=$$?; \
 		echo "make test-fast: in $$(awk "BEGIN {printf \"%.1f\", $$(date +%s.%N) - $$start}") s (aim 30 s)"; \
 		exit $$status
 

@@ -55,6 +55,7 @@ from lxml import etree
 
 from meii_model.engines._common import SAFE_PARSER, dynamics_per_configuration, welded_dynamics
 from meii_model.errors import InputError, SolverError, ValidationFailed, require
+from meii_model.kinematics.rps import TRAVEL_TOLERANCE
 from meii_model.kinematics.serial import (
     COORDINATE_INDEX,
     COORDINATE_NAMES,
@@ -259,7 +260,7 @@ class OpenSimEngine:
             raise InputError(f"rails = {rails.tolist()}: expected three finite lengths (m)")
         for k, value in zip(RAIL_INDEX, rails, strict=True):
             low, high = self.coordinates[k].getRangeMin(), self.coordinates[k].getRangeMax()
-            if not low <= value <= high:
+            if not low - TRAVEL_TOLERANCE <= value <= high + TRAVEL_TOLERANCE:
                 raise InputError(
                     f"{COORDINATE_NAMES[k]} = {value!r} m: outside its range {low!r} .. {high!r} m"
                 )

@@ -14,6 +14,7 @@ an InputError saying which.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import re
@@ -63,15 +64,30 @@ def expand_untrusted(template, args: dict | None, build_dir: Path) -> bytes:
     return expand_limited(template, args)
 
 
+#: Expansions already made in this process, by the checked tree's bytes, the arguments and
+#: the file's path (all the child reads; xacro writes the path into its header comment):
+#: the same request gives the same URDF, and validating a folder again need not start a
+#: child again (about 0.4 s each).
+_EXPANDED: dict[str, bytes] = {}
+
+
 def expand_limited(template, args: dict | None) -> bytes:
     """The expansion of ``template`` with ``args`` in a child process limited in memory and
     CPU time (module docstring); InputError naming the limit hit. The child is given the
     template's tree as bytes, not its path: it expands what was checked, not the file as it
-    may be by then."""
+    may be by then. A successful expansion is kept for the same request (:data:`_EXPANDED`)."""
     from meii_model.engines.xacro_engine import template_bytes
 
-    request = json.dumps({"path": str(template.path), "args": args or {},
-                          "xml": template_bytes(template).decode("utf-8")})  # fmt: skip
+    xml = template_bytes(template).decode("utf-8")
+    key = hashlib.sha256(json.dumps([xml, args or {}, str(template.path)],
+                                    sort_keys=True).encode()).hexdigest()  # fmt: skip
+    if key not in _EXPANDED:
+        _EXPANDED[key] = _expand_in_child(template, args, xml)
+    return _EXPANDED[key]
+
+
+def _expand_in_child(template, args: dict | None, xml: str) -> bytes:
+    request = json.dumps({"path": str(template.path), "args": args or {}, "xml": xml})
     env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
     name = template.path.name
     try:

@@ -52,6 +52,11 @@ MODE_TOLERANCE = 1e-6
 RESIDUAL_TOLERANCE = 1e-10
 
 
+#: A rail this far beyond its travel (m) is still within it: round-off of a solution whose
+#: rail sits on the limit. Every check of the travel takes it (the engines' too).
+TRAVEL_TOLERANCE = 1e-12
+
+
 class Status(enum.IntEnum):
     """Per-pose outcome of a solve. Anything but OK means ``q`` is not to be used."""
 
@@ -513,7 +518,8 @@ def _solve_batch(arr, names, guess, params: Params, start=None) -> RPSSolution:
     lo, hi = geometry(params).rail_limits
     rails = qp[:, 3:6]
     with np.errstate(invalid="ignore"):
-        outside = (rails.min(axis=1) < lo - 1e-12) | (rails.max(axis=1) > hi + 1e-12)
+        outside = ((rails.min(axis=1) < lo - TRAVEL_TOLERANCE)
+                   | (rails.max(axis=1) > hi + TRAVEL_TOLERANCE))  # fmt: skip
     # A rail outside its travel is the concrete reason, also for a pose in another mode.
     status[((status == Status.OK) | (status == Status.OTHER_MODE)) & outside] = (
         Status.RAIL_OUT_OF_TRAVEL

@@ -216,9 +216,10 @@ def test_energy_is_conserved_without_friction(frictionless):
 @pytest.mark.slow
 def test_energy_changes_by_the_friction_work(models):
     """With Table 2's friction (v0 raised to 0.2 rad/s so that the integration stays
-    quick), the energy changes by exactly the work the friction does, over 0.3 s."""
+    quick), the energy changes by exactly the work the friction does, over 0.15 s (the
+    swing crosses the ramp's ends, where the integrator slows, in its first tenth)."""
     model = models["right"]
     friction = tuple(replace(spec, smoothing_velocity=0.2) for spec in model.friction)
-    balance, work = _spring_run(Dynamics(model, friction=friction), 0.3)
+    balance, work = _spring_run(Dynamics(model, friction=friction), 0.15)
     assert np.all(work < -1e-3)  # the friction took energy out
     assert np.max(np.abs(balance)) < 1e-8

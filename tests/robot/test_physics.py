@@ -31,7 +31,7 @@ def test_a_stop_pushes_back_beyond_its_limit_and_never_pulls(stop, beyond, speed
         q = limit + side * abs(beyond)
         force = float(stop.force(q, speed))
         assert side * force <= 0.0  # never away from the range
-        r = abs(beyond)
+        r = side * (q - limit)  # the penetration as the law sees it (q - limit rounds)
         if r > stop.transition:
             push = stop.stiffness * r + stop.damping * side * speed
             assert force == pytest.approx(-side * max(0.0, push), rel=1e-12, abs=1e-12)

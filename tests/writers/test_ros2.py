@@ -53,6 +53,15 @@ CLOSURE_TOLERANCE = 1e-9
 SUBJECT = REPO / "examples" / "subject.toml"
 
 
+@pytest.fixture(scope="module", autouse=True)
+def _no_bytecode():
+    """Loading a generated package's scripts writes no __pycache__ into it: other tests read
+    the package file by file."""
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(sys, "dont_write_bytecode", True)
+        yield
+
+
 def _doc_build_line() -> list[str]:
     """docs/ros.md's build command, as written there (its arguments)."""
     text = (REPO / "docs" / "ros.md").read_text(encoding="utf-8")

@@ -68,6 +68,15 @@ for line in sys.stdin:
 """
 
 
+@pytest.fixture(scope="module", autouse=True)
+def _no_bytecode():
+    """Loading a generated package's scripts writes no __pycache__ into it: other tests read
+    the package file by file."""
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(sys, "dont_write_bytecode", True)
+        yield
+
+
 @pytest.fixture(scope="module")
 def models() -> dict:
     return {arm: build_model(arm) for arm in ARMS}
@@ -107,7 +116,7 @@ def server(packages, numpy_only, tmp_path_factory):
     script = work / "server.py"
     script.write_text(SERVER.replace("NODE", ros2.NODE))
     arms = json.dumps({arm: str(folder) for arm, folder in packages.items()})
-    proc = subprocess.Popen([sys.executable, "-I", "-S", str(script), str(numpy_only), arms],
+    proc = subprocess.Popen([sys.executable, "-I", "-S", "-B", str(script), str(numpy_only), arms],
                             cwd=work, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, env={})  # fmt: skip
     first = proc.stdout.readline()
