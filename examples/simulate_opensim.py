@@ -40,9 +40,12 @@ JOINTS = ("elbow_flexion", "forearm_pronation", "rail1_translation", "rail2_tran
 def control(text: str) -> tuple[str, float]:
     name, _, value = text.partition("=")
     try:
-        return name, float(value)
+        number = float(value)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r}: expected ACTUATOR=VALUE") from None
+    if not math.isfinite(number):
+        raise argparse.ArgumentTypeError(f"{text!r}: the value must be a finite number")
+    return name, number
 
 
 def add_controls(model: opensim.Model, controls: list[tuple[str, float]]) -> None:
@@ -88,7 +91,15 @@ def main() -> None:
     opensim.Logger.removeFileSink()
     opensim.Logger.setLevelString("warn")
 
-    model = opensim.Model(str(args.build / "meii_exo.osim"))
+    osim_file = args.build / "meii_exo.osim"
+    if not osim_file.is_file():
+        parser.error(f"{args.build}: no meii_exo.osim in it (a folder of meii-model build)")
+    model = opensim.Model(str(osim_file))
+    actuators = model.getActuators()
+    names = [actuators.get(i).getName() for i in range(actuators.getSize())]
+    for name, _ in args.control:
+        if name not in names:
+            parser.error(f"--control {name}: not an actuator of the model ({', '.join(names)})")
     if args.control:
         add_controls(model, args.control)
     try:

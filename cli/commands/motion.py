@@ -68,7 +68,8 @@ def command(input_csv: Path, model_dir: Path, output: Path | None, source: str |
     INPUT.csv has a time column (s) and the joints the robot measures or the anatomical
     coordinates, each column name ending in its unit (_rad, _deg, _m). The .mot file has
     a column per coordinate q1..q18 in SI units (rad, m; inDegrees=no): passive ones at the
-    model's settings, the wrist solved for every frame.
+    model's settings, the wrist solved for every frame; then, for a build with the wrist
+    body (the default), its six auxiliary coordinates (the wrist's RPS variables).
     """
     from meii_model.commands.motion import convert
     from meii_model.commands.motion.derivatives import DEFAULT_WINDOW_SECONDS
@@ -93,8 +94,11 @@ def command(input_csv: Path, model_dir: Path, output: Path | None, source: str |
             click.echo(f"  {bad}", err=True)
         if result.skipped > len(result.bad_rows):
             click.echo(f"  ... and {result.skipped - len(result.bad_rows)} more", err=True)
-    summary(f"wrote {result.path}: {result.frames} frames of {len(result.info.names)} "
-               f"coordinates from {result.source} ({result.info.robot_name})",
+    auxiliary = len(result.info.auxiliary)
+    counted = f"{len(result.info.names)} coordinates" + (
+        f" and {auxiliary} auxiliary" if auxiliary else "")
+    summary(f"wrote {result.path}: {result.frames} frames of {counted} "
+               f"from {result.source} ({result.info.robot_name})",
                err=str(result.path) == "-")  # fmt: skip
     if states is not None:
         from meii_model.commands.motion.analysis_setup import analysis_paths

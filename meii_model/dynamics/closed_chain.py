@@ -329,9 +329,10 @@ class ClosedChainDynamics:
                     "beyond_travel=True: the hard stops then push it back)")  # fmt: skip
 
     def stop_forces(self, u, du) -> np.ndarray:
-        """Q_stops (N, 5) at actuated positions ``u`` and rates ``du`` (N, 5): each stop's
-        ``HardStop.force`` on its coordinate (zero within the travel)."""
-        u, du = np.asarray(u, dtype=float), np.asarray(du, dtype=float)
+        """Q_stops (N, 5) at actuated positions ``u`` and rates ``du`` (N, 5, or (5,) for one
+        state): each stop's ``HardStop.force`` on its coordinate (zero within the travel)."""
+        u = np.asarray(u, dtype=float).reshape(-1, 5)
+        du = np.asarray(du, dtype=float).reshape(-1, 5)
         out = np.zeros(np.broadcast_shapes(u.shape, du.shape))
         for k, stop in enumerate(self.stops):
             if stop is not None:

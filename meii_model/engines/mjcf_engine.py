@@ -18,6 +18,7 @@ it, and ``dynamics`` gives the dynamics of q1..q18 with the body following its w
 from __future__ import annotations
 
 import hashlib
+import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -259,19 +260,37 @@ def set_passive(model, data, settings: dict[str, float]) -> None:
     alone would leave the joint where it was, and the lock would then slam it to the new
     value within its time constant (measured: 30 deg in 50 ms, the loops open 5.6 mm); with
     both set, the state is a rebuilt model's (``meii-model build`` with the new settings)
-    at its keyframe, bit for bit. The passive joints lie above frame 5 or on the ring, so
-    the wrist's loops and the wrist body stay closed. A name that is not a locked joint of
-    the file is an InputError."""
+    at its keyframe, bit for bit. The joint's value in every keyframe is set too, so that a
+    later ``mj_resetDataKeyframe`` starts where the locks hold (the rebuilt model's
+    keyframe). The passive joints lie above frame 5 or on the ring, so the wrist's loops and
+    the wrist body stay closed.
+
+    Every setting is checked before any is applied (InputError, nothing changed): a name
+    that is not a locked joint of the file, a value that is not a finite number or lies
+    outside the joint's range in the file."""
     mujoco = _mujoco()
     from meii_model.writers.mjcf import lock_name
 
+    targets = []
     for name, value in settings.items():
         joint = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
         lock = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_EQUALITY, lock_name(name))
         if joint < 0 or lock < 0:
             raise InputError(f"{name}: not a locked (passive) joint of this MJCF")
-        model.eq_data[lock][0] = float(value)
-        data.qpos[model.jnt_qposadr[joint]] = float(value)
+        low, high = (float(v) for v in model.jnt_range[joint])
+        try:
+            number = float(value)
+        except (TypeError, ValueError):
+            number = math.nan
+        if not math.isfinite(number) or not low <= number <= high:
+            raise InputError(f"{name} = {value!r}: a finite value within its range "
+                             f"{low!r} .. {high!r} is allowed (SI units)")  # fmt: skip
+        targets.append((joint, lock, number))
+    for joint, lock, number in targets:
+        address = model.jnt_qposadr[joint]
+        model.eq_data[lock][0] = number
+        model.key_qpos[:, address] = number
+        data.qpos[address] = number
         data.qvel[model.jnt_dofadr[joint]] = 0.0
     mujoco.mj_forward(model, data)
 

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from meii_model.engines.opensim_engine import captured_log, opensim_module
-from meii_model.errors import InputError
+from meii_model.errors import InputError, shown
 from meii_model.kinematics.serial import COORDINATE_NAMES, PRISMATIC, REVOLUTE
 from meii_model.robot import physics
 
@@ -41,6 +41,9 @@ RECOMMENDED_ACCURACY = 1e-6
 #: again from the start with this explicit integrator at the same accuracy: slower, never
 #: failing; :attr:`Simulation.integrator` names the one that ran.
 FALLBACK_INTEGRATOR = "RungeKuttaMerson"
+#: OpenSim 4.6's integrators (``Manager.IntegratorMethod_<name>``).
+INTEGRATORS = ("ExplicitEuler", "RungeKutta2", "RungeKutta3", "RungeKuttaFeldberg",
+               "RungeKuttaMerson", "SemiExplicitEuler2", "Verlet", "CPodes")
 #: The loop gap (m) the recommended settings must keep.
 LOOP_TOLERANCE = 1e-6
 
@@ -90,9 +93,16 @@ def bounded_controller(model, controls: Mapping[str, float | tuple]):
             raise InputError(f"controls: {name!r} is not an actuator of the model "
                              f"({', '.join(sorted(bounds))})")  # fmt: skip
         low, high = bounds[name]
+        try:
+            arrays = [np.asarray(v, dtype=float) for v in
+                      (control if isinstance(control, tuple) else (control,))]  # fmt: skip
+        except (TypeError, ValueError):
+            arrays = [np.array(np.nan)]
+        if not all(np.all(np.isfinite(a)) for a in arrays):
+            raise InputError(f"controls: {name}: {shown(control)}: finite numbers are allowed")
         controller.addActuator(model.getActuators().get(name))
         if isinstance(control, tuple):
-            times, values = (np.asarray(v, dtype=float) for v in control)
+            times, values = arrays
             function = osim.PiecewiseLinearFunction()
             for t, v in zip(times, np.clip(values, low, high), strict=True):
                 function.addPoint(float(t), float(v))
@@ -136,9 +146,16 @@ def simulate(
     (e.g. ``"elbow_flexion_friction"``) switched off for the run; the file is not changed.
     If ``integrator`` gives up (OpenSim raises), the run starts again with ``fallback``
     (None: the error is raised)."""
+    path = Path(path)
+    if not path.is_file():
+        hint = f" (a build folder: {path / 'meii_exo.osim'})" if path.is_dir() else ""
+        raise InputError(f"{path}: not a .osim file{hint}")
+    for name in (integrator, fallback):
+        if name is not None and name not in INTEGRATORS:
+            raise InputError(f"integrator {shown(name)}: one of {', '.join(INTEGRATORS)}")
     try:
         return _simulate(path, duration, accuracy, interval, disabled, integrator, controls)
-    except RuntimeError:
+    except RuntimeError:  # the integrator gave up; bad input is an InputError before this
         if fallback is None or fallback == integrator:
             raise
         return _simulate(path, duration, accuracy, interval, disabled, fallback, controls)
@@ -154,6 +171,10 @@ def _simulate(path, duration, accuracy, interval, disabled, integrator,
         model.initSystem()
         forces = model.getForceSet()
         for name in disabled:
+            if not forces.contains(name):
+                known = ", ".join(forces.get(i).getName() for i in range(forces.getSize()))
+                raise InputError(f"disabled: {shown(name)} is not a force of {path.name} "
+                                 f"({known})")  # fmt: skip
             forces.get(name).set_appliesForce(False)
         state = model.initSystem()
         coordinates = [model.getCoordinateSet().get(name) for name in COORDINATE_NAMES]

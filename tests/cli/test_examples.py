@@ -87,6 +87,8 @@ def test_readme_motion_example(left_build, tmp_path, monkeypatch):
     out = tmp_path / "build" / "trial.mot"
     text = out.read_text()
     assert "inDegrees=no" in text and "elbow_flexion" in text
+    # the summary counts what the file holds: q1..q18 and the wrist body's six
+    assert "nColumns=25" in text and "frames of 18 coordinates and 6 auxiliary" in result.output
 
 
 def test_readme_solve_example(tmp_path):

@@ -55,6 +55,7 @@ def test_beyond_a_limit_the_stops_push_back_through_the_closed_chain(models, arm
     expected = np.zeros(5)
     expected[2] = -(stop.stiffness * 0.002 + stop.damping * 0.01)
     np.testing.assert_allclose(terms.stops[0], expected, rtol=1e-9, atol=1e-12)
+    np.testing.assert_array_equal(with_stops.stop_forces(u, du), terms.stops)  # one state
     change = with_stops.forward(u, du, np.zeros(5)) - without.forward(u, du, np.zeros(5))
     np.testing.assert_allclose(change[0], np.linalg.solve(terms.mass[0], expected),
                                rtol=1e-9, atol=1e-12)  # fmt: skip

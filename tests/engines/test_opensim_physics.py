@@ -4,6 +4,7 @@ route from a recording to OpenSim analyses (both arms, real OpenSim runs)."""
 from __future__ import annotations
 
 import math
+import re
 import subprocess
 import sys
 
@@ -278,3 +279,25 @@ def test_motion_command_writes_the_states_and_the_setup(osim_builds, tmp_path):
     assert labels[47] == "/jointset/wrist_rps/wrist_gamma/speed"
     assert (tmp_path / "trial_analyze.xml").is_file()
     assert (tmp_path / "trial_analysis.osim").is_file()
+
+
+@pytest.mark.parametrize(("kwargs", "message"), [
+    ({"disabled": ("elbow_friction",)}, "disabled: 'elbow_friction' is not a force of"),
+    ({"integrator": "CPODES"}, "integrator 'CPODES': one of"),
+    ({"controls": {"elbow_flexion_actuator": float("nan")}}, "finite numbers are allowed"),
+    ({"controls": {"elbow_actuator": 1.0}}, "'elbow_actuator' is not an actuator"),
+], ids=["unknown force", "unknown integrator", "NaN control", "unknown actuator"])
+def test_bad_simulation_settings_are_one_line_refusals_not_retries(osim_builds, kwargs, message):
+    """Bad settings are the caller's, not the integrator's: an InputError naming them,
+    never a run of the fallback integrator."""
+    from meii_model.errors import InputError
+
+    with pytest.raises(InputError, match=re.escape(message)):
+        simulate(osim_builds["right"] / "meii_exo.osim", 0.01, **kwargs)
+
+
+def test_a_build_folder_is_not_a_model_file(osim_builds):
+    from meii_model.errors import InputError
+
+    with pytest.raises(InputError, match="not a .osim file .a build folder: .*meii_exo.osim"):
+        simulate(osim_builds["right"], 0.01)

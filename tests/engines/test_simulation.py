@@ -13,6 +13,7 @@ import pytest
 
 from meii_model.dynamics import ACTUATED_COORDINATES, Dynamics
 from meii_model.engines import mjcf_engine
+from meii_model.errors import InputError
 from meii_model.kinematics.serial import COORDINATE_NAMES
 from meii_model.robot import physics
 from meii_model.robot.model import ARMS, build_model
@@ -174,6 +175,11 @@ def test_a_passive_setting_changed_at_run_time_is_a_rebuilt_model(tmp_path, arm)
         runs[label] = (data.qpos[list(engine.qpos_index)].copy(), max(gaps))
     assert np.array_equal(runs["changed"][0], runs["rebuilt"][0])
     assert runs["changed"][1] <= tolerances.DROP_GAP
+    # a later reset to the keyframe starts where the new locks hold: the rebuilt keyframe
+    changed = mjcf_engine.load(paths["old"], meshes=False)
+    rebuilt = mjcf_engine.load(paths["new"], meshes=False)
+    mjcf_engine.set_passive(changed.model, changed.data, settings)
+    assert np.array_equal(changed.model.key_qpos, rebuilt.model.key_qpos)
     # the trap the helper avoids: the lock slams the arm to its target (30 deg in 50 ms),
     # which opens the loops and throws the elbow
     assert runs["lock only"][1] > 10 * tolerances.DROP_GAP
@@ -183,3 +189,23 @@ def test_a_passive_setting_changed_at_run_time_is_a_rebuilt_model(tmp_path, arm)
     before = Dynamics(build_model(arm, old)).gravity_compensation(u)
     after = Dynamics(build_model(arm, new)).gravity_compensation(u)
     assert np.max(np.abs(after - before)) > 0.1
+
+
+@pytest.mark.parametrize("settings", [
+    {"counterweight": 0.1, "not_a_joint": 0.0},
+    {"counterweight": 0.1, "shoulder_abduction": math.radians(170.0)},
+    {"counterweight": float("nan")},
+    {"counterweight": "heavy"},
+    {"elbow_flexion": 0.0},  # actuated: no lock
+], ids=["unknown name", "beyond the range", "NaN", "not a number", "not passive"])
+def test_a_bad_run_time_setting_is_refused_and_changes_nothing(tmp_path, settings):
+    path = tmp_path / mjcf.FILENAME
+    path.write_bytes(mjcf.to_bytes(build_model("right")))
+    engine = mjcf_engine.load(path, meshes=False)
+    model, data = engine.model, engine.data
+    mujoco.mj_resetDataKeyframe(model, data, 0)
+    before = (model.eq_data.copy(), model.key_qpos.copy(), data.qpos.copy())
+    with pytest.raises(InputError, match=r"not a locked \(passive\) joint|a finite value within"):
+        mjcf_engine.set_passive(model, data, settings)
+    after = (model.eq_data, model.key_qpos, data.qpos)
+    assert all(np.array_equal(a, b) for a, b in zip(before, after, strict=True))

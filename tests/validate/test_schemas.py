@@ -94,6 +94,31 @@ def test_the_manifest_schema_is_strict_on_files_frames_and_coordinates(documents
     assert cases == [False] * len(cases)
 
 
+def test_the_manifest_schema_ties_the_wrist_body_to_its_friction_mode(documents):
+    """A manifest of this format says where the wrist's friction is; with ``exact`` it has
+    the wrist body and its auxiliary coordinates, with ``rails`` neither (motion writes the
+    auxiliary columns from them)."""
+    validator = _validator("manifest.json")
+    good = documents["manifest.json", "right"]
+    assert good["wrist_friction"] == "exact" and validator.is_valid(good)
+    cases = []
+    for mutate in (
+        lambda d: d.pop("auxiliary_coordinates"),
+        lambda d: d.pop("wrist_body"),
+        lambda d: d.pop("wrist_friction"),
+        lambda d: d.update(wrist_friction="rails"),
+    ):
+        data = copy.deepcopy(good)
+        mutate(data)
+        cases.append(validator.is_valid(data))
+    assert cases == [False] * len(cases)
+    rails = copy.deepcopy(good)
+    for key in ("auxiliary_coordinates", "wrist_body"):
+        rails.pop(key)
+    rails["wrist_friction"] = "rails"
+    assert validator.is_valid(rails)
+
+
 def test_the_validation_schema_is_strict_on_checks(documents):
     validator = _validator("validation.json")
     good = documents["validation.json", "right"]
