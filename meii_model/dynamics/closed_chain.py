@@ -31,6 +31,7 @@ N axis.
 
 from __future__ import annotations
 
+import math
 import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -166,6 +167,14 @@ def _apply(r, v):
     if v.ndim == 1:
         return r[:, 0] * v[0] + r[:, 1] * v[1] + r[:, 2] * v[2]
     return r[:, 0] * v[0] + r[:, 1] * v[1] + r[:, 2] * v[2]
+
+
+def _shown(value: float, name: str) -> str:
+    """A coordinate's value for a message: SI to 6 significant digits, with degrees beside
+    radians (``0.2 rad (11.46 deg)``)."""
+    if UNITS[name] == "rad":
+        return f"{value:.6g} rad ({math.degrees(value):.2f} deg)"
+    return f"{value:.6g} m"
 
 
 class ClosedChainDynamics:
@@ -322,11 +331,11 @@ class ClosedChainDynamics:
                 outside = np.flatnonzero((u[:, k] < lower) | (u[:, k] > upper))
             if outside.size:
                 i = int(outside[0])
-                unit = UNITS[name]
                 raise InputError(
-                    f"row {i + 1}: {name} = {float(u[i, k])!r} {unit} is outside its travel "
-                    f"{lower!r} .. {upper!r} {unit} (the dynamics take it with "
-                    "beyond_travel=True: the hard stops then push it back)")  # fmt: skip
+                    f"row {i + 1}: {name} = {_shown(float(u[i, k]), name)} is outside its "
+                    f"travel {_shown(lower, name)} .. {_shown(upper, name)} (the "
+                    "dynamics take it with beyond_travel=True: the hard stops then push it "
+                    "back)")  # fmt: skip
 
     def stop_forces(self, u, du) -> np.ndarray:
         """Q_stops (N, 5) at actuated positions ``u`` and rates ``du`` (N, 5, or (5,) for one

@@ -3,6 +3,7 @@ unless asked (both arms)."""
 
 from __future__ import annotations
 
+import math
 import re
 
 import numpy as np
@@ -24,7 +25,12 @@ def test_a_state_outside_the_travel_is_refused_naming_the_coordinate_and_range(
     u[index] = value
     name = ACTUATED_COORDINATES[index]
     c = models[arm].coordinate(name)
-    text = re.escape(f"{name} = {value!r}") + ".*" + re.escape(f"{c.lower!r} .. {c.upper!r}")
+    unit = "rad" if index < 2 else "m"
+    text = (re.escape(f"{name} = {value:.6g} {unit}") + ".*"
+            + re.escape(f"travel {c.lower:.6g} {unit}") + ".*"
+            + re.escape(f".. {c.upper:.6g} {unit}"))
+    if unit == "rad":  # degrees beside radians, for the reader
+        text += ".*" + re.escape(f"({math.degrees(c.upper):.2f} deg)")
     for call in (lambda: dyn.forward(u, np.zeros(5), np.zeros(5)),
                  lambda: dyn.inverse(u, np.zeros(5), np.zeros(5)),
                  lambda: dyn.gravity(u), lambda: dyn.potential_energy(u)):  # fmt: skip
