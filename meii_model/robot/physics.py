@@ -12,12 +12,13 @@ can hold. Writers translate these; they compute nothing themselves.
   the RPS variables of Eq. 4, ``5T13 = Trans(xc, yc, zc) R_Y(alpha) R_Z(beta) R_X(gamma)``,
   welded to the ring: the .osim and the MJCF carry the wrist rows on its alpha and beta,
   exactly. A format with per-joint friction only (URDF ``<dynamics>``), or a build made with
-  ``--wrist-friction rails``, gets :func:`rail_friction`, the best per-rail equivalent: with
-  ``J = d(alpha, beta) / d(l1, l2, l3)`` at the level wrist with all rails at 0.12 m (the
-  velocity map rho*, Eq. 12), rail i gets ``b_i = sum_rows b J_row,i^2`` and the static
-  terms ``s |J_row,i| sat(v |J_row,i| / v0)``: exact whenever one rail moves alone at that
-  pose (docs/opensim.md measures the rest). :func:`urdf_dynamics` is what URDF's
-  ``<dynamics damping friction>`` can say of it.
+  ``--wrist-friction rails``, gets :func:`rail_friction`, one row of the same law per rail:
+  with ``J = d(alpha, beta) / d(l1, l2, l3)`` at the level wrist with all rails at 0.12 m
+  (the velocity map rho*, Eq. 12), rail i gets ``b_i = sum_rows b J_row,i^2``, ``s_i =
+  sum_rows s |J_row,i|`` and one ramp ``v0_i`` with the rows' slope at rest: exact whenever
+  one rail moves alone at that pose (outside the rows' ramps; docs/opensim.md measures the
+  rest). The .osim, the MJCF and the URDF's ``<dynamics damping friction>``
+  (:func:`urdf_dynamics`, the unsmoothed limit) all carry these rows.
 """
 
 from __future__ import annotations
@@ -35,14 +36,13 @@ from meii_model.kinematics.serial import (
     JointSpec,
     ring_attachment_points,
 )
-from meii_model.params import ZERO_SNAP
+from meii_model.params import FRICTION_SMOOTHING_VELOCITY, ZERO_SNAP
 from meii_model.robot.model import (
     MIRROR,
     FrictionSpec,
     Inertial,
     RobotModel,
     mirror_axis,
-    saturate,
 )
 
 #: Hard-stop stiffness of the MAHI lab's simulator (hardware facts): N m/rad or N/m.
@@ -324,59 +324,38 @@ def wrist_jacobian(model: RobotModel, qp: np.ndarray | None = None) -> np.ndarra
     return np.array([rho[VARIABLE_INDEX[f.variable]] for f in rps_friction(model)])
 
 
-@dataclass(frozen=True)
-class RailFriction:
-    """The per-rail equivalent of the wrist rows: ``F(v) = -(viscous v + sum_k static_k
-    sat(v / smoothing_k))`` in N for a rail speed v (m/s)."""
-
-    coordinate: str
-    viscous: float  # N s/m
-    static: tuple[float, ...]  # N, one term per wrist row
-    smoothing: tuple[float, ...]  # m/s
-
-    def force(self, velocity):
-        v = np.asarray(velocity, dtype=float)
-        out = self.viscous * v
-        for s, v0 in zip(self.static, self.smoothing, strict=True):
-            out = out + s * saturate(v / v0)
-        return -out
-
-
-def rail_friction(model: RobotModel) -> tuple[RailFriction, ...]:
-    """Table 2's wrist rows as per-rail friction (see the module docstring): exact for one
-    rail moving alone at the neutral pose."""
+def rail_friction(model: RobotModel) -> tuple[FrictionSpec, ...]:
+    """Table 2's wrist rows as one friction row per rail (see the module docstring), the law
+    every format carries in a per-rail build: ``F_i = -(b_i v + s_i sat(v / v0_i))`` with,
+    for ``J = d(alpha, beta) / d(l1, l2, l3)`` at :data:`REFERENCE_RAILS`, ``b_i = sum_rows
+    b J_row,i^2``, ``s_i = sum_rows s |J_row,i|`` and ``v0_i`` such that the slope at rest
+    ``s_i / v0_i`` is the rows' own through the map, ``sum_rows s |J_row,i| / (v0 /
+    |J_row,i|)``. Exact for one rail moving alone at that pose below every row's ramp and
+    beyond them all; ``direction`` is ``"wrist"``, ``variable`` the rail's coordinate."""
     rows = rps_friction(model)
+    if not rows:
+        return ()
     jac = np.abs(wrist_jacobian(model))
     out = []
     for i, rail in enumerate(RAILS):
         gains = jac[:, i]
-        out.append(RailFriction(
-            rail,
-            viscous=float(sum(f.viscous * g * g for f, g in zip(rows, gains, strict=True))),
-            static=tuple(float(f.static * g) for f, g in zip(rows, gains, strict=True)),
-            smoothing=tuple(float(f.smoothing_velocity / g) for f, g in zip(rows, gains,
-                                                                            strict=True)),
-        ))  # fmt: skip
+        viscous = float(sum(f.viscous * g * g for f, g in zip(rows, gains, strict=True)))
+        terms = [(float(f.static * g), float(f.smoothing_velocity / g))
+                 for f, g in zip(rows, gains, strict=True) if g > 0.0]  # fmt: skip
+        static = float(sum(s for s, _ in terms))
+        slope = float(sum(s / v0 for s, v0 in terms))
+        smoothing = static / slope if slope > 0.0 else FRICTION_SMOOTHING_VELOCITY
+        out.append(FrictionSpec("wrist", rail, viscous, static, smoothing))
     return tuple(out)
 
 
 def urdf_dynamics(model: RobotModel) -> dict[str, tuple[float, float]]:
     """coordinate -> (damping, friction) for URDF's ``<dynamics>``: viscous and Coulomb
-    magnitude. The elbow and forearm rows exactly (URDF's Coulomb term is the unsmoothed
-    limit of ``s sat(v / v0)``); the wrist rows as their per-rail equivalents, the Coulomb
-    part as the sum of the static terms (their value at speeds above v0)."""
+    magnitude. The elbow and forearm rows exactly and the rails' rows of
+    :func:`rail_friction` (URDF's Coulomb term is the unsmoothed limit of ``s sat(v / v0)``)."""
     out = {row.variable: (row.viscous, row.static) for row in coordinate_friction(model)}
-    if rps_friction(model):
-        for rail in rail_friction(model):
-            out[rail.coordinate] = (rail.viscous, float(sum(rail.static)))
+    out.update({row.variable: (row.viscous, row.static) for row in rail_friction(model)})
     return out
-
-
-def rail_static_expression(rail: RailFriction, fmt) -> str:
-    """The static part of ``rail`` as an OpenSim expression in ``qdot`` (no whitespace)."""
-    terms = [f"{fmt(s)}*min(1,max(-1,qdot/{fmt(v0)}))"
-             for s, v0 in zip(rail.static, rail.smoothing, strict=True)]  # fmt: skip
-    return "-(" + "+".join(terms) + ")"
 
 
 def is_prismatic(stop: HardStop) -> bool:
@@ -387,9 +366,9 @@ __all__ = [
     "AUXILIARY", "RAILS", "REFERENCE_RAILS", "RPS_FRICTION_VARIABLES", "STOP_DAMPING",
     "STOP_STIFFNESS", "STOP_TRANSITION", "WRIST_BODY", "WRIST_COORDINATES",
     "WRIST_MASS_FRACTION", "WRIST_RANGES", "WRIST_VARIABLES", "WRIST_WELD",
-    "AuxiliaryCoordinate", "HardStop", "RailFriction", "WristBody",
+    "AuxiliaryCoordinate", "HardStop", "WristBody",
     "coordinate_friction", "friction_expression", "hard_stops", "is_prismatic",
-    "rail_friction", "rail_static_expression", "reference_rps", "ring_centre", "rps_friction",
+    "rail_friction", "reference_rps", "ring_centre", "rps_friction",
     "smooth_step", "stop_expression", "urdf_dynamics", "wrist_body", "wrist_coordinate",
     "wrist_jacobian", "wrist_values",
 ]  # fmt: skip

@@ -16,13 +16,10 @@ Everything comes from :class:`meii_model.robot.model.RobotModel`; this module on
   ``polycoef = (value, 0, 0, 0, 0)`` (docs/mujoco.md says why not fixed joints or ranges).
 - joint ranges on every joint, ``limited`` on the five actuated ones: they are the robot's
   stops (hardware facts); damping and frictionloss of the elbow and the forearm from Table 2
-  (``model.friction``). The wrist rows are defined about alpha and beta, which are not
-  joints: their viscous part is carried by two fixed tendons whose coefficients are the
-  velocity map d(alpha, beta)/d(l1, l2, l3) at the reference pose of ``physics`` (the level
-  wrist, rails at 0.12 m: the tendon's rate is alpha_dot there, so its damping is the row's
-  about alpha, as the .osim's bushing); their static part as a frictionloss on each rail, the
-  sum of ``physics.rail_friction``'s static terms, the per-rail equivalent the .osim and the
-  URDF carry (docs/mujoco.md: the differences, measured).
+  (``model.friction``). The wrist rows are defined about alpha and beta, which are joints of
+  the auxiliary wrist body (``physics.wrist_body``) in the default build; with
+  ``--wrist-friction rails`` they are each rail's row of ``physics.rail_friction`` as its
+  damping and frictionloss, the law the .osim and the URDF carry (docs/mujoco.md).
 - a motor per actuated joint, ``ctrlrange`` and ``forcerange`` +-effort (hardware facts).
 - gravity along -y of frame 0; a ``neutral`` keyframe (the subject's settings and the neutral
   pose, loops closed); contact exclusions: the SRDF's disabled pairs between bodies.
@@ -145,22 +142,6 @@ def _mesh_name(filename: str) -> str:
 
 
 # --------------------------------------------------------------------------------------
-# The wrist's friction on the rails.
-
-
-def wrist_friction_map(model: RobotModel) -> dict[str, np.ndarray]:
-    """alpha, beta -> d(alpha)/d(l1, l2, l3) (3,) at ``physics``' reference pose: the rows of
-    the velocity map rho* (Eq. 12) with the rails given (``physics.wrist_jacobian``). A fixed
-    tendon with these coefficients has the length rate alpha_dot (beta_dot) there."""
-    rows = physics.rps_friction(model)
-    return {f.variable: row for f, row in zip(rows, physics.wrist_jacobian(model), strict=True)}
-
-
-def tendon_name(direction: str) -> str:
-    return f"{direction}_friction"
-
-
-# --------------------------------------------------------------------------------------
 # The tree MuJoCo compiles: what its soft constraints are scaled by.
 
 
@@ -258,27 +239,13 @@ def _inertial(inertial: Inertial) -> etree._Element:
     )  # fmt: skip
 
 
-def rail_static_friction(model: RobotModel) -> dict[str, float]:
-    """Rail name -> the static friction (N) of Table 2's wrist rows on it: the sum of
-    ``physics.rail_friction``'s static terms, ``sum_rows s_row |d(row)/d(l_i)|`` (exact for
-    one rail moving alone at the reference pose)."""
-    return {rail.coordinate: float(sum(rail.static)) for rail in physics.rail_friction(model)}
-
-
 def joint_friction(model: RobotModel, exact: bool) -> dict[str, FrictionSpec]:
     """Joint -> the friction row MuJoCo's ``damping`` and ``frictionloss`` carry on it: the
     elbow and forearm rows; the wrist rows on ``wrist_alpha``, ``wrist_beta`` (``exact``) or
-    else, as a static row on each rail, their per-rail equivalent (its viscous part is the
-    tendons'), whose ramp ``sum_k s_k / v0_k`` is the per-rail law's slope at rest."""
+    else each rail's row of ``physics.rail_friction``."""
     rows = {row.variable: row for row in physics.coordinate_friction(model)}
-    if exact:
-        rows.update({row.variable: row for row in physics.wrist_body(model).friction})
-        return rows
-    for rail in physics.rail_friction(model):
-        static = float(sum(rail.static))
-        slope = float(sum(s / v0 for s, v0 in zip(rail.static, rail.smoothing, strict=True)))
-        rows[rail.coordinate] = FrictionSpec("wrist", rail.coordinate, 0.0, static,
-                                             static / slope)  # fmt: skip
+    wrist_rows = physics.wrist_body(model).friction if exact else physics.rail_friction(model)
+    rows.update({row.variable: row for row in wrist_rows})
     return rows
 
 
@@ -412,20 +379,6 @@ def _joint_physics(model: RobotModel, wrist: physics.WristBody | None,
     )  # fmt: skip
 
 
-def _tendons(model: RobotModel) -> etree._Element | None:
-    """The per-rail build's two fixed tendons: the wrist rows' viscous part."""
-    rows = wrist_friction_map(model)
-    tendon = etree.Element("tendon")
-    for spec in model.friction:
-        if spec.variable not in rows:
-            continue  # elbow and forearm: the joint's own damping and frictionloss
-        fixed = etree.SubElement(tendon, "fixed", name=tendon_name(spec.direction),
-                                 damping=fmt(spec.viscous))
-        for rail, coef in zip(RAILS, rows[spec.variable], strict=True):
-            etree.SubElement(fixed, "joint", joint=rail, coef=fmt(coef))
-    return tendon if len(tendon) else None
-
-
 def lock_name(coordinate: str) -> str:
     return f"{coordinate}_lock"
 
@@ -511,9 +464,6 @@ def to_element(
     root.append(_defaults(sim))
     root.append(_assets(model))
     root.append(_worldbody(model, options, wrist, _joint_physics(model, wrist, sim)))
-    tendon = None if wrist is not None else _tendons(model)
-    if tendon is not None:
-        root.append(tendon)
     root.append(_equality(model, wrist))
     root.append(_actuators(model))
     root.append(_contact(model))
@@ -537,6 +487,5 @@ __all__ = [
     "FILENAME", "NEUTRAL_KEY", "RING_WELD_SITE", "SIMULATION", "Simulation", "WRIST_WELD_SITE",
     "excluded_pairs", "friction_solref", "inverse_weights", "joint_friction", "limit_solref",
     "lock_name", "motor_name", "neutral_qpos", "qpos_coordinates", "quaternion",
-    "rail_static_friction", "tendon_name", "to_bytes", "to_element", "tree",
-    "wrist_friction_map", "write",
+    "to_bytes", "to_element", "tree", "write",
 ]  # fmt: skip

@@ -20,8 +20,8 @@ the tests that hold them: ``docs/opensim.md``.
   RPS variables (``wrist_xc`` ... ``wrist_gamma``), welded to the ring (WeldConstraint), with
   Table 2's wrist rows on ``wrist_alpha`` and ``wrist_beta``; it carries a share of the ring's
   mass, which the ring's Body gives up. With "rails": the 18 coordinates of Table 6 only, the
-  wrist rows' viscous part as a BushingForce about (alpha, beta) and their static part as its
-  per-rail equivalent.
+  wrist rows as one friction force per rail (``physics.rail_friction``), the law the MJCF
+  and the URDF carry there too.
 """
 
 from __future__ import annotations
@@ -379,53 +379,18 @@ def _forces(parent: etree._Element, model: RobotModel,
 # --------------------------------------------------------------------------------------
 # The simulated robot: friction and hard stops (``meii_model.robot.physics``, docs/opensim.md).
 
-#: The cyclic axis permutation P (x -> y -> z -> x) as X-Y-Z body-fixed angles (rad):
-#: ``P^T R_Y(a) R_Z(b) R_X(c) P = R_X(a) R_Y(b) R_Z(c)``, so a BushingForce between frame 5
-#: and the ring, both frames turned by P, deflects by exactly (alpha, beta, gamma) (Eq. 1).
-RPS_FRAME_ORIENTATION = (np.pi / 2, np.pi / 2, 0.0)
-#: The BushingForce that carries Table 2's wrist rows about alpha and beta.
-WRIST_BUSHING = "wrist_rps_friction"
-
-
 def _friction_forces(objects: etree._Element, model: RobotModel,
                      wrist: physics.WristBody | None) -> None:  # fmt: skip
-    """Table 2 (``model.friction``): the elbow and forearm rows as ExpressionBasedCoordinate
-    Forces ``-b*qdot-s*min(1,max(-1,qdot/v0))``; the wrist rows the same on the auxiliary
-    body's ``wrist_alpha`` and ``wrist_beta`` (``wrist`` given), or else their viscous part as
-    a BushingForce whose deflection angles are (alpha, beta, gamma) and their static part as
-    its per-rail equivalent (``physics.rail_friction``) on q12-q14."""
-    rows = list(physics.coordinate_friction(model)) + list(wrist.friction if wrist else ())
+    """Table 2 (``model.friction``) as ExpressionBasedCoordinateForces ``<coordinate>_friction``
+    ``-b*qdot-s*min(1,max(-1,qdot/v0))``: the elbow and forearm rows; the wrist rows on the
+    auxiliary body's ``wrist_alpha`` and ``wrist_beta`` (``wrist`` given), or else as their
+    per-rail rows (``physics.rail_friction``) on q12-q14, the law the MJCF and URDF carry."""
+    rows = list(physics.coordinate_friction(model))
+    rows += list(wrist.friction) if wrist else list(physics.rail_friction(model))
     for row in rows:
         element = _sub(objects, "ExpressionBasedCoordinateForce", name=f"{row.variable}_friction")
         _sub(element, "coordinate", row.variable)
         _sub(element, "expression", physics.friction_expression(row, fmt))
-    wrist_rows = {row.variable: row for row in physics.rps_friction(model)}
-    if wrist_rows and wrist is None:
-        _wrist_bushing(objects, model, wrist_rows)
-        for rail in physics.rail_friction(model):
-            name = f"{rail.coordinate}_static_friction"
-            element = _sub(objects, "ExpressionBasedCoordinateForce", name=name)
-            _sub(element, "coordinate", rail.coordinate)
-            _sub(element, "expression", physics.rail_static_expression(rail, fmt))
-
-
-def _wrist_bushing(objects: etree._Element, model: RobotModel, rows: dict) -> None:
-    bodies = model.frame_bodies
-    base, ring = bodies["5"], bodies["13"]
-    element = _sub(objects, "BushingForce", name=WRIST_BUSHING)
-    _sub(element, "socket_frame1", f"{base}_rps_frame")
-    _sub(element, "socket_frame2", f"{ring}_rps_frame")
-    frames = _sub(element, "frames")
-    for body in (base, ring):
-        frame = _sub(frames, "PhysicalOffsetFrame", name=f"{body}_rps_frame")
-        _sub(frame, "socket_parent", _frame_path(body))
-        _sub(frame, "translation", "0 0 0")
-        _sub(frame, "orientation", fmt_vec(RPS_FRAME_ORIENTATION))
-    damping = [rows[v].viscous if v in rows else 0.0 for v in ("alpha", "beta", "gamma")]
-    _sub(element, "rotational_stiffness", "0 0 0")
-    _sub(element, "translational_stiffness", "0 0 0")
-    _sub(element, "rotational_damping", fmt_vec(damping))
-    _sub(element, "translational_damping", "0 0 0")
 
 
 def _stop_forces(objects: etree._Element, model: RobotModel) -> None:
@@ -477,7 +442,6 @@ def write(model: RobotModel, out_dir: Path, options: WriteOptions | None = None)
 
 
 __all__ = [
-    "DOCUMENT_VERSION", "FILENAME", "RING_CENTRE_FRAME", "RPS_FRAME_ORIENTATION",
-    "WRIST_BUSHING", "OsimJoint", "TransformAxis", "osim_joints", "orientation",
-    "spatial_transform", "stop_name", "to_element", "write",
+    "DOCUMENT_VERSION", "FILENAME", "RING_CENTRE_FRAME", "OsimJoint", "TransformAxis",
+    "osim_joints", "orientation", "spatial_transform", "stop_name", "to_element", "write",
 ]  # fmt: skip

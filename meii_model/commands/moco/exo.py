@@ -13,7 +13,7 @@ forces are compared with (:func:`agreement`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -73,17 +73,11 @@ class Actuator:
 
 
 def per_rail_friction(model) -> tuple[FrictionSpec, ...]:
-    """Table 2 with the wrist rows' static part as its per-rail equivalent
-    (:func:`meii_model.robot.physics.rail_friction`, viscous part about alpha and beta as it
-    is): the friction law of the ``.osim``'s per-rail static friction forces, as
+    """Table 2 with the wrist rows as one row per rail
+    (:func:`meii_model.robot.physics.rail_friction`): the friction law of a
+    ``--wrist-friction rails`` build's ``.osim``, as
     :class:`~meii_model.dynamics.closed_chain.ClosedChainDynamics` takes it."""
-    out = list(physics.coordinate_friction(model))
-    out += [replace(row, static=0.0) for row in physics.rps_friction(model)]
-    for rail in physics.rail_friction(model):
-        for k, (static, v0) in enumerate(zip(rail.static, rail.smoothing, strict=True)):
-            out.append(FrictionSpec(f"{rail.coordinate}_static_{k}", rail.coordinate, 0.0,
-                                    static, v0))  # fmt: skip
-    return tuple(out)
+    return physics.coordinate_friction(model) + physics.rail_friction(model)
 
 
 def carries_wrist_body(model) -> bool:

@@ -3,7 +3,8 @@
 MocoInverse prescribes every coordinate from a table of their values (``<path>/value``,
 SI units, ``inDegrees=no``): the speeds and accelerations are the derivatives of splines
 through them. Every other state variable of the model (the dissipated energy of a
-BushingForce) must have a column too, or Moco starts it at NaN: it gets zeros.
+BushingForce, such as a coupled model's cuffs) must have a column too, or Moco starts it at
+NaN: it gets zeros.
 """
 
 from __future__ import annotations

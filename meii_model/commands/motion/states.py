@@ -74,14 +74,13 @@ def auxiliary_values(q: np.ndarray, info: ModelInfo) -> np.ndarray:
 
 def speed_blocks(frames, count: int, given: tuple[str, ...], info: ModelInfo,
                  params: Params = DEFAULT, rows: int = 65_536, window: int = DEFAULT_WINDOW):
-    """(rows, 1 + 2 k + extra) tables of time, values and speeds of a motion too long to
+    """(rows, 1 + 2 k) tables of time, values and speeds of a motion too long to
     hold (k = 18 and the auxiliary coordinates), block by block: ``frames(start, stop)``
     gives the time, q1..q18 (and the auxiliary values) of those frames of ``count``. Each
     block is differentiated with the ``window // 2`` frames on either side (a sample's fit
     uses only its window), so the speeds are those :func:`motion_speeds` gives for the whole
     motion."""
     half = window // 2
-    extra = len(auxiliary_states(info))
     step = max(rows, window)
     for start in range(0, count, step):
         stop = min(count, start + step)
@@ -93,7 +92,7 @@ def speed_blocks(frames, count: int, given: tuple[str, ...], info: ModelInfo,
         u = motion_speeds(table[:, 0], q, given, info, params, window)
         part = slice(start - lo, stop - lo)
         values = np.concatenate([table[part, :19], auxiliary_values(q[part], info)], axis=1)
-        yield np.concatenate([values, u[part], np.zeros((stop - start, extra))], axis=1)
+        yield np.concatenate([values, u[part]], axis=1)
         if stop == count:
             return
 
@@ -119,22 +118,13 @@ def osim_joint_names() -> dict[str, str]:
     return out
 
 
-def auxiliary_states(info: ModelInfo) -> list[str]:
-    """The .osim's state variables that are not coordinates: with the per-rail wrist
-    friction (no wrist body), the dissipated energy (J) of its BushingForce (every
-    TwoFrameLinker force has one), written as 0; none with the wrist body."""
-    from meii_model.writers.osim import WRIST_BUSHING
-
-    return [] if info.auxiliary else [f"/forceset/{WRIST_BUSHING}/dissipated_energy"]
-
-
 def write_states_blocks(path: str | Path, blocks, rows: int, ranges, info: ModelInfo,
                         metadata: dict[str, str] | None = None, option: str = "--states",
                         folders=()) -> Path:  # fmt: skip
     """:func:`write_states` of the tables :func:`speed_blocks` yields (``blocks()``), ``rows``
     in all, whose columns span ``ranges``: the same bytes, in bounded memory (never inside
     one of the input ``folders``)."""
-    labels = state_labels(info, osim_joint_names()) + auxiliary_states(info)
+    labels = state_labels(info, osim_joint_names())
     return write_mot_blocks(path, blocks, rows, ranges, labels, metadata, None, option,
                             folders=folders)  # fmt: skip
 
@@ -145,15 +135,13 @@ def write_states(
 ) -> Path:  # fmt: skip
     """Write the states file atomically: the values of q1..q18 (``q`` (N, 18)) and of the
     auxiliary coordinates (from them), and the speeds ``u`` (:func:`motion_speeds`)."""
-    extra = auxiliary_states(info)
     q = np.asarray(q, dtype=float)[:, :18]
-    values = np.concatenate([q, auxiliary_values(q, info), u, np.zeros((q.shape[0], len(extra)))],
-                            axis=1)  # fmt: skip
-    labels = state_labels(info, osim_joint_names()) + extra
+    values = np.concatenate([q, auxiliary_values(q, info), u], axis=1)
+    labels = state_labels(info, osim_joint_names())
     return write_mot(path, time, values, labels, metadata, None, option)
 
 
 __all__ = [
-    "auxiliary_states", "auxiliary_values", "motion_speeds", "osim_joint_names", "speed_blocks",
+    "auxiliary_values", "motion_speeds", "osim_joint_names", "speed_blocks",
     "state_labels", "write_states", "write_states_blocks",
 ]  # fmt: skip

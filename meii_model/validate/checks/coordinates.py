@@ -359,15 +359,12 @@ def check_osim_physics(root, model: RobotModel, found: Findings, forces: dict,
     """Table 2's friction and the hard stops as the .osim's forces.
 
     The forces come from ``meii_model.robot.physics``: the wrist rows on the wrist body's
-    coordinates (``wrist``), or else as the bushing and the per-rail equivalent.
+    coordinates (``wrist``), or else as one row per rail (``physics.rail_friction``).
     """
-    rows = list(physics.coordinate_friction(model)) + list(wrist.friction if wrist else ())
+    rows = list(physics.coordinate_friction(model))
+    rows += list(wrist.friction) if wrist else list(physics.rail_friction(model))
     expected = {f"{row.variable}_friction": (row.variable, physics.friction_expression(row, fmt))
                 for row in rows}  # fmt: skip
-    if physics.rps_friction(model) and wrist is None:
-        for rail in physics.rail_friction(model):
-            expected[f"{rail.coordinate}_static_friction"] = (
-                rail.coordinate, physics.rail_static_expression(rail, fmt))
     for stop in physics.hard_stops(model):
         expected[osim_writer.stop_name(stop.coordinate)] = (
             stop.coordinate, physics.stop_expression(stop, fmt))
@@ -379,21 +376,9 @@ def check_osim_physics(root, model: RobotModel, found: Findings, forces: dict,
             continue
         found.expect(element, "coordinate", force.findtext("coordinate"), coordinate)
         found.expect(element, "expression", force.findtext("expression"), expression, "Table 2")
-    bushings = {b.get("name"): b for b in root.iter("BushingForce")}
-    rows = {row.variable: row.viscous for row in physics.rps_friction(model)}
-    if rows and wrist is not None:
-        found.expect(f"BushingForce {osim_writer.WRIST_BUSHING}", "present",
-                     osim_writer.WRIST_BUSHING in bushings, False)  # fmt: skip
-    elif rows:
-        bushing = bushings.get(osim_writer.WRIST_BUSHING)
-        element = f"BushingForce {osim_writer.WRIST_BUSHING}"
-        if bushing is None:
-            found.fail(element, "missing (Table 2 wrist rows about alpha, beta)")
-        else:
-            damping = (bushing.findtext("rotational_damping") or "").split()
-            want = [rows.get(v, 0.0) for v in ("alpha", "beta", "gamma")]
-            for axis, have, value in zip("xyz", damping + [None] * 3, want, strict=False):
-                found.expect(element, f"rotational_damping {axis}", have, value, "Table 2")
+    for bushing in root.iter("BushingForce"):
+        found.fail(f"BushingForce {bushing.get('name')}", "not the model's: Table 2's wrist "
+                   "rows are ExpressionBasedCoordinateForces (physics.rail_friction)")
     for force in root.iter("CoordinateLimitForce"):
         found.fail(f"CoordinateLimitForce {force.get('name')}", "a stop whose damping pulls "
                    "the joint back in; the stops are the one-sided ExpressionBasedCoordinate"

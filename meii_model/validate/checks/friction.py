@@ -9,8 +9,8 @@ constraints hold; the auxiliary wrist coordinates, where the file has them, at t
 variables and their rates, so that its weld's hold too), the power of the ``.osim``'s
 friction forces as OpenSim computes them (the inverse-dynamics residual at zero acceleration
 with them applied, minus without) must equal the model's: Table 2's rows about q6, q8, alpha
-and beta, exactly (a build with ``--wrist-friction rails``: the wrist rows' viscous part about
-alpha and beta, and the per-rail static equivalent, ``physics.rail_friction``).
+and beta, exactly (a build with ``--wrist-friction rails``: the wrist rows as one row per rail,
+``physics.rail_friction``).
 """
 
 from __future__ import annotations
@@ -24,7 +24,6 @@ from meii_model.robot import physics
 from meii_model.validate import tolerances
 from meii_model.validate.context import Context
 from meii_model.validate.report import CheckResult, Failure
-from meii_model.writers.osim import WRIST_BUSHING
 
 GROUP = "friction"
 OPENSIM = "osim/opensim"
@@ -37,32 +36,27 @@ def friction_forces(model, wrist=None) -> list[str]:
     """The names of the .osim's friction forces the writer writes for ``model`` (``wrist``:
     the auxiliary wrist body it carries, if any)."""
     names = [f"{row.variable}_friction" for row in physics.coordinate_friction(model)]
-    if wrist is not None:
-        return names + [f"{row.variable}_friction" for row in wrist.friction]
-    if physics.rps_friction(model):
-        names.append(WRIST_BUSHING)
-        names += [f"{rail.coordinate}_static_friction" for rail in physics.rail_friction(model)]
-    return names
+    rows = wrist.friction if wrist is not None else physics.rail_friction(model)
+    return names + [f"{row.variable}_friction" for row in rows]
 
 
 def model_power(model, q: np.ndarray, u: np.ndarray, qp_dot: np.ndarray,
                 exact: bool = True) -> float:  # fmt: skip
     """The model's friction power (W) at speeds ``u`` (18,) with RPS rates ``qp_dot``: Table
-    2's rows (``exact``), or with the wrist rows' static part as the per-rail equivalent."""
+    2's rows (``exact``), or with the wrist rows as their per-rail rows."""
     index = {name: k for k, name in enumerate(COORDINATE_NAMES)}
     power = 0.0
     for row in physics.coordinate_friction(model):
         v = u[index[row.variable]]
         power += float(row.torque(v)) * v
+    if not exact:
+        for row in physics.rail_friction(model):
+            v = u[index[row.variable]]
+            power += float(row.torque(v)) * v
+        return power
     for row in physics.rps_friction(model):
         v = qp_dot[VARIABLE_INDEX[row.variable]]
-        power += float(row.torque(v)) * v if exact else -row.viscous * v * v
-    if exact:
-        return power
-    for rail in physics.rail_friction(model):
-        v = u[index[rail.coordinate]]
-        static = physics.RailFriction(rail.coordinate, 0.0, rail.static, rail.smoothing)
-        power += float(static.force(v)) * v
+        power += float(row.torque(v)) * v
     return power
 
 

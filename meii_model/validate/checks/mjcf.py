@@ -5,10 +5,10 @@ every number is written with the shortest round-trip repr) with the model rebuil
 manifest: one joint per coordinate with its type, range, and ``limited`` on the actuated
 ones; Table 2's damping and frictionloss where ``writers.mjcf.joint_friction`` puts them
 (the elbow, the forearm and the wrist body's alpha and beta; or, with ``--wrist-friction
-rails``, the rails and the wrist tendons); the wrist body's six joints and its weld; a lock
-per passive coordinate at its setting; a motor per actuated coordinate with +-effort; the
-``neutral`` keyframe equal to the model's default q in MuJoCo's order (then the wrist body's
-coordinates); gravity -y of frame 0 (turned with ``--up z``).
+rails``, the rails' rows of ``physics.rail_friction``; no tendon); the wrist body's six
+joints and its weld; a lock per passive coordinate at its setting; a motor per actuated
+coordinate with +-effort; the ``neutral`` keyframe equal to the model's default q in
+MuJoCo's order (then the wrist body's coordinates); gravity -y of frame 0 (turned with ``--up z``).
 
 Then, from MuJoCo's compiled model (``MjcfEngine.soft_law``): every stop is the spring-damper
 of ``physics.hard_stops`` (K, B) and every frictionloss the ramp s / v0 of Table 2's static
@@ -113,19 +113,8 @@ def run(ctx: Context) -> list[CheckResult]:
             motor = motors.get(c.name)
             found = _floats(motor.get("ctrlrange")) if motor is not None else None
             expect(f"motor {c.name}", "ctrlrange", found, [-c.effort, c.effort])
-    tendons = {el.get("name"): el for el in root.iterfind("tendon/fixed")}
-    coefficients = {} if wrist else mjcf_writer.wrist_friction_map(model)
-    expect("tendon", "names", sorted(tendons),
-           sorted(mjcf_writer.tendon_name(f.direction) for f in model.friction
-                  if f.variable in coefficients))  # fmt: skip
-    for f in model.friction:
-        if f.variable in coefficients:
-            name = mjcf_writer.tendon_name(f.direction)
-            el = tendons.get(name)
-            expect(f"tendon {name}", "damping",
-                   float(el.get("damping")) if el is not None else None, f.viscous)  # fmt: skip
-            found = [float(j.get("coef")) for j in el.iterfind("joint")] if el is not None else []
-            expect(f"tendon {name}", "coef", found, [float(v) for v in coefficients[f.variable]])
+    tendons = sorted(el.get("name") or "" for el in root.iterfind("tendon/*"))
+    expect("tendon", "names", tendons, [])
     key = root.find(f"keyframe/key[@name='{mjcf_writer.NEUTRAL_KEY}']")
     expect("keyframe neutral", "qpos", _floats(key.get("qpos")) if key is not None else None,
            [float(v) for v in mjcf_writer.neutral_qpos(model, wrist is not None)])  # fmt: skip
