@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import shutil
 
 import mujoco
@@ -191,31 +190,39 @@ def test_the_writers_inverse_weights_are_mujocos(arm):
 
 
 @pytest.mark.parametrize("arm", ARMS)
-def test_the_wrist_tendons_move_at_the_rate_of_alpha_and_beta_at_the_reference(arm):
-    """``--wrist-friction rails``: a small rail move from the reference pose (level wrist,
-    rails at 0.12 m; the wrist solved forward) changes each tendon's length as alpha or beta
-    changes, to first order; the tendons carry Table 2's wrist viscous rows and the rails the
-    static rows through |d(row)/d(l_i)|."""
+def test_a_rails_build_carries_the_wrist_rows_on_each_rail_as_the_urdf_does(arm, tmp_path):
+    """``--wrist-friction rails``: no tendon; each rail's damping is ``sum_rows b J_row,i^2``
+    and its frictionloss ``sum_rows s |J_row,i|`` with ``J = d(alpha, beta)/d(l_i)`` of a
+    small rail move from the reference pose (level wrist, rails at 0.12 m; the wrist solved
+    forward), the URDF's ``<dynamics>`` values; the ramp MuJoCo compiles keeps the rows'
+    slope at rest through the map, ``sum_rows s |J_row,i| / (v0 / |J_row,i|)``."""
+    from meii_model.writers import urdf
+
     model = MODELS[arm]
-    m = _compiled(mjcf.to_bytes(model, WriteOptions(wrist_friction="rails")))
-    assert m.nq == 18
+    path = mjcf.write(model, tmp_path, WriteOptions(wrist_friction="rails"))[0]
+    engine = mjcf_engine.load(path, meshes=False)
+    m = engine.model
+    assert m.nq == 18 and m.ntendon == 0
     qp0 = physics.reference_rps(model)
-    step = np.array([1e-6, -2e-6, 0.5e-6])
-    qp1 = solve_rps(qp0[3:6] + step, given=FORWARD).q[0]
-    coef = mjcf.wrist_friction_map(model)
-    for f in model.friction:
-        if f.variable not in coef:
-            continue
-        tendon = m.tendon(mjcf.tendon_name(f.direction))
-        assert m.tendon_damping[tendon.id] == f.viscous
-        change = qp1[VARIABLE_INDEX[f.variable]] - qp0[VARIABLE_INDEX[f.variable]]
-        assert math.isclose(coef[f.variable] @ step, change, rel_tol=1e-4)
-    static = mjcf.rail_static_friction(model)
-    for rail, value in static.items():
-        expected = sum(f.static * abs(coef[f.variable][int(rail[4]) - 1])
-                       for f in model.friction if f.variable in coef)  # fmt: skip
-        assert m.dof_frictionloss[m.jnt_dofadr[m.joint(rail).id]] == pytest.approx(expected)
-        assert value > 0
+    step = 1e-7
+    rows = [f for f in model.friction if f.variable in ("alpha", "beta")]
+    dynamics = {j.get("name"): j.find("dynamics") for j in urdf.to_element(model).iter("joint")}
+    for i, rail in enumerate(physics.RAILS):
+        move = np.zeros(3)
+        move[i] = step
+        qp1 = solve_rps(qp0[3:6] + move, given=FORWARD).q[0]
+        jac = [(qp1[VARIABLE_INDEX[f.variable]] - qp0[VARIABLE_INDEX[f.variable]]) / step
+               for f in rows]  # fmt: skip
+        dof = m.jnt_dofadr[m.joint(rail).id]
+        viscous = sum(f.viscous * j * j for f, j in zip(rows, jac, strict=True))
+        static = sum(f.static * abs(j) for f, j in zip(rows, jac, strict=True))
+        slope = sum(f.static * j * j / f.smoothing_velocity for f, j in zip(rows, jac,
+                                                                             strict=True))
+        assert m.dof_damping[dof] == pytest.approx(viscous, rel=1e-5)
+        assert m.dof_frictionloss[dof] == pytest.approx(static, rel=1e-5)
+        assert (m.dof_damping[dof], m.dof_frictionloss[dof]) == (
+            float(dynamics[rail].get("damping")), float(dynamics[rail].get("friction")))
+        assert engine.soft_law(rail)["friction_ramp"] == pytest.approx(slope, rel=1e-5)
 
 
 @pytest.mark.parametrize("case", [("right", "y"), ("left", "z")])

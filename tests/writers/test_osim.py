@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import functools
 import math
+import re
 
 import numpy as np
 import pytest
@@ -20,7 +21,7 @@ from meii_model.kinematics.serial import FRAMES, HELPER_LINKS
 from meii_model.params import MASS_PROPERTIES
 from meii_model.robot import physics
 from meii_model.robot.model import ACTUATED, DEPENDENT, MIRROR, PASSIVE, build_model
-from meii_model.writers import WriteOptions, osim
+from meii_model.writers import WriteOptions, osim, urdf
 
 ARMS = ("right", "left")
 
@@ -312,12 +313,17 @@ def test_table2_friction_and_actuators_at_the_effort_limits(trees, arm):
     rails = osim.to_element(build_model(arm), WriteOptions(wrist_friction="rails"))
     forces_rails = {e.get("name"): e.findtext("expression") for e in
                     rails.iterfind(".//ExpressionBasedCoordinateForce")}  # fmt: skip
-    # with --wrist-friction rails: the wrist rows' static part on each rail (two terms each)
-    for i in (1, 2, 3):
-        expression = forces_rails[f"rail{i}_translation_static_friction"]
-        assert expression.startswith("-(") and expression.count("min(1,max(-1,qdot/") == 2
-    assert "wrist_alpha_friction" not in forces_rails
-    assert [b.get("name") for b in rails.iterfind(".//BushingForce")] == [osim.WRIST_BUSHING]
+    # with --wrist-friction rails: one row of the same law on each rail, the URDF's values
+    dynamics = {j.get("name"): j.find("dynamics") for j in urdf.to_element(build_model(arm))
+                .iter("joint")}  # fmt: skip
+    for rail in physics.RAILS:
+        b, s = dynamics[rail].get("damping"), dynamics[rail].get("friction")
+        expression = forces_rails.pop(f"{rail}_friction")
+        assert re.fullmatch(rf"-{b}\*qdot-{s}\*min\(1,max\(-1,qdot/[0-9.e-]+\)\)", expression)
+    assert sorted(forces_rails) == sorted([f"{name}_stop" for name in EFFORT]
+                                          + ["elbow_flexion_friction",
+                                             "forearm_pronation_friction"])  # fmt: skip
+    assert not list(rails.iterfind(".//BushingForce"))
     actuators = {e.get("name"): e for e in forces.iterfind("CoordinateActuator")}
     assert set(actuators) == {f"{name}_actuator" for name in EFFORT}
     for name, effort in EFFORT.items():
@@ -433,12 +439,3 @@ def test_hard_stops_at_the_hardware_limits_as_one_sided_expressions(trees, arm):
         assert force(low - 1e-3, 0.0) == pytest.approx(20000 * 1e-3, rel=1e-9)
         assert force(high + 1e-3, 0.05) == pytest.approx(-(20 + 100 * 0.05), rel=1e-9)
         assert force(high + 1e-3, -1.0) == 0.0  # leaving fast: the damper would pull
-
-
-def test_wrist_bushing_frames_turn_alpha_beta_gamma_into_x_y_z():
-    """P^T R_Y(a) R_Z(b) R_X(c) P = R_X(a) R_Y(b) R_Z(c) for the bushing frames' P."""
-    p = rot_x(osim.RPS_FRAME_ORIENTATION[0]) @ rot_y(osim.RPS_FRAME_ORIENTATION[1]) @ rot_z(
-        osim.RPS_FRAME_ORIENTATION[2])
-    a, b, c = 0.3, -0.2, 0.7
-    assert np.allclose(p.T @ rot_y(a) @ rot_z(b) @ rot_x(c) @ p, rot_x(a) @ rot_y(b) @ rot_z(c),
-                       atol=1e-15)  # fmt: skip
