@@ -149,18 +149,62 @@ def test_osim_friction_is_table2(osim_builds, arm):
     assert _friction_power(path, q, u, wrist, qp_dot) == pytest.approx(want, rel=1e-12)
 
 
-def test_rail_equivalent_is_exact_for_one_rail_alone():
-    """At the neutral pose, one rail moving alone: the per-rail law equals Table 2's wrist
-    rows about alpha and beta (through the velocity map)."""
+def test_rail_rows_are_exact_for_one_rail_alone_below_and_beyond_the_ramps():
+    """At the neutral pose, one rail moving alone: each rail's row equals Table 2's wrist
+    rows about alpha and beta (through the velocity map) below every row's ramp (the slope
+    at rest is kept) and beyond them all (the sum of the static terms); in between, the one
+    ramp stays within the rows' (a sum of ramps and one ramp with the same ends)."""
     model = build_model("right")
     jac = physics.wrist_jacobian(model)
     rows = physics.rps_friction(model)
     for i, rail in enumerate(physics.rail_friction(model)):
-        for v in (-0.05, -0.001, 0.0004, 0.02):
+        ramps = [row.smoothing_velocity / abs(j) for row, j in zip(rows, jac[:, i], strict=True)]
+        assert min(ramps) <= rail.smoothing_velocity <= max(ramps)
+
+        def exact(v, i=i):
             rates = jac[:, i] * v
-            exact = sum(float(row.torque(r)) * j for row, r, j in zip(rows, rates, jac[:, i],
+            return sum(float(row.torque(r)) * j for row, r, j in zip(rows, rates, jac[:, i],
                                                                      strict=True))  # fmt: skip
-            assert float(rail.force(v)) == pytest.approx(exact, rel=1e-12, abs=1e-15)
+
+        for v in (-0.05, -0.3 * min(ramps), 0.5 * min(ramps), 2 * max(ramps), 0.02):
+            assert float(rail.torque(v)) == pytest.approx(exact(v), rel=1e-12, abs=1e-15)
+        for v in np.linspace(min(ramps), max(ramps), 7):
+            assert abs(float(rail.torque(v)) - exact(v)) <= rail.static * 0.5
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_a_rails_builds_osim_and_mjcf_carry_the_same_law_on_each_rail(tmp_path, arm):
+    """``--wrist-friction rails``: the force OpenSim applies on each rail, at a tilted wrist
+    moving on all three rails (one inside its ramp), is ``-(b v + s sat(v / v0))`` with b
+    and s MuJoCo's damping and frictionloss on that rail and v0 from the ramp MuJoCo
+    compiles (``s / v0``); no other force of the file acts on the wrist."""
+    from meii_model.engines import mjcf_engine
+    from meii_model.kinematics.rps import FORWARD, solve_rps, velocity_map
+    from meii_model.kinematics.serial import COORDINATE_NAMES
+    from meii_model.kinematics.serial_map import serial_from_rps
+    from meii_model.kinematics.velocities import serial_rates
+    from meii_model.writers import WriteOptions
+
+    folder = build(arm, out=tmp_path / arm, formats=("osim", "mjcf"),
+                   options=WriteOptions(wrist_friction="rails")).out_dir  # fmt: skip
+    engine = mjcf_engine.load(folder / "meii_exo.xml", meshes=False)
+    qp = solve_rps([math.radians(12), math.radians(-8), 0.095]).q[0]
+    q = build_model(arm).default_q.copy()
+    q[8:17] = serial_from_rps(qp)[0]
+    qp_dot = velocity_map(qp[None], FORWARD)[0] @ np.array([0.03, -0.0002, 0.01])
+    u = np.zeros(18)
+    u[8:17] = serial_rates(qp[None], qp_dot[None])[0]
+    for rail in physics.RAILS:
+        law = engine.soft_law(rail)
+        assert law["viscous"] > 0 and law["frictionloss"] > 0
+        v = u[COORDINATE_NAMES.index(rail)]
+        ramp = min(1.0, max(-1.0, v * law["friction_ramp"] / law["frictionloss"]))
+        want = -(law["viscous"] * v + law["frictionloss"] * ramp) * v
+        have = _friction_power(folder / "meii_exo.osim", q, u, {f"{rail}_friction"}, qp_dot)
+        assert have == pytest.approx(want, rel=1e-9)
+    law = engine.soft_law("rail2_translation")  # rail 2 moves inside its ramp
+    assert abs(u[COORDINATE_NAMES.index("rail2_translation")]) * law["friction_ramp"] < (
+        law["frictionloss"])
 
 
 @pytest.fixture(scope="session")
