@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 
 from meii_model.commands.build import build
 from meii_model.validate import validate_build
+from meii_model.writers import WriteOptions
 
 pytestmark = pytest.mark.slow
 
@@ -27,12 +28,16 @@ EXTREMES = [
     ("left", {"shoulder_abduction": math.radians(-86.0), "cart_rotation": -math.pi,
               "slide_height": 0.0, "counterweight": 0.0, "handle_position": -0.05}),
 ]  # fmt: skip
+#: Simulated seconds of the per-rail build's drops: two laws that differ off the reference
+#: pose part after the wrist lands (measured at 20 deg: 0.14 mm at 0.12 s, 4.6 mm at 0.5 s).
+RAILS_DURATION = 0.5
 KEYS = {"shoulder_abduction": "shoulder_abduction_deg", "cart_rotation": "cart_rotation_deg",
         "slide_height": "slide_height_m", "counterweight": "counterweight_m",
         "handle_position": "handle_position_m"}  # fmt: skip
 
 
-def drop_rows(tmp_path, arm: str, settings_si: dict[str, float]):
+def drop_rows(tmp_path, arm: str, settings_si: dict[str, float], wrist_friction: str = "exact",
+              duration: float = DURATION):  # fmt: skip
     """The drop rows of validating a build (the .osim and the MJCF) for these settings."""
     lines = ["[passive]"]
     for name, value in settings_si.items():
@@ -40,8 +45,9 @@ def drop_rows(tmp_path, arm: str, settings_si: dict[str, float]):
         lines.append(f"{KEYS[name]} = {shown!r}")
     config = tmp_path / "subject.toml"
     config.write_text("\n".join(lines) + "\n")
-    folder = build(arm, subject_path=config, out=tmp_path / arm, formats="osim,mjcf").out_dir
-    report = validate_build(folder, samples=1, checks=("drop",), drop_duration=DURATION)
+    folder = build(arm, subject_path=config, out=tmp_path / arm, formats="osim,mjcf",
+                   options=WriteOptions(wrist_friction=wrist_friction)).out_dir  # fmt: skip
+    report = validate_build(folder, samples=1, checks=("drop",), drop_duration=duration)
     rows = [c for c in report.checks if c.group == "drop"]
     assert len(rows) == 6  # gap, two stop rows, warnings, and the two comparisons
     return rows
@@ -57,6 +63,15 @@ def assert_the_engines_agree(rows) -> None:
 @pytest.mark.parametrize(("arm", "values"), EXTREMES)
 def test_the_drop_agrees_at_the_extremes_of_the_passive_settings(tmp_path, arm, values):
     assert_the_engines_agree(drop_rows(tmp_path, arm, values))
+
+
+@pytest.mark.parametrize("arm", ["right", "left"])
+def test_a_rails_build_drops_alike_away_from_the_reference_pose(tmp_path, arm):
+    """``--wrist-friction rails`` at 20 deg of abduction, where the rails move together:
+    the .osim and the MJCF carry the same per-rail law, so the drops agree."""
+    values = {"shoulder_abduction": math.radians(20.0)}
+    assert_the_engines_agree(drop_rows(tmp_path, arm, values, wrist_friction="rails",
+                                       duration=RAILS_DURATION))  # fmt: skip
 
 
 @settings(max_examples=1, deadline=None)
