@@ -95,7 +95,8 @@ def test_the_osim_has_an_actuator_on_every_actuated_coordinate_and_locks_the_pas
     forces = chain.model.getForceSet()
     names = {forces.get(i).getName() for i in range(forces.getSize())}
     assert {"wrist_alpha_friction", "wrist_beta_friction"} <= names  # Table 2's wrist rows
-    assert not any(name.endswith("_static_friction") for name in names)  # no rail equivalent
+    assert not any(name.startswith("rail") and name.endswith("_friction")
+                   for name in names)  # fmt: skip  # no per-rail rows
     for spec, coordinate in zip(models[arm].coordinates, chain.coordinates, strict=True):
         assert coordinate.getLocked(chain.state) == (spec.role == PASSIVE)
 
