@@ -232,7 +232,7 @@ def rail_equivalent() -> None:
         -row.static * np.sign(frates[:, 6 + k])[:, None] * rho[:, 6 + k, :]
         for k, row in enumerate(rows)
     )  # fmt: skip
-    static_rail = np.column_stack([-sum(r.static) * np.sign(fast[:, i])
+    static_rail = np.column_stack([-r.static * np.sign(fast[:, i])
                                    for i, r in enumerate(rails)])  # fmt: skip
     serr = np.linalg.norm(static_rail - static_exact, axis=1) / np.linalg.norm(static_exact,
                                                                                axis=1)

@@ -121,10 +121,9 @@ class FormatList(click.ParamType):
     show_default=True,
     help="Where the .osim and the MJCF carry Table 2's wrist friction (about alpha and beta): "
     "'exact', on an auxiliary body welded to the ring whose six coordinates are the RPS "
-    "variables (marked auxiliary in the manifest), or 'rails', its per-rail equivalent, "
-    "with the 18 coordinates of Table 6 only (docs/opensim.md says what it misses; its .osim "
-    "and MJCF carry that friction differently, so --validate's drop comparison can fail "
-    "away from the reference pose: docs/validation.md).",
+    "variables (marked auxiliary in the manifest), or 'rails', one per-rail law (the "
+    "URDF's, in every file) with the 18 coordinates of Table 6 only (docs/opensim.md says "
+    "what it misses).",
 )
 @click.option("--force", is_flag=True, help="Replace an existing output folder (a previous build).")
 @click.option(

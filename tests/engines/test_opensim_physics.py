@@ -207,6 +207,25 @@ def test_a_rails_builds_osim_and_mjcf_carry_the_same_law_on_each_rail(tmp_path, 
         law["frictionloss"])
 
 
+def test_a_rails_builds_states_file_is_every_state_of_its_osim(tmp_path):
+    """``--wrist-friction rails``: q1..q18's values and speeds are every state variable of
+    the file (its friction forces have none), so OpenSim makes states of every row."""
+    from meii_model.writers import WriteOptions
+
+    folder = build("right", out=tmp_path / "rails", formats=("osim",),
+                   options=WriteOptions(wrist_friction="rails")).out_dir  # fmt: skip
+    mot, states = tmp_path / "trial.mot", tmp_path / "trial_states.sto"
+    convert(REPO / "examples" / "trial_encoders.csv", folder, mot, states_path=states)
+    osim = opensim_analysis.opensim_module()
+    model = osim.Model(str(folder / "meii_exo.osim"))
+    state = model.initSystem()
+    assert state.getNY() == 36
+    labels = list(osim.TimeSeriesTable(str(states)).getColumnLabels())
+    assert len(labels) == 36
+    trajectory = list(opensim_analysis.states_trajectory(model, states))
+    assert len(trajectory) == 200
+
+
 @pytest.fixture(scope="session")
 def route(osim_builds, tmp_path_factory):
     out = {}
