@@ -309,7 +309,8 @@ def _subject_build(out: Path, arm: str, subject: SubjectSettings) -> Path:
 
 
 #: Shoulder abduction (deg) of validate's drop sweep: the angles where the per-rail files'
-#: drops differed between the engines by up to 8.3 mm, and the extremes of the range.
+#: drops differed between the engines by up to 9.5 mm while their .osim and MJCF carried the
+#: wrist's friction differently, and the extremes of the range.
 ABDUCTIONS_DEG = (5.0, 10.0, 20.0, 30.0, -30.0, 86.0, -86.0)
 
 
@@ -333,8 +334,9 @@ def drop_sweep(root: Path, targets) -> None:
             print(f"  {arm:5s} {degrees:+6.1f} deg: exact {worst['exact'][0] * 1e3:.3f} mm "
                   f"({'pass' if worst['exact'][1] else 'FAIL'}), per-rail "
                   f"{worst['rails'][0] * 1e3:.3f} mm ({'pass' if worst['rails'][1] else 'FAIL'})")
-            targets.append((f"{arm} abduction {degrees:g} deg: validate's drop check passes",
-                             worst["exact"][1]))  # fmt: skip
+            for mode in MODES:
+                targets.append((f"{arm} abduction {degrees:g} deg, {mode}: validate's drop "
+                                "check passes", worst[mode][1]))  # fmt: skip
 
 
 def impacts(builds, targets) -> None:
