@@ -196,8 +196,8 @@ def friction_agreement(time, forces, dynamics, per_rail, span, window: float) ->
              **agreement(time, forces, dynamics.time, dynamics.tau, span)}
     if per_rail is None:
         return {"agreement": exact}
-    return {"agreement": {"against": "meii-model dynamics with the wrist's static friction as "
-                                     "its per-rail equivalent (robot.physics.rail_friction), "
+    return {"agreement": {"against": "meii-model dynamics with the wrist's friction as one "
+                                     "row per rail (robot.physics.rail_friction), "
                                      f"window {window:g} s",
                           **agreement(time, forces, per_rail.time, per_rail.tau, span)},
             "agreement_table2": exact}  # fmt: skip
