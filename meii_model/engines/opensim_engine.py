@@ -53,7 +53,7 @@ from typing import Any
 import numpy as np
 from lxml import etree
 
-from meii_model.engines._common import SAFE_PARSER, dynamics_per_configuration, welded_dynamics
+from meii_model.engines._common import SAFE_PARSER, welded_dynamics
 from meii_model.errors import InputError, SolverError, ValidationFailed, require
 from meii_model.kinematics.rps import TRAVEL_TOLERANCE
 from meii_model.kinematics.serial import (
@@ -107,6 +107,37 @@ def speed_slot(state, coordinate) -> int:
     state.updU().setToZero()
     coordinate.setSpeedValue(state, 1.0)
     return int(np.flatnonzero(state.getU().to_numpy())[0])
+
+
+def tree_dynamics(model, state, set_row, q, slots, auxiliary=()) -> tuple[np.ndarray, np.ndarray]:
+    """M (N, n, n) and g (N, n) of the open tree (constraints ignored, speeds zero) at each
+    row of ``q``, which ``set_row(row)`` poses in ``state``, in the u ``slots`` (n of them),
+    with the file's gravity. g is the residual ``calcResidualForceIgnoringConstraints`` of
+    the gravity body forces alone at zero speeds and accelerations (the sign of Pinocchio's
+    ``computeGeneralizedGravity``). With the wrist body's ``auxiliary`` u slots, the body
+    follows its weld (``_common.welded_dynamics``)."""
+    osim = opensim_module()
+    matter = model.getMatterSubsystem()
+    nu = state.getNU()
+    none, zero_udot = osim.Vector(nu, 0.0), osim.Vector(nu, 0.0)
+    matrix, residual = osim.Matrix(), osim.Vector()
+    slots, auxiliary = list(slots), list(auxiliary)
+    n = len(slots)
+    mass, force = np.empty((len(q), n, n)), np.empty((len(q), n))
+    for k, row in enumerate(q):
+        set_row(row)
+        state.updU().setToZero()
+        model.realizeVelocity(state)
+        matter.calcM(state, matrix)
+        gravity = model.getGravityBodyForces(state)
+        matter.calcResidualForceIgnoringConstraints(state, none, gravity, zero_udot, residual)
+        full, generalized = matrix.to_numpy(), residual.to_numpy()
+        if auxiliary:
+            jac = weld_jacobian(model, state, auxiliary)
+            mass[k], force[k] = welded_dynamics(full, generalized, jac, slots, auxiliary)
+        else:
+            mass[k], force[k] = full[np.ix_(slots, slots)], generalized[slots]
+    return mass, force
 
 
 def weld_jacobian(model, state, auxiliary_slots) -> np.ndarray:
@@ -208,30 +239,8 @@ class OpenSimEngine:
         alone at zero speeds and accelerations: the generalized force that holds the tree
         against gravity, the sign of Pinocchio's ``computeGeneralizedGravity``. The wrist
         body, if any, follows its weld (the loops stay open)."""
-        osim = opensim_module()
-        matter = self.model.getMatterSubsystem()
-        nu = self.state.getNU()
-        none, zero_udot = osim.Vector(nu, 0.0), osim.Vector(nu, 0.0)
-        matrix, residual = osim.Matrix(), osim.Vector()
-
-        def compute(row):
-            self._set(self.state, row)
-            self.state.updU().setToZero()
-            self.model.realizeVelocity(self.state)
-            matter.calcM(self.state, matrix)
-            gravity = self.model.getGravityBodyForces(self.state)
-            matter.calcResidualForceIgnoringConstraints(
-                self.state, none, gravity, zero_udot, residual
-            )
-            full, force = matrix.to_numpy(), residual.to_numpy()
-            index = list(self.speed_index)
-            if not self.auxiliary:
-                return full[np.ix_(index, index)], force[index]
-            return welded_dynamics(full, force, weld_jacobian(self.model, self.state,
-                                                 self.auxiliary_speed_index), index,
-                                   self.auxiliary_speed_index)  # fmt: skip
-
-        return dynamics_per_configuration(q, compute, range(18))
+        return tree_dynamics(self.model, self.state, lambda row: self._set(self.state, row),
+                             as_q(q), self.speed_index, self.auxiliary_speed_index)
 
     def constraint_errors(self, q) -> np.ndarray:
         """``State.getQErr()`` (N, k) at coordinates ``q`` (N, 18): k = 3 per PointConstraint,
@@ -493,5 +502,6 @@ def _same_text(ours: str | None, theirs: str | None) -> bool:
 
 __all__ = [
     "OpenSimEngine", "captured_log", "exception_reason", "ground_pose", "load", "load_model",
-    "opensim_module", "reload_differences", "reprint_differences", "speed_slot", "weld_jacobian",
+    "opensim_module", "reload_differences", "reprint_differences", "speed_slot", "tree_dynamics",
+    "weld_jacobian",
 ]  # fmt: skip

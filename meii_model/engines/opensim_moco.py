@@ -23,7 +23,6 @@ from typing import Any
 
 import numpy as np
 
-from meii_model.engines._common import welded_dynamics
 from meii_model.engines.opensim_engine import (
     captured_log,
     exception_reason,
@@ -31,7 +30,7 @@ from meii_model.engines.opensim_engine import (
     load_model,
     opensim_module,
     speed_slot,
-    weld_jacobian,
+    tree_dynamics,
 )
 from meii_model.errors import InputError
 from meii_model.kinematics.serial import COORDINATE_INDEX, as_q
@@ -120,35 +119,9 @@ class MocoModelEngine:
         the full configurations ``q`` (N, 18), rows and columns in :attr:`names` order, with
         the file's gravity (g: the residual of the gravity body forces)."""
         osim = opensim_module()
-        matter = self.model.getMatterSubsystem()
-        nu = self.state.getNU()
-        none, zero_udot = osim.Vector(nu, 0.0), osim.Vector(nu, 0.0)
-        matrix, residual = osim.Matrix(), osim.Vector()
-
-        def compute(row):
-            self._set(row)
-            self.state.updU().setToZero()
-            self.model.realizeVelocity(self.state)
-            matter.calcM(self.state, matrix)
-            gravity = self.model.getGravityBodyForces(self.state)
-            matter.calcResidualForceIgnoringConstraints(
-                self.state, none, gravity, zero_udot, residual
-            )
-            return matrix.to_numpy(), residual.to_numpy()
-
-        q = as_q(q)
-        order = list(self.speed_order())
-        n = len(order)
         aux = [speed_slot(osim.State(self.state), c) for c in self.auxiliary]
-        mass, force = np.empty((q.shape[0], n, n)), np.empty((q.shape[0], n))
-        for k, row in enumerate(q):
-            full_mass, full_force = compute(row)
-            if aux:
-                jac = weld_jacobian(self.model, self.state, aux)
-                mass[k], force[k] = welded_dynamics(full_mass, full_force, jac, order, aux)
-            else:
-                mass[k], force[k] = full_mass[np.ix_(order, order)], full_force[order]
-        return mass, force
+        return tree_dynamics(self.model, self.state, self._set, as_q(q), self.speed_order(),
+                             aux)  # fmt: skip
 
     def mass_properties(self) -> dict[str, MassProperties]:
         """Body name -> its mass properties as OpenSim holds them."""

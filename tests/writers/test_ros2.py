@@ -53,13 +53,8 @@ CLOSURE_TOLERANCE = 1e-9
 SUBJECT = REPO / "examples" / "subject.toml"
 
 
-@pytest.fixture(scope="module", autouse=True)
-def _no_bytecode():
-    """Loading a generated package's scripts writes no __pycache__ into it: other tests read
-    the package file by file."""
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(sys, "dont_write_bytecode", True)
-        yield
+#: Loading a generated package's scripts writes no __pycache__ into it (tests/writers/conftest.py).
+pytestmark = pytest.mark.usefixtures("no_bytecode")
 
 
 def _doc_build_line() -> list[str]:
