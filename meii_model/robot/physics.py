@@ -358,16 +358,12 @@ def urdf_dynamics(model: RobotModel) -> dict[str, tuple[float, float]]:
     return out
 
 
-def is_prismatic(stop: HardStop) -> bool:
-    return stop.kind == PRISMATIC
-
-
 __all__ = [
     "AUXILIARY", "RAILS", "REFERENCE_RAILS", "RPS_FRICTION_VARIABLES", "STOP_DAMPING",
     "STOP_STIFFNESS", "STOP_TRANSITION", "WRIST_BODY", "WRIST_COORDINATES",
     "WRIST_MASS_FRACTION", "WRIST_RANGES", "WRIST_VARIABLES", "WRIST_WELD",
     "AuxiliaryCoordinate", "HardStop", "WristBody",
-    "coordinate_friction", "friction_expression", "hard_stops", "is_prismatic",
+    "coordinate_friction", "friction_expression", "hard_stops",
     "rail_friction", "reference_rps", "ring_centre", "rps_friction",
     "smooth_step", "stop_expression", "urdf_dynamics", "wrist_body", "wrist_coordinate",
     "wrist_jacobian", "wrist_values",
