@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import json
 import os
 import shutil
 import signal
@@ -163,3 +164,32 @@ def update_hash(sandbox: Sandbox, relative: str) -> None:
         if entry["path"] == relative:
             entry["sha256"] = file_sha256(build / relative)
     (build / "manifest.json").write_text(json.dumps(manifest))
+
+
+def user_file(name: str, content: str | bytes):
+    """A case's setup: a file ``user/<name>`` with ``content`` in the sandbox; its path."""
+    def make(sandbox) -> str:
+        path = sandbox.root / "user" / name
+        path.write_bytes(content if isinstance(content, bytes) else content.encode())
+        return f"user/{name}"
+
+    return make
+
+
+def user_fifo(sandbox) -> str:
+    """A FIFO ``user/f.fifo`` in the sandbox (an input that would block a reader); its path."""
+    os.mkfifo(sandbox.root / "user" / "f.fifo")
+    return "user/f.fifo"
+
+
+def edited_manifest(edit):
+    """A case's setup: the sandbox build's manifest.json changed by ``edit(data, sandbox)``;
+    the arguments naming the build."""
+    def setup(sandbox) -> list[str]:
+        path = sandbox.root / "build" / "manifest.json"
+        data = json.loads(path.read_text())
+        edit(data, sandbox)
+        path.write_text(json.dumps(data))
+        return ["build"]
+
+    return setup

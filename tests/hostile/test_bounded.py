@@ -9,25 +9,11 @@ import re
 
 import pytest
 
-from tests.hostile.conftest import refused
+from tests.hostile.conftest import refused, user_fifo, user_file
 
 RECORDING = ("time,elbow_rad,forearm_rad,l1_m,l2_m,l3_m\n" + "".join(
     f"{t / 100:g},0,0,0.12,0.12,0.12\n" for t in range(5)))  # fmt: skip
 DEEP_KEY = "a" + ".a" * 40_000 + " = 1\n"  # 80 kB: tomllib takes 29 s on it
-
-
-def _file(name: str, content: str | bytes):
-    def make(sandbox) -> str:
-        path = sandbox.root / "user" / name
-        path.write_bytes(content if isinstance(content, bytes) else content.encode())
-        return f"user/{name}"
-
-    return make
-
-
-def _fifo(sandbox) -> str:
-    os.mkfifo(sandbox.root / "user" / "f.fifo")
-    return "user/f.fifo"
 
 
 TOML_FILES = {
@@ -52,7 +38,7 @@ def test_toml_files_are_bounded(sandbox, case, command):
     content, fragment = TOML_FILES[case]
     if command == "couple --coupling":
         content = content.replace("[passive]\ncart_x_m", "[cuffs.forearm]\nposition")
-    path = _file("s.toml", content)(sandbox)
+    path = user_file("s.toml", content)(sandbox)
     if command == "build":
         args = ["build", "--config", path, "--out", "new", "--formats", "srdf"]
     else:
@@ -83,10 +69,10 @@ MANIFEST_NUMBERS = {
 }  # fmt: skip
 READERS = {
     "render": lambda s: ["render", "build", "-o", "user/p.png"],
-    "dynamics": lambda s: ["dynamics", _file("r.csv", RECORDING)(s), "--model", "build",
+    "dynamics": lambda s: ["dynamics", user_file("r.csv", RECORDING)(s), "--model", "build",
                            "-o", "user/f.sto"],
     "validate": lambda s: ["validate", "build", "--no-progress"],
-    "motion": lambda s: ["motion", _file("r.csv", RECORDING)(s), "--model", "build",
+    "motion": lambda s: ["motion", user_file("r.csv", RECORDING)(s), "--model", "build",
                          "-o", "user/t.mot"],
 }  # fmt: skip
 
@@ -121,13 +107,13 @@ def _human(bodies: int = 0, nan: bool = False) -> str:
 
 COUPLE = {
     "a human model with 1,500 jointless bodies": (
-        lambda s: ["--human", _file("h.osim", _human(1500))(s)], "1501 body elements"),
+        lambda s: ["--human", user_file("h.osim", _human(1500))(s)], "1501 body elements"),
     "NaN in the elbow's translation": (
-        lambda s: ["--human", _file("h.osim", _human(nan=True))(s)], "not a finite number"),
-    "--human a FIFO": (lambda s: ["--human", _fifo(s)], "is a FIFO"),
+        lambda s: ["--human", user_file("h.osim", _human(nan=True))(s)], "not a finite number"),
+    "--human a FIFO": (lambda s: ["--human", user_fifo(s)], "is a FIFO"),
     "--human standard input": (lambda s: ["--human", "-"], "standard input"),
-    "--config a FIFO": (lambda s: ["--config", _fifo(s)], "is a FIFO"),
-    "--coupling a FIFO": (lambda s: ["--coupling", _fifo(s)], "is a FIFO"),
+    "--config a FIFO": (lambda s: ["--config", user_fifo(s)], "is a FIFO"),
+    "--coupling a FIFO": (lambda s: ["--coupling", user_fifo(s)], "is a FIFO"),
     "--config /dev/zero": (lambda s: ["--config", "/dev/zero"], "is a device"),
     "--coupling /dev/zero": (lambda s: ["--coupling", "/dev/zero"], "is a device"),
     "--config endless standard input": (lambda s: ["--config", "-"], "at most 1 MB"),
@@ -141,7 +127,7 @@ def test_a_human_model_beyond_its_size_limit_is_not_read(sandbox, monkeypatch):
     from meii_model.files import reading
 
     monkeypatch.setitem(reading.LIMITS, "human model", 1000)
-    path = _file("h.osim", _human(20))(sandbox)
+    path = user_file("h.osim", _human(20))(sandbox)
     refused(sandbox, "couple", "--human", path, "--out", "new",
             fragments=("larger than any human model", "at most 1000 bytes"))  # fmt: skip
 
@@ -156,17 +142,17 @@ def test_couple_refuses_before_the_work(sandbox, case):
 
 ARGUMENTS = {
     "dynamics --window 1e308": (
-        lambda s: ["dynamics", _file("r.csv", RECORDING)(s), "--model", "build", "-o",
+        lambda s: ["dynamics", user_file("r.csv", RECORDING)(s), "--model", "build", "-o",
                    "user/f.sto", "--window", "1e308"], "at most 10"),
     "motion --states --window 1e308": (
-        lambda s: ["motion", _file("r.csv", RECORDING)(s), "--model", "build", "-o",
+        lambda s: ["motion", user_file("r.csv", RECORDING)(s), "--model", "build", "-o",
                    "user/t.mot", "--states", "user/t.sto", "--window", "1e308"], "at most 10"),
     "motion --states --window of 9,000 samples": (
-        lambda s: ["motion", _file("r.csv", RECORDING.replace("0.0", "0.00"))(s), "--model",
+        lambda s: ["motion", user_file("r.csv", RECORDING.replace("0.0", "0.00"))(s), "--model",
                    "build", "-o", "user/t.mot", "--states", "user/t.sto", "--window", "9"],
         "at most 1001 samples"),
     "dynamics --window nan": (
-        lambda s: ["dynamics", _file("r.csv", RECORDING)(s), "--model", "build", "-o",
+        lambda s: ["dynamics", user_file("r.csv", RECORDING)(s), "--model", "build", "-o",
                    "user/f.sto", "--window", "nan"], "positive number"),
     "render --size of 5,000 digits": (
         lambda s: ["render", "build", "--size", HUGE + "x100", "-o", "user/p.png"],
@@ -180,7 +166,7 @@ ARGUMENTS = {
                                         "--seed"),
     "render a 17 MB coupling.json": (
         lambda s: (os.mkdir(s.root / "user/c"),
-                   os.truncate(_file("c/coupling.json", "")(s), 17 << 20),
+                   os.truncate(user_file("c/coupling.json", "")(s), 17 << 20),
                    ["render", "user/c", "-o", "user/p.png"])[-1], "at most 16 MB"),
 }  # fmt: skip
 
@@ -204,11 +190,12 @@ LONG_LINES = {
 @pytest.mark.parametrize("case", list(LONG_LINES))
 def test_a_long_line_is_refused_before_it_is_held(sandbox, case):
     content, fragment = LONG_LINES[case]
-    path = _file("in.csv", content)(sandbox)
+    path = user_file("in.csv", content)(sandbox)
     refused(sandbox, "solve", "--input", path, "--output", "user/o.csv", fragments=(fragment,))
 
 
 def test_a_long_line_in_a_recording_is_refused(sandbox):
-    path = _file("r.csv", RECORDING + "0.9," + "0" * (128 << 10) + ",0,0.12,0.12,0.12\n")(sandbox)
+    long_line = "0.9," + "0" * (128 << 10) + ",0,0.12,0.12,0.12\n"
+    path = user_file("r.csv", RECORDING + long_line)(sandbox)
     refused(sandbox, "motion", path, "--model", "build", "-o", "user/t.mot",
             fragments=("line 7: longer than",))  # fmt: skip

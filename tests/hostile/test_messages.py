@@ -9,43 +9,28 @@ from __future__ import annotations
 import errno
 import io
 import json
-import os
 import sys
 
 import pytest
 
 from meii_model_cli.main import MESSAGE_LIMIT, main
-from tests.hostile.conftest import invoke, refused
+from tests.hostile.conftest import invoke, refused, user_fifo, user_file
 
 POSES = "alpha_deg,beta_deg,xc_m\n0,0,0.1\n5,-5,0.09\n"
 RECORDING = ("time,elbow_rad,forearm_rad,l1_m,l2_m,l3_m\n" + "".join(
     f"{t / 100:g},0,0,0.12,0.12,0.12\n" for t in range(5)))  # fmt: skip
 
 
-def _file(name: str, content: str | bytes):
-    def make(sandbox) -> str:
-        path = sandbox.root / "user" / name
-        path.write_bytes(content if isinstance(content, bytes) else content.encode())
-        return f"user/{name}"
-
-    return make
-
-
-def _fifo(sandbox) -> str:
-    os.mkfifo(sandbox.root / "user" / "f.fifo")
-    return "user/f.fifo"
-
-
 TRUE_REASONS = {
-    "couple --config a FIFO": (lambda s: ["couple", "--config", _fifo(s), "--out", "n"],
+    "couple --config a FIFO": (lambda s: ["couple", "--config", user_fifo(s), "--out", "n"],
                                "is a FIFO"),
-    "couple --human a FIFO": (lambda s: ["couple", "--human", _fifo(s), "--out", "n"],
+    "couple --human a FIFO": (lambda s: ["couple", "--human", user_fifo(s), "--out", "n"],
                               "is a FIFO"),
-    "couple --coupling a FIFO": (lambda s: ["couple", "--coupling", _fifo(s), "--out", "n"],
+    "couple --coupling a FIFO": (lambda s: ["couple", "--coupling", user_fifo(s), "--out", "n"],
                                  "is a FIFO"),
     "couple --config missing": (lambda s: ["couple", "--config", "user/no.toml", "--out", "n"],
                                 "no such file"),
-    "build --config a FIFO": (lambda s: ["build", "--config", _fifo(s), "--out", "n"],
+    "build --config a FIFO": (lambda s: ["build", "--config", user_fifo(s), "--out", "n"],
                               "is a FIFO"),
     "solve --input a FIFO read as a pipe, empty": (
         lambda s: ["solve", "--input", "/dev/null", "--output", "user/o.csv"], "is a device"),
@@ -61,11 +46,11 @@ def test_the_true_reason(sandbox, case):
 
 LONG = "x" * 900_000
 CUT_AND_ESCAPED = {
-    "a 900 kB TOML value": (_file("s.toml", f'[passive]\ncart_x_m = "{LONG}"\n'), "s.toml"),
-    "a 100 kB TOML key": (_file("s.toml", f'[passive]\n"{LONG[:100_000]}" = 1\n'), "s.toml"),
-    "ESC and BEL in a TOML key": (_file("s.toml", '[passive]\n"\\u001b[31m\\u0007" = 1\n'),
+    "a 900 kB TOML value": (user_file("s.toml", f'[passive]\ncart_x_m = "{LONG}"\n'), "s.toml"),
+    "a 100 kB TOML key": (user_file("s.toml", f'[passive]\n"{LONG[:100_000]}" = 1\n'), "s.toml"),
+    "ESC and BEL in a TOML key": (user_file("s.toml", '[passive]\n"\\u001b[31m\\u0007" = 1\n'),
                                   "s.toml"),
-    "ESC in a TOML table name": (_file("s.toml", '["\\u001b]0;title\\u0007"]\nx = 1\n'),
+    "ESC in a TOML table name": (user_file("s.toml", '["\\u001b]0;title\\u0007"]\nx = 1\n'),
                                  "s.toml"),
 }  # fmt: skip
 
@@ -89,24 +74,24 @@ def test_long_and_control_values_from_other_inputs(sandbox, where):
     if where == "--pose":
         args = ["render", "build", "--pose", f"elbow={value}", "-o", "user/p.png"]
     elif where == "solve CSV":
-        args = ["solve", "--input", _file("i.csv", f"alpha_deg,beta_deg,xc_m\n{value},0,0.1\n")(
+        args = ["solve", "--input", user_file("i.csv", f"alpha_deg,beta_deg,xc_m\n{value},0,0.1\n")(
             sandbox), "--output", "user/o.csv"]  # fmt: skip
     elif where == "motion CSV":
-        args = ["motion", _file("r.csv", RECORDING.replace("0.01,0", f"0.01,{value}"))(sandbox),
+        args = ["motion", user_file("r.csv", RECORDING.replace("0.01,0", f"0.01,{value}"))(sandbox),
                 "--model", "build", "-o", "user/t.mot"]
     else:
-        args = ["motion", _file("r.csv", f"time,{value}\n0,1\n")(sandbox), "--model", "build",
+        args = ["motion", user_file("r.csv", f"time,{value}\n0,1\n")(sandbox), "--model", "build",
                 "-o", "user/t.mot"]
     line = refused(sandbox, *args)
     assert line.isprintable() and len(line) <= MESSAGE_LIMIT + 20, line[:200]
 
 
 OTHER_DIGITS = {
-    "solve CSV, full-width": (lambda s: ["solve", "--input", _file(
+    "solve CSV, full-width": (lambda s: ["solve", "--input", user_file(
         "i.csv", "alpha_deg,beta_deg,xc_m\n\uff11,0,0.1\n")(s), "--output", "user/o.csv"]),
-    "solve CSV, Arabic-Indic": (lambda s: ["solve", "--input", _file(
+    "solve CSV, Arabic-Indic": (lambda s: ["solve", "--input", user_file(
         "i.csv", "alpha_deg,beta_deg,xc_m\n\u0661,0,0.1\n")(s), "--output", "user/o.csv"]),
-    "motion CSV, Arabic-Indic": (lambda s: ["motion", _file(
+    "motion CSV, Arabic-Indic": (lambda s: ["motion", user_file(
         "r.csv", RECORDING.replace("0.01,0", "0.01,\u0660"))(s), "--model", "build", "-o",
         "user/t.mot"]),
     "solve --alpha full-width": (lambda s: ["solve", "--alpha", "\uff11", "--beta", "0",
@@ -115,7 +100,7 @@ OTHER_DIGITS = {
                                               "\u0660.\u0661\u0662"]),
     "--pose full-width": (lambda s: ["render", "build", "--pose", "elbow=\uff11\uff10", "-o",
                                      "user/p.png"]),
-    "--window Arabic-Indic": (lambda s: ["dynamics", _file("r.csv", RECORDING)(s), "--model",
+    "--window Arabic-Indic": (lambda s: ["dynamics", user_file("r.csv", RECORDING)(s), "--model",
                                          "build", "-o", "user/f.sto", "--window", "\u0661"]),
     "--samples full-width": (lambda s: ["validate", "build", "--samples", "\uff11\uff10"]),
 }  # fmt: skip
@@ -131,7 +116,7 @@ def test_digits_of_other_scripts_are_refused_by_name(sandbox, case):
 
 
 def test_a_toml_byte_order_mark_is_accepted(sandbox):
-    config = _file("s.toml", b"\xef\xbb\xbf[passive]\ncart_x_m = 0.25\n")(sandbox)
+    config = user_file("s.toml", b"\xef\xbb\xbf[passive]\ncart_x_m = 0.25\n")(sandbox)
     result = invoke("build", "--config", config, "--out", "n", "--formats", "srdf")
     assert result.exit_code == 0, result.stderr
     manifest = json.loads((sandbox.root / "n" / "manifest.json").read_text())
@@ -140,8 +125,8 @@ def test_a_toml_byte_order_mark_is_accepted(sandbox):
 
 @pytest.mark.parametrize("ends", ["\r", "\r\n"])
 def test_cr_only_and_windows_csv_line_ends_read_as_line_feeds(sandbox, ends):
-    plain = invoke("solve", "--input", _file("lf.csv", POSES)(sandbox), "--output", "-")
-    other = invoke("solve", "--input", _file("o.csv", POSES.replace("\n", ends))(sandbox),
+    plain = invoke("solve", "--input", user_file("lf.csv", POSES)(sandbox), "--output", "-")
+    other = invoke("solve", "--input", user_file("o.csv", POSES.replace("\n", ends))(sandbox),
                    "--output", "-")  # fmt: skip
     assert plain.exit_code == other.exit_code == 0, other.stderr
     assert other.stdout == plain.stdout and len(plain.stdout.splitlines()) == 3
@@ -150,7 +135,7 @@ def test_cr_only_and_windows_csv_line_ends_read_as_line_feeds(sandbox, ends):
 def test_a_cr_only_recording_converts_as_its_lf_twin(sandbox):
     outputs = []
     for name, text in (("lf.csv", RECORDING), ("cr.csv", RECORDING.replace("\n", "\r"))):
-        result = invoke("motion", _file(name, text)(sandbox), "--model", "build", "-o", "-")
+        result = invoke("motion", user_file(name, text)(sandbox), "--model", "build", "-o", "-")
         assert result.exit_code == 0, result.stderr
         outputs.append(result.stdout.replace("cr.csv", "lf.csv"))
     assert outputs[0] == outputs[1]
@@ -158,7 +143,7 @@ def test_a_cr_only_recording_converts_as_its_lf_twin(sandbox):
 
 def test_a_cr_only_line_error_names_its_line(sandbox):
     bad = POSES.replace("5,-5", "5,x").replace("\n", "\r")
-    refused(sandbox, "solve", "--input", _file("cr.csv", bad)(sandbox), "--output",
+    refused(sandbox, "solve", "--input", user_file("cr.csv", bad)(sandbox), "--output",
             "user/o.csv", fragments=("line 3", "'x' is not a number"))  # fmt: skip
 
 

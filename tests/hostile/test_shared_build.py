@@ -10,14 +10,13 @@ the check is bypassed, so its absence means something.
 
 from __future__ import annotations
 
-import json
 import os
 import socket
 from pathlib import Path
 
 import pytest
 
-from tests.hostile.conftest import CANARY, refused, update_hash
+from tests.hostile.conftest import CANARY, edited_manifest, refused, update_hash
 
 XACRO = "meii_exo.urdf.xacro"
 
@@ -51,17 +50,6 @@ def _eval_exploit(sandbox) -> str:
     """The reported exploit: a property holding Python and ``$(eval)`` running it."""
     code = f"exec(&quot;import os;os.system('touch {sandbox.canary}')&quot;,{{}})"
     return f'<xacro:property name="c" value="{code}"/><link name="l$(eval ${{c}})"/>'
-
-
-def _manifest(edit):
-    def setup(sandbox) -> list[str]:
-        path = sandbox.root / "build" / "manifest.json"
-        data = json.loads(path.read_text())
-        edit(data, sandbox)
-        path.write_text(json.dumps(data))
-        return ["build"]
-
-    return setup
 
 
 def _replace_with(relative: str, make):
@@ -145,7 +133,7 @@ CASES = {
         '<xacro:property name="q" value="1" lazy_eval="false"/>'), "lazy_eval"),
     "xacro evaluated comments": (_xacro(
         lambda s: f'<!-- xacro:eval-comments --><!-- ${{{_payload(s)}}} -->'), "eval-comments"),
-    "xacro arg value from the manifest": (_manifest(
+    "xacro arg value from the manifest": (edited_manifest(
         lambda d, s: d["xacro_args"].update(arm=f"$(eval {_payload(s)})")), "argument 'arm'"),
     # -- reads outside DIR: format files name no file outside it
     "MJCF <include file=/abs>": (_edit("meii_exo.xml", "<worldbody>",

@@ -9,18 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.hostile.conftest import refused
-
-
-def _edit_manifest(edit):
-    def setup(sandbox) -> list[str]:
-        path = sandbox.root / "build" / "manifest.json"
-        data = json.loads(path.read_text())
-        edit(data, sandbox)
-        path.write_text(json.dumps(data))
-        return ["build"]
-
-    return setup
+from tests.hostile.conftest import edited_manifest, refused
 
 
 def _raw_manifest(content: bytes):
@@ -35,21 +24,21 @@ def _file_path(role: str, value):
     def edit(data, sandbox):
         data["files"][role]["path"] = value
 
-    return _edit_manifest(edit)
+    return edited_manifest(edit)
 
 
 def _coordinate_range(index: int, bounds):
     def edit(data, sandbox):
         data["coordinates"][index]["range"] = bounds
 
-    return _edit_manifest(edit)
+    return edited_manifest(edit)
 
 
 def _set(key, value):
     def edit(data, sandbox):
         data[key] = value
 
-    return _edit_manifest(edit)
+    return edited_manifest(edit)
 
 
 def _symlinked(relative: str):
@@ -120,10 +109,10 @@ CASES = {
         lambda s: (os.remove(s.root / "build/manifest.json"),
                    os.mkdir(s.root / "build/manifest.json"), ["build"])[-1], "is a folder"),
     "files as a list": (_set("files", ["meii_exo.urdf"]), "expected an object"),
-    "entry without path": (_edit_manifest(lambda d, s: d["files"]["srdf"].pop("path")),
+    "entry without path": (edited_manifest(lambda d, s: d["files"]["srdf"].pop("path")),
                            "no 'path'"),
-    "entry not an object": (_edit_manifest(lambda d, s: d["files"].update(srdf=3)), "expected"),
-    "sha256 not hex": (_edit_manifest(lambda d, s: d["files"]["srdf"].update(sha256="zz")),
+    "entry not an object": (edited_manifest(lambda d, s: d["files"].update(srdf=3)), "expected"),
+    "sha256 not hex": (edited_manifest(lambda d, s: d["files"]["srdf"].update(sha256="zz")),
                        "hexadecimal"),
     "inverted range": (_coordinate_range(5, [1.0, -1.0]), "inverted"),
     "range +1e308": (_coordinate_range(5, [0.0, 1e308]), "beyond"),
@@ -138,10 +127,10 @@ CASES = {
     "frames a list": (_set("frames", []), "frames"),
     "manifest JSON nested 100k deep": (_raw_manifest(b"[" * 100_000 + b"]" * 100_000),
                                        "nested deeper"),
-    "manifest nested beyond the limit": (_edit_manifest(
+    "manifest nested beyond the limit": (edited_manifest(
         lambda d, s: d.update(extra=json.loads("[" * 70 + "]" * 70))), "nested deeper"),
     "manifest NaN": (_raw_manifest(b'{"arm": NaN}'), "NaN"),
-    "subject NaN": (_edit_manifest(lambda d, s: d["subject"].update(cart_x=float("nan"))),
+    "subject NaN": (edited_manifest(lambda d, s: d["subject"].update(cart_x=float("nan"))),
                     "NaN"),
     "manifest not JSON": (_raw_manifest(b"{"), "not valid JSON"),
     "manifest binary": (_raw_manifest(bytes(range(256))), "not valid JSON"),
